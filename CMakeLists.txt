@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.25)
+project(slipsweep VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SLIPSWEEP_PORTABLE "Build for a generic x86-64 target instead of -march=native" OFF)
+option(SLIPSWEEP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SLIPSWEEP_TESTS "Build the test suite" ON)
+
+# Numerics flags, applied to every target of the project:
+#  -fno-math-errno  lets GCC inline vector sqrt (7-8x on the stance kernel);
+#  -ffp-contract=off keeps scalar and SIMD lanes bit-identical (no FMA contraction
+#                   that one path would do and the other not); never -ffast-math,
+#                   which would break the NaN checks of the classifier.
+add_compile_options(-fno-math-errno -ffp-contract=off -Wall -Wextra)
+if(CMAKE_BUILD_TYPE STREQUAL "Release" OR CMAKE_BUILD_TYPE STREQUAL "RelWithDebInfo")
+  if(SLIPSWEEP_PORTABLE)
+    add_compile_options(-O3)
+  else()
+    add_compile_options(-O3 -march=native)
+  endif()
+endif()
+if(SLIPSWEEP_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(HDF5 REQUIRED COMPONENTS C HL)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+
+# The numerical core: engine, sweep model, JSON, HDF5 and the OpenMP runner.
+add_library(slipsweep_core
+  src/model.cpp
+  src/engine.cpp
+)
+target_include_directories(slipsweep_core PUBLIC include PRIVATE ${HDF5_INCLUDE_DIRS})
+target_link_libraries(slipsweep_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
+  PRIVATE ${HDF5_LIBRARIES} ${HDF5_HL_LIBRARIES})
+target_compile_definitions(slipsweep_core PUBLIC SLIPSWEEP_VERSION="${PROJECT_VERSION}")
+
+add_executable(slipsweep src/cli_main.cpp)
+target_link_libraries(slipsweep PRIVATE slipsweep_core CLI11::CLI11)
+
+if(SLIPSWEEP_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,140 @@
+#pragma once
+/// @file engine.hpp
+/// The single-run engine: closed-form flight, RK4 stance with event bisection, and the
+/// outcome classifier. The batch engine (batch.hpp) reuses every piece here per lane, so the
+/// two give the same result for every cell.
+///
+/// Events in stance (checked at the end of every RK4 step of length dt):
+///  - ground contact: y <= 0;
+///  - liftoff: ground_reaction_y <= 0 after the leg has loaded, i.e. ground_reaction_y > 0
+///    held at touchdown or at an earlier step end (for c = tau = 0 the force is exactly 0
+///    at touchdown: that is not a liftoff).
+/// When either predicate holds at a step end, the step is re-taken from its start with
+/// length s, bisecting the bracket [0, dt] on s until it is no wider than event_tol [s];
+/// the event state is the one at the bracket's upper end (the predicate holds there).
+/// The predicate is the OR of both events, so the earlier event wins; when both hold at the
+/// final state, ground contact wins. Each re-taken step counts as one RK4 step.
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+
+#include "slipsweep/model.hpp"
+#include "slipsweep/outcome.hpp"
+#include "slipsweep/rk4.hpp"
+#include "slipsweep/stance.hpp"
+
+namespace slipsweep {
+
+/// Largest supported max_period (the apex history is a fixed ring of 2 p + 1 entries).
+inline constexpr std::uint32_t kMaxPeriodLimit = 64;
+
+/// How a stance ended.
+enum class StanceEndKind : std::uint8_t { liftoff, ground, timeout, nonfinite };
+
+/// Result of a located event: the state at the bracket's upper end and the step length.
+struct EventLocation {
+  StanceState<double> state;
+  double s = 0.0;               ///< step length from the step start to the event [s]
+  std::uint32_t steps = 0;      ///< RK4 steps taken by the bisection
+  bool ground = false;          ///< true: y <= 0 at the event; false: liftoff
+};
+
+/// True when an event predicate holds in `s` (see the file comment).
+inline bool event_predicate(const StanceCoeffs<double>& p, const StanceState<double>& s, bool loaded) {
+  return s.y <= 0.0 || (loaded && ground_reaction_y(p, s) <= 0.0);
+}
+
+/// Bisection of an event inside the step [0, dt] that starts at `start`; `end` is the full
+/// step's state, where the predicate holds.
+EventLocation locate_event(const StanceCoeffs<double>& p, const StanceState<double>& start,
+                           const StanceState<double>& end, bool loaded, double dt, double event_tol);
+
+/// An apex: the vertex of a flight parabola.
+struct Apex {
+  double height = 0.0;  ///< [m]
+  double speed = 0.0;   ///< forward speed [m/s]
+};
+
+/// Apex of the flight that follows a liftoff state: (y + vy^2/(2 g), vx).
+inline Apex apex_after_liftoff(const StanceState<double>& lo, double g) {
+  return {lo.y + lo.vy * lo.vy / (2.0 * g), lo.vx};
+}
+
+/// The state machine of one run, shared by the scalar and the batch engine: it owns the
+/// apex history and the classification; the engines only integrate stances.
+class RunTracker {
+ public:
+  /// Begin a run. Returns false when it ended at the start apex (invalid, or a fall check).
+  bool start(const ModelParams& p, const RunOptions& o);
+  /// Stance start from the current apex: x' = -l0 sin gamma_td, y = l0 cos gamma_td,
+  /// vx = apex speed, vy = -sqrt(2 g (apex height - y)).
+  StanceState<double> touchdown() const;
+  /// Whether the leg is loaded at touchdown (ground_reaction_y > 0 there).
+  bool loaded_at_touchdown() const { return loaded_td_; }
+  /// Feed a liftoff state; returns false when the run ended at the apex it gives.
+  bool on_liftoff(const StanceState<double>& lo);
+  /// End the run for a stance that ended otherwise than by liftoff.
+  void on_stance_failure(StanceEndKind kind);
+  /// Count RK4 steps.
+  void add_steps(std::uint64_t n) { result_.steps += n; }
+
+  const RunResult& result() const { return result_; }
+  const StanceCoeffs<double>& coeffs() const { return coeffs_; }
+  /// Stance steps after which a stance is a timeout.
+  std::uint64_t timeout_steps() const { return timeout_steps_; }
+  /// Number of the stride in progress (1 = from the start apex).
+  std::uint32_t stride() const { return apex_index_ + 1; }
+
+ private:
+  void finish(Reason r, std::uint32_t strides, const Apex& a);
+  bool matches(const Apex& a, const Apex& b) const;
+  bool check_apex(const Apex& a);  // fall / unbounded / periodic / budget; false if ended
+
+  StanceCoeffs<double> coeffs_{};
+  ClassifyOptions classify_{};
+  double y_td_ = 0, x_td_ = 0, g_ = 0, l0_ = 0;
+  double max_apex_ = 0, speed_scale_ = 0;
+  std::uint64_t timeout_steps_ = 0;
+  bool loaded_td_ = false;
+  std::uint32_t apex_index_ = 0;  // index n of the current apex (0 = start)
+  std::array<Apex, 2 * kMaxPeriodLimit + 1> history_{};  // ring: apex n at n % size
+  Apex current_{};
+  RunResult result_{};
+};
+
+/// One stance from `s` with the scalar engine. `observe(t, state)` sees every accepted
+/// step end and the event state (t from touchdown [s]).
+template <class Observer>
+StanceEndKind integrate_stance(const StanceCoeffs<double>& p, StanceState<double> s, bool loaded,
+                               const IntegratorOptions& o, std::uint64_t timeout_steps,
+                               std::uint64_t& steps, StanceState<double>& end, Observer&& observe) {
+  const auto f = [&p](const StanceState<double>& y) { return stance_rhs(p, y); };
+  double t = 0.0;
+  for (std::uint64_t n = 0; n < timeout_steps; ++n) {
+    const StanceState<double> next = rk4_step(f, s, o.dt);
+    ++steps;
+    if (!std::isfinite(next.x + next.y + next.vx + next.vy)) {
+      end = next;
+      return StanceEndKind::nonfinite;
+    }
+    if (event_predicate(p, next, loaded)) {
+      const EventLocation ev = locate_event(p, s, next, loaded, o.dt, o.event_tol);
+      steps += ev.steps;
+      end = ev.state;
+      observe(t + ev.s, end);
+      return ev.ground ? StanceEndKind::ground : StanceEndKind::liftoff;
+    }
+    s = next;
+    t = static_cast<double>(n + 1) * o.dt;
+    loaded = loaded || ground_reaction_y(p, s) > 0.0;
+    observe(t, s);
+  }
+  end = s;
+  return StanceEndKind::timeout;
+}
+
+/// Run one cell with the scalar engine (the reference).
+RunResult simulate(const ModelParams& p, const RunOptions& o);
+
+}  // namespace slipsweep

@@ -1,0 +1,20 @@
+#pragma once
+/// @file rk4.hpp
+/// Classic fixed-step RK4, written once for any state type with `State + State` and
+/// `double * State` (a struct of doubles, or of Eigen arrays holding W lanes).
+
+namespace slipsweep {
+
+/// One RK4 step of length h for dy/dt = f(y) (autonomous).
+template <class State, class Rhs>
+inline State rk4_step(const Rhs& f, const State& y, double h) {
+  const double half = 0.5 * h;
+  const State k1 = f(y);               // k1 = f(y_n)
+  const State k2 = f(y + half * k1);   // k2 = f(y_n + h/2 k1)
+  const State k3 = f(y + half * k2);   // k3 = f(y_n + h/2 k2)
+  const State k4 = f(y + h * k3);      // k4 = f(y_n + h k3)
+  // y_{n+1} = y_n + h/6 (k1 + 2 k2 + 2 k3 + k4)
+  return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+}
+
+}  // namespace slipsweep

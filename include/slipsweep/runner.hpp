@@ -1,0 +1,49 @@
+#pragma once
+/// @file runner.hpp
+/// The grid runner: work units (HDF5 chunks) handed to OpenMP threads with dynamic
+/// scheduling; each unit runs on the batch (SIMD) or the scalar engine and is written by
+/// one thread at a time. Only runner_parallel.cpp includes omp.h.
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <string>
+
+#include "slipsweep/output.hpp"
+#include "slipsweep/sweep.hpp"
+
+namespace slipsweep {
+
+enum class EngineKind : std::uint8_t { batch, scalar };
+
+struct RunnerOptions {
+  int threads = 0;                 ///< 0: all cores
+  EngineKind engine = EngineKind::batch;
+  bool quiet = false;              ///< no progress line
+  double checkpoint_seconds = 5.0; ///< flush the file at least this often
+  /// Set (from a signal handler) to stop at the next unit boundary; nullptr: never.
+  const std::atomic<int>* stop = nullptr;
+};
+
+struct SweepSummary {
+  std::array<std::uint64_t, 4> outcome_counts{};  ///< cells per Outcome computed in this run
+  std::uint64_t cells = 0;      ///< cells computed in this run
+  std::uint64_t cells_total = 0;
+  std::uint64_t rk4_steps = 0;
+  double wall_seconds = 0.0;
+  bool interrupted = false;
+  /// Human-readable multi-line report.
+  std::string report() const;
+  /// JSON object for the file's attributes and `bench`.
+  std::string json() const;
+};
+
+/// Compute every work unit of `file` not yet done and write it. Thread count never changes a
+/// cell's result.
+SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions& options);
+
+/// Run cells [begin, end) of the sweep into `out` on one thread.
+void run_cells(const Sweep& sweep, EngineKind engine, std::size_t begin, std::size_t end,
+               RunResult* out);
+
+}  // namespace slipsweep

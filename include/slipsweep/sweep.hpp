@@ -1,0 +1,66 @@
+#pragma once
+/// @file sweep.hpp
+/// A sweep: fixed parameters, axes and options, expanded to a C-order grid of cells.
+/// Parsing and validation of the JSON form live in sweep_json.cpp (see load_sweep).
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "slipsweep/model.hpp"
+
+namespace slipsweep {
+
+/// One axis of the grid.
+struct Axis {
+  std::string name;             ///< as written in the JSON: a parameter name or "gamma_td_deg"
+  Param param;                  ///< the model parameter it sets
+  double to_si = 1.0;           ///< factor from the axis values to the parameter (pi/180 for gamma_td_deg)
+  std::string units;            ///< units of the axis values ("degree" for gamma_td_deg)
+  std::vector<double> values;   ///< coordinate values, in the axis units
+};
+
+/// A contiguous range of flat (C-order) cell indices: one work unit and one HDF5 chunk.
+struct WorkUnit {
+  std::size_t begin = 0;
+  std::size_t end = 0;
+};
+
+/// How the grid is cut into HDF5 chunks / work units.
+struct ChunkLayout {
+  std::vector<std::size_t> chunk_dims;  ///< HDF5 chunk shape (empty for a 0-axis sweep)
+  std::vector<WorkUnit> units;          ///< in increasing flat order; each is one chunk
+};
+
+struct Sweep {
+  std::string name;                  ///< "name" of the JSON (the file stem if absent)
+  ModelParams base;                  ///< fixed parameters (axis parameters hold their first value)
+  std::vector<Axis> axes;            ///< in the JSON's order; may be empty (a single run)
+  RunOptions options;                ///< integrator and classify options, defaults filled in
+  std::string output;                ///< output path as given (relative to the current directory)
+  std::string normalized_json;       ///< the sweep with defaults filled in (stored in the HDF5 file)
+
+  /// Grid shape, axes in order (empty for a single run).
+  std::vector<std::size_t> shape() const;
+  /// Number of cells (1 for a single run).
+  std::size_t cell_count() const;
+  /// Parameters of the cell with flat C-order index `flat`.
+  ModelParams cell_params(std::size_t flat) const;
+  /// Flat index of the grid point nearest to the given (axis name, value) pairs, values in axis
+  /// units; axes not named keep index 0 only if they have one value, otherwise InputError.
+  std::size_t nearest_cell(const std::vector<std::pair<std::string, double>>& at) const;
+};
+
+/// Parse and validate a sweep. `source` names the file in error messages.
+/// Throws InputError with "<source>: <json path>: <what>" on any bad input.
+Sweep parse_sweep(const std::string& json_text, const std::string& source);
+/// Read, parse and validate a sweep file.
+Sweep load_sweep(const std::string& path);
+
+/// Cut the grid into chunks of about `target_cells` cells that are contiguous flat ranges:
+/// chunk shape (1,..,1,a,n_last) with a = max(1, target/n_last), or (1,..,1,target) when the
+/// last axis alone exceeds the target.
+ChunkLayout chunk_layout(const std::vector<std::size_t>& shape, std::size_t target_cells = 4096);
+
+}  // namespace slipsweep
