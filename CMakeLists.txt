@@ -40,6 +40,7 @@ find_package(CLI11 CONFIG REQUIRED)
 add_library(slipsweep_core
   src/model.cpp
   src/engine.cpp
+  src/sweep.cpp
 )
 target_include_directories(slipsweep_core PUBLIC include PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(slipsweep_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
