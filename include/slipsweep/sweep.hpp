@@ -58,6 +58,20 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source);
 /// Read, parse and validate a sweep file.
 Sweep load_sweep(const std::string& path);
 
+/// Bytes of output per cell: the sum of the field sizes of fields.hpp (before compression).
+std::uint64_t output_bytes_per_cell();
+/// Estimated size of the output file [bytes], before compression.
+std::uint64_t estimated_output_bytes(const Sweep& sweep);
+/// Throws InputError when the grid is too large to index or its output would not fit the free
+/// space of the file system holding `output_path` (naming the sizes).
+void check_output_fits(const Sweep& sweep, const std::string& output_path);
+/// "" when two normalized sweep JSON texts describe the same sweep (the "output" key is
+/// ignored); otherwise the first difference, e.g. "model.k: 20000 in the file, 25000 in the sweep".
+std::string describe_difference(const std::string& file_json, const std::string& sweep_json);
+
+/// Default cells per HDF5 chunk / work unit.
+inline constexpr std::size_t kChunkTargetCells = 4096;
+
 /// Cut the grid into chunks of about `target_cells` cells that are contiguous flat ranges:
 /// chunk shape (1,..,1,a,n_last) with a = max(1, target/n_last), or (1,..,1,target) when the
 /// last axis alone exceeds the target.
