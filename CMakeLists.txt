@@ -41,14 +41,28 @@ add_library(slipsweep_core
   src/model.cpp
   src/engine.cpp
   src/sweep.cpp
+  src/h5_output.cpp
+  src/sweep_json.cpp
+  src/batch.cpp
+  src/trace.cpp
+  src/h5_series.cpp
+  src/progress.cpp
+  src/runner_parallel.cpp
 )
 target_include_directories(slipsweep_core PUBLIC include PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(slipsweep_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
   PRIVATE ${HDF5_LIBRARIES} ${HDF5_HL_LIBRARIES})
-target_compile_definitions(slipsweep_core PUBLIC SLIPSWEEP_VERSION="${PROJECT_VERSION}")
+# EIGEN_FAST_MATH=0: Eigen's AVX-512 psqrt otherwise uses rsqrt14 plus Newton steps, which is
+# not correctly rounded and made SIMD lanes differ from the scalar engine in the last bit.
+target_compile_definitions(slipsweep_core PUBLIC SLIPSWEEP_VERSION="${PROJECT_VERSION}" EIGEN_FAST_MATH=0)
 
-add_executable(slipsweep src/cli_main.cpp)
+add_executable(slipsweep src/cli_main.cpp src/bench.cpp)
 target_link_libraries(slipsweep PRIVATE slipsweep_core CLI11::CLI11)
+# The flags the benchmark reports next to its figures.
+string(TOUPPER "${CMAKE_BUILD_TYPE}" _build_type)
+get_directory_property(_compile_options COMPILE_OPTIONS)
+string(JOIN " " _flags_text ${_compile_options} ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_build_type}})
+target_compile_definitions(slipsweep PRIVATE SLIPSWEEP_CXX_FLAGS="${_flags_text}")
 
 if(SLIPSWEEP_TESTS)
   enable_testing()

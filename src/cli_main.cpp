@@ -1,10 +1,254 @@
-// Temporary demo entry point until the sweep CLI lands.
+// slipsweep command line: run, validate, status, trace, returnmap, bench.
+// Exit codes: 0 success, 2 bad input, 1 run-time failure, 130/143 interrupted by SIGINT/SIGTERM.
+#include <CLI/CLI.hpp>
+
+#include <atomic>
+#include <csignal>
 #include <cstdio>
-#include "slipsweep/engine.hpp"
-int main() {
-  slipsweep::ModelParams p;
-  const auto r = slipsweep::simulate(p, {});
-  std::printf("outcome %d reason %d period %d strides %u apex %.12f speed %.12f steps %llu\n",
-              int(r.outcome), int(r.reason), int(r.period), r.strides, r.apex_height, r.apex_speed,
-              (unsigned long long)r.steps);
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include "bench.hpp"
+#include "slipsweep/batch.hpp"
+#include "slipsweep/output.hpp"
+#include "slipsweep/runner.hpp"
+#include "slipsweep/sweep.hpp"
+#include "slipsweep/trace.hpp"
+
+using namespace slipsweep;
+
+namespace {
+
+std::atomic<int> g_signal{0};
+extern "C" void on_signal(int sig) { g_signal.store(sig); }
+
+/// "k=20000,gamma_td_deg=22" -> pairs; InputError naming the bad piece.
+std::vector<std::pair<std::string, double>> parse_at(const std::string& text) {
+  std::vector<std::pair<std::string, double>> at;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    const auto eq = item.find('=');
+    if (eq == std::string::npos || eq == 0) throw InputError("--at '" + item + "': expected NAME=VALUE");
+    const std::string value = item.substr(eq + 1);
+    std::size_t used = 0;
+    double v = 0;
+    try {
+      v = std::stod(value, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != value.size() || !std::isfinite(v))
+      throw InputError("--at " + item + ": '" + value + "' is not a number");
+    at.emplace_back(item.substr(0, eq), v);
+  }
+  return at;
+}
+
+std::vector<Attribute> param_attributes(const ModelParams& p) {
+  std::vector<Attribute> attrs;
+  for (const ParamInfo& info : kParams) attrs.push_back({std::string(info.name), param_value(p, info.param), ""});
+  return attrs;
+}
+
+std::string describe_cell(const Sweep& sweep, std::size_t cell) {
+  std::string s;
+  std::size_t rest = cell;
+  std::vector<std::string> parts(sweep.axes.size());
+  for (std::size_t i = sweep.axes.size(); i-- > 0;) {
+    const Axis& a = sweep.axes[i];
+    std::ostringstream v;
+    v << a.name << "=" << a.values[rest % a.values.size()];
+    parts[i] = v.str();
+    rest /= a.values.size();
+  }
+  for (const auto& p : parts) s += (s.empty() ? "" : ",") + p;
+  return s.empty() ? "(single run)" : s;
+}
+
+int cmd_run(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force, bool resume,
+            const std::string& engine) {
+  const Sweep sweep = load_sweep(sweep_path);
+  if (out.empty()) out = sweep.output;
+  check_output_fits(sweep, out);
+  ResultFile file = resume ? ResultFile::resume(out, sweep) : ResultFile::create(out, sweep, force, default_chunk_target(sweep.cell_count()));
+
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  RunnerOptions options;
+  options.threads = threads;
+  options.quiet = quiet;
+  options.engine = engine == "scalar" ? EngineKind::scalar : EngineKind::batch;
+  options.stop = &g_signal;
+  const SweepSummary summary = run_sweep(sweep, file, options);
+  if (summary.interrupted) {
+    const FileStatus status = read_status(out + ".partial");
+    std::fprintf(stderr,
+                 "slipsweep: interrupted by signal %d: %zu of %zu cells are on disk in %s.partial\n"
+                 "resume with: slipsweep run %s -o %s --resume\n",
+                 g_signal.load(), status.cells_done, status.cells_total, out.c_str(), sweep_path.c_str(),
+                 out.c_str());
+    return 128 + g_signal.load();
+  }
+  file.finish(summary.json());
+  std::printf("%s: wrote %s\n%s", sweep.name.c_str(), out.c_str(), summary.report().c_str());
+  return 0;
+}
+
+int cmd_validate(const std::string& sweep_path) {
+  const Sweep sweep = load_sweep(sweep_path);
+  check_output_fits(sweep, sweep.output);
+  std::printf("%s: valid\n  grid:", sweep_path.c_str());
+  if (sweep.axes.empty()) std::printf(" a single run");
+  for (std::size_t i = 0; i < sweep.axes.size(); ++i)
+    std::printf("%s %s[%zu]", i ? " x" : "", sweep.axes[i].name.c_str(), sweep.axes[i].values.size());
+  std::printf(" = %zu cells\n  output: %s, about %.3g MB before compression\n", sweep.cell_count(),
+              sweep.output.c_str(), double(estimated_output_bytes(sweep)) / 1e6);
+  const RunTimeEstimate est = estimate_run_time(sweep);
+  std::printf("  expected run time: %s (about %.3g s on %d threads, from %zu sampled cells)\n", est.run_class.c_str(),
+              est.seconds, est.threads, est.sampled_cells);
+  return 0;
+}
+
+int cmd_status(const std::string& path) {
+  const FileStatus s = read_status(path);
+  std::printf("%s: sweep '%s', %zu of %zu cells done (%.1f%%), %zu of %zu chunks, %s\n", path.c_str(),
+              s.sweep_name.c_str(), s.cells_done, s.cells_total,
+              s.cells_total ? 100.0 * double(s.cells_done) / double(s.cells_total) : 100.0, s.units_done,
+              s.units_total, s.complete ? "complete" : "incomplete (resume with slipsweep run SWEEP --resume)");
+  return 0;
+}
+
+int cmd_trace(const std::string& sweep_path, const std::string& at, const std::string& out, double flight_dt,
+              std::uint32_t strides) {
+  const Sweep sweep = load_sweep(sweep_path);
+  if (!(flight_dt > 0)) throw InputError("--flight-dt " + std::to_string(flight_dt) + ": must be > 0");
+  const std::size_t cell = sweep.nearest_cell(parse_at(at));
+  const Trace trace = trace_run(sweep.cell_params(cell), sweep.options, flight_dt, strides);
+  std::vector<Column> cols{{"t", "s", "time since the start apex", {}},
+                           {"x", "m", "body forward position", {}},
+                           {"y", "m", "body height", {}},
+                           {"vx", "m s-1", "forward velocity", {}},
+                           {"vy", "m s-1", "vertical velocity", {}},
+                           {"phase", "1", "0 flight, 1 stance", {}},
+                           {"leg_length", "m", "leg length", {}},
+                           {"grf_x", "N", "horizontal ground reaction force", {}},
+                           {"grf_y", "N", "vertical ground reaction force", {}},
+                           {"foot_x", "m", "foot position in stance (NaN in flight)", {}}};
+  for (const TraceSample& s : trace.samples) {
+    const double row[] = {s.t, s.x, s.y, s.vx, s.vy, double(s.phase), s.leg_length, s.grf_x, s.grf_y, s.foot_x};
+    for (std::size_t c = 0; c < cols.size(); ++c) cols[c].values.push_back(row[c]);
+  }
+  std::vector<Attribute> attrs = param_attributes(trace.params);
+  attrs.push_back({"kind", 0, "slipsweep trace"});
+  attrs.push_back({"cell", 0, describe_cell(sweep, cell)});
+  attrs.push_back({"outcome", 0, std::string(kOutcomeNames[std::size_t(trace.result.outcome)])});
+  attrs.push_back({"reason", 0, std::string(kReasonNames[std::size_t(trace.result.reason)])});
+  attrs.push_back({"strides", double(trace.result.strides), ""});
+  write_series(out, cols, attrs);
+  std::printf("%s: %zu samples of the run at %s (%s, %s after %u strides)\n", out.c_str(), trace.samples.size(),
+              describe_cell(sweep, cell).c_str(), kOutcomeNames[std::size_t(trace.result.outcome)].data(),
+              kReasonNames[std::size_t(trace.result.reason)].data(), trace.result.strides);
+  return 0;
+}
+
+int cmd_returnmap(const std::string& sweep_path, const std::string& at, const std::string& out, std::size_t samples) {
+  const Sweep sweep = load_sweep(sweep_path);
+  if (samples < 2) throw InputError("--samples " + std::to_string(samples) + ": must be >= 2");
+  const std::size_t cell = sweep.nearest_cell(parse_at(at));
+  const ReturnMap map = sample_return_map(sweep.cell_params(cell), sweep.options, samples);
+  std::vector<Column> cols{{"apex_height_in", "m", "apex height y_i", map.apex_height_in},
+                           {"apex_height_out", "m", "next apex height y_i+1 (NaN: no liftoff)", map.apex_height_out},
+                           {"apex_speed_out", "m s-1", "forward speed at the next apex", map.apex_speed_out}};
+  std::vector<Attribute> attrs = param_attributes(map.params);
+  attrs.push_back({"kind", 0, "slipsweep returnmap"});
+  attrs.push_back({"cell", 0, describe_cell(sweep, cell)});
+  attrs.push_back({"y_touchdown", map.y_touchdown, ""});
+  attrs.push_back({"y_max", map.y_max, ""});
+  write_series(out, cols, attrs);
+  std::printf("%s: return map at %s, %zu apex heights in (%.6g, %.6g) m\n", out.c_str(),
+              describe_cell(sweep, cell).c_str(), samples, map.y_touchdown, map.y_max);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"slipsweep: parameter-space explorer for the SLIP running model"};
+  app.set_version_flag("--version", std::string("slipsweep ") + SLIPSWEEP_VERSION);
+  app.require_subcommand(1);
+
+  std::string sweep_path, out, engine = "batch", at, file;
+  int threads = 0;
+  bool quiet = false, force = false, resume = false;
+  double flight_dt = 2e-3;
+  std::uint32_t strides = 0;
+  std::size_t samples = 400;
+  BenchOptions bench;
+
+  auto* run = app.add_subcommand("run", "Run a sweep and write its HDF5 basin maps");
+  run->add_option("sweep", sweep_path, "Sweep JSON file")->required();
+  run->add_option("-o,--output", out, "Output HDF5 file (default: the sweep's \"output\")");
+  run->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 4096));
+  run->add_flag("--quiet", quiet, "No progress line");
+  run->add_flag("--force", force, "Overwrite an existing output (or an interrupted .partial)");
+  run->add_flag("--resume", resume, "Continue an interrupted run from OUT.partial");
+  run->add_option("--engine", engine, "batch (SIMD, default) or scalar (the reference)")
+      ->check(CLI::IsMember({"batch", "scalar"}));
+  run->get_option("--force")->excludes("--resume");
+
+  auto* validate = app.add_subcommand("validate", "Check a sweep file; print grid size, output size, run time");
+  validate->add_option("sweep", sweep_path, "Sweep JSON file")->required();
+
+  auto* status = app.add_subcommand("status", "Print the progress of a result file (complete or .partial)");
+  status->add_option("file", file, "Result HDF5 file")->required();
+
+  auto* trace = app.add_subcommand("trace", "Write one run's time series (HDF5 or CSV by extension)");
+  trace->add_option("sweep", sweep_path, "Sweep JSON file")->required();
+  trace->add_option("--at", at, "Grid point, e.g. k=20000,gamma_td_deg=22 (nearest cell)")->required();
+  trace->add_option("-o,--output", out, "Output .h5 or .csv")->required();
+  trace->add_option("--flight-dt", flight_dt, "Flight sampling interval [s] (default 2e-3)");
+  trace->add_option("--strides", strides, "Stop after this many strides (default: the run's end)");
+
+  auto* returnmap = app.add_subcommand("returnmap", "Sample the apex return map of one grid point");
+  returnmap->add_option("sweep", sweep_path, "Sweep JSON file")->required();
+  returnmap->add_option("--at", at, "Grid point, e.g. k=20000,gamma_td_deg=22 (nearest cell)")->required();
+  returnmap->add_option("-o,--output", out, "Output .h5 or .csv")->required();
+  returnmap->add_option("--samples", samples, "Apex heights sampled (default 400)");
+
+  auto* benchcmd = app.add_subcommand("bench", "Throughput benchmark: kernel ceiling, scalar vs batch, threads");
+  benchcmd->add_option("--sweep", bench.sweep_path, "Workload (default sweeps/bench.json)");
+  benchcmd->add_option("--json", bench.json_path, "Also write the results as JSON here");
+  benchcmd->add_option("--threads", bench.threads, "Threads for the parallel runs (default: all cores)")
+      ->check(CLI::Range(1, 4096));
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "slipsweep: error: " << e.what() << " (see slipsweep --help)\n";
+    return 2;
+  }
+
+  try {
+    if (*run) return cmd_run(sweep_path, out, threads, quiet, force, resume, engine);
+    if (*validate) return cmd_validate(sweep_path);
+    if (*status) return cmd_status(file);
+    if (*trace) return cmd_trace(sweep_path, at, out, flight_dt, strides);
+    if (*returnmap) return cmd_returnmap(sweep_path, at, out, samples);
+    if (*benchcmd) return run_bench(bench);
+  } catch (const InputError& e) {
+    std::cerr << "slipsweep: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "slipsweep: failed: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
 }

@@ -4,7 +4,27 @@ include(Catch)
 add_executable(slipsweep_tests
   main.cpp
   test_engine.cpp
+  test_h5_output.cpp
+  test_sweep_json.cpp
+  test_batch.cpp
 )
 target_include_directories(slipsweep_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slipsweep_tests PRIVATE slipsweep_core Catch2::Catch2)
+# test_h5_output.cpp reads the result files back with the HDF5 C API.
+target_include_directories(slipsweep_tests PRIVATE ${HDF5_INCLUDE_DIRS})
+target_link_libraries(slipsweep_tests PRIVATE ${HDF5_LIBRARIES} ${HDF5_HL_LIBRARIES})
 catch_discover_tests(slipsweep_tests)
+
+# HDF5 file read back by xarray (netCDF4 engine): the [xarray-fixture] case writes the file,
+# xarray_open.py checks it with /usr/bin/python3 (the python3 on PATH may lack xarray).
+target_compile_definitions(slipsweep_tests PRIVATE SLIPSWEEP_XARRAY_FIXTURE="${CMAKE_CURRENT_BINARY_DIR}/xarray_fixture.h5")
+add_test(NAME h5_xarray_fixture COMMAND slipsweep_tests "[xarray-fixture]")
+set_tests_properties(h5_xarray_fixture PROPERTIES FIXTURES_SETUP h5_xarray_file)
+find_program(SLIPSWEEP_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME h5_xarray_open COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/xarray_open.py
+           ${CMAKE_CURRENT_BINARY_DIR}/xarray_fixture.h5)
+  set_tests_properties(h5_xarray_open PROPERTIES FIXTURES_REQUIRED h5_xarray_file SKIP_RETURN_CODE 77)
+else()
+  message(STATUS "No /usr/bin/python3: the xarray check of the HDF5 layout is not registered")
+endif()

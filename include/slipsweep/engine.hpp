@@ -118,7 +118,8 @@ StanceEndKind integrate_stance(const StanceCoeffs<double>& p, StanceState<double
       end = next;
       return StanceEndKind::nonfinite;
     }
-    if (event_predicate(p, next, loaded)) {
+    const double grf = ground_reaction_y(p, next);
+    if (next.y <= 0.0 || (loaded && grf <= 0.0)) {  // event_predicate, reusing grf
       const EventLocation ev = locate_event(p, s, next, loaded, o.dt, o.event_tol);
       steps += ev.steps;
       end = ev.state;
@@ -127,7 +128,7 @@ StanceEndKind integrate_stance(const StanceCoeffs<double>& p, StanceState<double
     }
     s = next;
     t = static_cast<double>(n + 1) * o.dt;
-    loaded = loaded || ground_reaction_y(p, s) > 0.0;
+    loaded = loaded || grf > 0.0;
     observe(t, s);
   }
   end = s;

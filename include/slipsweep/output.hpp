@@ -24,9 +24,9 @@ class ResultFile {
  public:
   /// Start a new result for `sweep` at `path`. Writes to "<path>.partial" until finish().
   /// Throws InputError if `path` exists and !force; RuntimeError on I/O failure.
-  /// `chunk_target` is the cells per chunk / work unit (chunk_layout); it is stored in the file.
-  static ResultFile create(const std::string& path, const Sweep& sweep, bool force,
-                           std::size_t chunk_target = kChunkTargetCells);
+  /// `chunk_target` is the cells per chunk / work unit (chunk_layout; 0: default_chunk_target);
+  /// it is stored in the file.
+  static ResultFile create(const std::string& path, const Sweep& sweep, bool force, std::size_t chunk_target = 0);
   /// Reopen "<path>.partial" of an interrupted run. Throws InputError if it is missing, not a
   /// slipsweep file, truncated, or its stored sweep differs from `sweep` (naming the difference).
   static ResultFile resume(const std::string& path, const Sweep& sweep);

@@ -42,6 +42,13 @@ struct SweepSummary {
 /// cell's result.
 SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions& options);
 
+/// Run every cell of the sweep into out[0 .. cell_count) with `threads` threads (0: all),
+/// in memory (for benchmarks and tests; sweeps go through run_sweep).
+void run_cells_parallel(const Sweep& sweep, EngineKind engine, int threads, RunResult* out);
+
+/// Threads used when 0 is asked for.
+int default_threads();
+
 /// Run cells [begin, end) of the sweep into `out` on one thread.
 void run_cells(const Sweep& sweep, EngineKind engine, std::size_t begin, std::size_t end,
                RunResult* out);

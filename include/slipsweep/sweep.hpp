@@ -69,8 +69,16 @@ void check_output_fits(const Sweep& sweep, const std::string& output_path);
 /// ignored); otherwise the first difference, e.g. "model.k: 20000 in the file, 25000 in the sweep".
 std::string describe_difference(const std::string& file_json, const std::string& sweep_json);
 
-/// Default cells per HDF5 chunk / work unit.
+/// Largest cells per HDF5 chunk / work unit.
 inline constexpr std::size_t kChunkTargetCells = 4096;
+
+/// Cells per chunk / work unit for a grid of `cells`: about cells/256, within [64, 4096], so
+/// that small grids still give every thread many units and large ones keep chunks large.
+/// Depends on the grid only, never on the thread count.
+inline std::size_t default_chunk_target(std::size_t cells) {
+  const std::size_t t = cells / 256;
+  return t < 64 ? 64 : (t > kChunkTargetCells ? kChunkTargetCells : t);
+}
 
 /// Cut the grid into chunks of about `target_cells` cells that are contiguous flat ranges:
 /// chunk shape (1,..,1,a,n_last) with a = max(1, target/n_last), or (1,..,1,target) when the

@@ -1,0 +1,59 @@
+#pragma once
+/// @file batch.hpp
+/// The SIMD batch engine: kLanes runs advance together, one run per lane of an Eigen
+/// fixed-size array, through the same RK4 template and stance equations as the scalar
+/// engine. Flight is closed form, so every lane is always in stance: a lane that lifts off
+/// lands again at once, and a lane whose run ended takes the next cell of its queue.
+/// Events are detected for all lanes together; the lanes that crossed are bisected with the
+/// scalar code, so every cell's result is bit-identical to the scalar engine's.
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+
+#include "slipsweep/outcome.hpp"
+#include "slipsweep/stance.hpp"
+#include "slipsweep/sweep.hpp"
+
+namespace slipsweep {
+
+/// SIMD width in doubles, from the compile target (AVX-512: 8, AVX: 4, otherwise 2).
+#if defined(__AVX512F__)
+inline constexpr int kLanes = 8;
+#elif defined(__AVX__)
+inline constexpr int kLanes = 4;
+#else
+inline constexpr int kLanes = 2;
+#endif
+
+/// One value per lane.
+using Lanes = Eigen::Array<double, kLanes, 1>;
+
+/// Where an engine takes its runs from and puts their results (one thread's queue).
+class RunQueue {
+ public:
+  virtual ~RunQueue() = default;
+  /// The next run to start: false when the queue is empty for good.
+  virtual bool next(std::size_t& id, ModelParams& params) = 0;
+  /// The result of run `id` (in completion order, not id order).
+  virtual void done(std::size_t id, const RunResult& result) = 0;
+};
+
+/// Run every run of the queue on the batch engine: a lane whose run ended takes the next run.
+void run_batch(const RunOptions& options, RunQueue& queue);
+/// Run every run of the queue one after the other on the scalar engine.
+void run_scalar(const RunOptions& options, RunQueue& queue);
+
+/// Run the cells [begin, end) of `sweep` on the batch engine into out[0 .. end-begin).
+void run_cells_batch(const Sweep& sweep, std::size_t begin, std::size_t end, RunResult* out);
+
+/// Run `count` runs with parameters params(0..count-1) on the batch engine into out[0..count).
+void run_batch(const RunOptions& options, std::size_t count, const std::function<ModelParams(std::size_t)>& params,
+               RunResult* out);
+
+/// The bare stance kernel for the benchmark ceiling: `steps` RK4 steps of all lanes, no
+/// events and no branches. Returns a checksum of the final state (so nothing is optimised away).
+double stance_kernel(const StanceCoeffs<Lanes>& coeffs, StanceState<Lanes> state, double dt, std::uint64_t steps);
+
+}  // namespace slipsweep

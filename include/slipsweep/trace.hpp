@@ -1,0 +1,71 @@
+#pragma once
+/// @file trace.hpp
+/// One run as a time series (for plots), and the sampled apex return map of one
+/// parameter point. Files are written by series_io.cpp.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "slipsweep/engine.hpp"
+
+namespace slipsweep {
+
+/// One sample of a trajectory. Positions are absolute (the start apex is at x = 0).
+struct TraceSample {
+  double t;           ///< time since the start apex [s]
+  double x, y;        ///< body position [m]
+  double vx, vy;      ///< body velocity [m/s]
+  std::uint8_t phase; ///< 0 flight, 1 stance
+  double leg_length;  ///< l in stance, l0 in flight [m]
+  double grf_x;       ///< horizontal ground reaction force on the body [N] (0 in flight)
+  double grf_y;       ///< vertical ground reaction force [N] (0 in flight)
+  double foot_x;      ///< foot position in stance [m], NaN in flight
+};
+
+struct Trace {
+  ModelParams params;
+  RunResult result;
+  std::vector<TraceSample> samples;
+};
+
+/// Simulate one run (the scalar engine, so the result equals the sweep's) and record every
+/// stance step end and flight samples every `flight_dt` seconds. Stops after `max_strides`
+/// strides at most (0: the run's own end).
+Trace trace_run(const ModelParams& p, const RunOptions& o, double flight_dt = 2e-3, std::uint32_t max_strides = 0);
+
+/// The apex return map y_i -> y_{i+1} at the system energy of `p`.
+struct ReturnMap {
+  ModelParams params;
+  double y_touchdown = 0;              ///< l0 cos(gamma_td) [m]: no stride from at or below
+  double y_max = 0;                    ///< E/(m g) [m]: no forward speed above
+  std::vector<double> apex_height_in;  ///< y_i [m]
+  std::vector<double> apex_height_out; ///< y_{i+1} [m], NaN where the stride does not lift off
+  std::vector<double> apex_speed_out;  ///< forward speed at y_{i+1} [m/s], NaN likewise
+};
+
+/// Sample the map at `samples` heights strictly between y_touchdown and y_max.
+ReturnMap sample_return_map(const ModelParams& p, const RunOptions& o, std::size_t samples);
+
+/// The next apex after one stride from `from`, or false when the stance ends otherwise
+/// than by liftoff. Adds the RK4 steps to `steps`.
+bool next_apex(const ModelParams& p, const IntegratorOptions& o, const Apex& from, Apex& to, std::uint64_t& steps);
+
+/// A named column for the series writers.
+struct Column {
+  std::string name, units, long_name;
+  std::vector<double> values;
+};
+/// A named scalar attribute (number or string).
+struct Attribute {
+  std::string name;
+  double number = 0;
+  std::string text;  ///< used when not empty
+};
+
+/// Write columns and attributes as HDF5 (1-D datasets) or CSV ("# name = value" lines, a
+/// header, rows), chosen by the extension of `path` (.h5/.hdf5 or .csv). Writes to a
+/// temporary name and renames; InputError on another extension, RuntimeError on I/O failure.
+void write_series(const std::string& path, const std::vector<Column>& columns, const std::vector<Attribute>& attrs);
+
+}  // namespace slipsweep

@@ -1,0 +1,172 @@
+#include "slipsweep/batch.hpp"
+
+#include <array>
+#include <cmath>
+
+#include "slipsweep/engine.hpp"
+#include "slipsweep/rk4.hpp"
+
+namespace slipsweep {
+namespace {
+
+StanceState<double> lane_state(const StanceState<Lanes>& s, int l) { return {s.x[l], s.y[l], s.vx[l], s.vy[l]}; }
+
+void set_lane(StanceState<Lanes>& s, int l, const StanceState<double>& v) {
+  s.x[l] = v.x, s.y[l] = v.y, s.vx[l] = v.vx, s.vy[l] = v.vy;
+}
+
+void set_lane(StanceCoeffs<Lanes>& c, int l, const StanceCoeffs<double>& v) {
+  c.inv_m[l] = v.inv_m, c.k[l] = v.k, c.c[l] = v.c, c.tau[l] = v.tau, c.l0[l] = v.l0, c.g[l] = v.g;
+}
+
+StanceCoeffs<double> lane_coeffs(const StanceCoeffs<Lanes>& c, int l) {
+  return {c.inv_m[l], c.k[l], c.c[l], c.tau[l], c.l0[l], c.g[l]};
+}
+
+/// The lanes of one thread and the cell queue [next, end) they draw from.
+class Batch {
+ public:
+  Batch(const RunOptions& options, RunQueue& queue) : options_(options), queue_(queue) {
+    // Idle lanes integrate a harmless, finite dummy stance (a standing unit spring).
+    const StanceCoeffs<double> idle{1.0, 1.0, 0.0, 0.0, 1.0, 0.0};
+    for (int l = 0; l < kLanes; ++l) {
+      set_lane(coeffs_, l, idle);
+      set_lane(state_, l, {0.0, 1.0, 0.0, 0.0});
+      active_[l] = refill(l);
+    }
+  }
+
+  void run() {
+    const double dt = options_.integrator.dt;
+    const auto f = [this](const StanceState<Lanes>& y) { return stance_rhs(coeffs_, y); };
+    while (active_count_ > 0) {
+      // One RK4 step of every lane, then the event predicates at the step ends.
+      const StanceState<Lanes> start = state_;
+      state_ = rk4_step(f, start, dt);
+      const Lanes grf = ground_reaction_y(coeffs_, state_);
+      const Lanes sum = state_.x + state_.y + state_.vx + state_.vy;
+      for (int l = 0; l < kLanes; ++l) {
+        if (!active_[l]) continue;
+        ++steps_[l];
+        const bool event = state_.y[l] <= 0.0 || (loaded_[l] && grf[l] <= 0.0);
+        if (!std::isfinite(sum[l])) {
+          end_stance(l, StanceEndKind::nonfinite, {});
+        } else if (event) {
+          const EventLocation ev = locate_event(lane_coeffs(coeffs_, l), lane_state(start, l),
+                                                lane_state(state_, l), loaded_[l], dt,
+                                                options_.integrator.event_tol);
+          steps_[l] += ev.steps;
+          end_stance(l, ev.ground ? StanceEndKind::ground : StanceEndKind::liftoff, ev.state);
+        } else {
+          loaded_[l] = loaded_[l] || grf[l] > 0.0;
+          if (++stance_steps_[l] == runs_[l].timeout_steps()) end_stance(l, StanceEndKind::timeout, {});
+        }
+      }
+    }
+  }
+
+ private:
+  /// A stance of lane l ended: next stance of the same run, or the next run.
+  void end_stance(int l, StanceEndKind kind, const StanceState<double>& end) {
+    RunTracker& run = runs_[l];
+    run.add_steps(steps_[l]);
+    steps_[l] = 0;
+    if (kind == StanceEndKind::liftoff && run.on_liftoff(end)) {
+      begin_stance(l);
+      return;
+    }
+    if (kind != StanceEndKind::liftoff) run.on_stance_failure(kind);
+    queue_.done(cell_[l], run.result());
+    active_[l] = refill(l);
+  }
+
+  void begin_stance(int l) {
+    set_lane(state_, l, runs_[l].touchdown());
+    loaded_[l] = runs_[l].loaded_at_touchdown();
+    stance_steps_[l] = 0;
+  }
+
+  /// Give lane l the next cell whose run reaches a stance; cells that end at their start
+  /// apex are written at once. Returns false when the queue is empty.
+  bool refill(int l) {
+    const bool was_active = active_[l];
+    std::size_t cell;
+    ModelParams params;
+    while (queue_.next(cell, params)) {
+      RunTracker& run = runs_[l];
+      if (!run.start(params, options_)) {
+        queue_.done(cell, run.result());
+        continue;
+      }
+      cell_[l] = cell;
+      set_lane(coeffs_, l, run.coeffs());
+      begin_stance(l);
+      if (!was_active) ++active_count_;
+      return true;
+    }
+    if (was_active) --active_count_;
+    return false;
+  }
+
+  const RunOptions& options_;
+  RunQueue& queue_;
+  StanceState<Lanes> state_{};
+  StanceCoeffs<Lanes> coeffs_{};
+  std::array<RunTracker, kLanes> runs_{};
+  std::array<std::size_t, kLanes> cell_{};
+  std::array<std::uint64_t, kLanes> steps_{};         // RK4 steps of the current stance
+  std::array<std::uint64_t, kLanes> stance_steps_{};  // accepted full steps of the current stance
+  std::array<bool, kLanes> loaded_{};
+  std::array<bool, kLanes> active_{};
+  int active_count_ = 0;
+};
+
+/// Runs 0..count-1 with parameters params(i) into out[i].
+class ArrayQueue final : public RunQueue {
+ public:
+  ArrayQueue(std::size_t count, const std::function<ModelParams(std::size_t)>& params, RunResult* out)
+      : count_(count), params_(params), out_(out) {}
+  bool next(std::size_t& id, ModelParams& params) override {
+    if (next_ == count_) return false;
+    id = next_++;
+    params = params_(id);
+    return true;
+  }
+  void done(std::size_t id, const RunResult& result) override { out_[id] = result; }
+
+ private:
+  std::size_t next_ = 0, count_;
+  const std::function<ModelParams(std::size_t)>& params_;
+  RunResult* out_;
+};
+
+}  // namespace
+
+void run_batch(const RunOptions& options, RunQueue& queue) {
+  Batch batch(options, queue);
+  batch.run();
+}
+
+void run_scalar(const RunOptions& options, RunQueue& queue) {
+  std::size_t id;
+  ModelParams params;
+  while (queue.next(id, params)) queue.done(id, simulate(params, options));
+}
+
+void run_batch(const RunOptions& options, std::size_t count, const std::function<ModelParams(std::size_t)>& params,
+               RunResult* out) {
+  ArrayQueue queue(count, params, out);
+  run_batch(options, queue);
+}
+
+void run_cells_batch(const Sweep& sweep, std::size_t begin, std::size_t end, RunResult* out) {
+  run_batch(sweep.options, end - begin, [&](std::size_t i) { return sweep.cell_params(begin + i); }, out);
+}
+
+double stance_kernel(const StanceCoeffs<Lanes>& coeffs, StanceState<Lanes> state, double dt, std::uint64_t steps) {
+  const auto f = [&coeffs](const StanceState<Lanes>& y) { return stance_rhs(coeffs, y); };
+  for (std::uint64_t n = 0; n < steps; ++n) state = rk4_step(f, state, dt);
+  return (state.x + state.y + state.vx + state.vy).sum();
+}
+
+}  // namespace slipsweep

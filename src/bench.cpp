@@ -1,0 +1,158 @@
+#include "bench.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include "slipsweep/batch.hpp"
+#include "slipsweep/engine.hpp"
+#include "slipsweep/output.hpp"
+#include "slipsweep/runner.hpp"
+
+namespace slipsweep {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+struct Measurement {
+  std::string name;
+  int threads = 1;
+  double seconds = 0;
+  std::uint64_t runs = 0;
+  std::uint64_t steps = 0;  // RK4 lane-steps
+  double runs_per_s() const { return double(runs) / seconds; }
+  double steps_per_s() const { return double(steps) / seconds; }
+};
+
+Measurement measure_engine(const Sweep& sweep, EngineKind engine, int threads, std::vector<RunResult>& out) {
+  out.assign(sweep.cell_count(), RunResult{});
+  const auto t0 = Clock::now();
+  run_cells_parallel(sweep, engine, threads, out.data());
+  Measurement m{engine == EngineKind::batch ? "batch engine" : "scalar engine", threads, seconds_since(t0),
+                out.size(), 0};
+  for (const RunResult& r : out) m.steps += r.steps;
+  return m;
+}
+
+/// The ceiling: W-lane RK4 stance steps with no events and no branches, on one thread.
+Measurement measure_kernel(const Sweep& sweep) {
+  const ModelParams p = sweep.cell_params(sweep.cell_count() / 2);
+  const StanceCoeffs<double> c = stance_coeffs(p);
+  StanceCoeffs<Lanes> lanes{Lanes::Constant(c.inv_m), Lanes::Constant(c.k), Lanes::Constant(c.c),
+                            Lanes::Constant(c.tau), Lanes::Constant(c.l0), Lanes::Constant(c.g)};
+  StanceState<Lanes> s{Lanes::Constant(-p.l0 * std::sin(p.gamma_td)), Lanes::Constant(p.l0 * std::cos(p.gamma_td)),
+                       Lanes::Constant(5.0), Lanes::Constant(-1.0)};
+  for (int l = 0; l < kLanes; ++l) s.vx[l] += 1e-3 * l;  // distinct lanes
+  std::uint64_t steps = 1 << 16;
+  double t = 0, checksum = 0;
+  for (;;) {  // grow until the measurement lasts at least 0.5 s
+    const auto t0 = Clock::now();
+    checksum += stance_kernel(lanes, s, sweep.options.integrator.dt, steps);
+    t = seconds_since(t0);
+    if (t >= 0.5) break;
+    steps *= 2;
+  }
+  if (checksum == 0.125) std::printf(" ");  // keep the result alive
+  return {"bare stance kernel", 1, t, 0, steps * kLanes};
+}
+
+bool same_results(const std::vector<RunResult>& a, const std::vector<RunResult>& b) {
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (a[i].reason != b[i].reason || a[i].strides != b[i].strides || a[i].steps != b[i].steps ||
+        std::memcmp(&a[i].apex_height, &b[i].apex_height, sizeof(double)) != 0)
+      return false;
+  return true;
+}
+
+std::string compiler() {
+  std::ostringstream s;
+#if defined(__clang__)
+  s << "clang " << __clang_major__ << "." << __clang_minor__;
+#elif defined(__GNUC__)
+  s << "g++ " << __GNUC__ << "." << __GNUC_MINOR__ << "." << __GNUC_PATCHLEVEL__;
+#endif
+  return s.str();
+}
+
+std::string cpu_model() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  return "unknown";
+}
+
+}  // namespace
+
+int run_bench(const BenchOptions& options) {
+  const Sweep sweep = load_sweep(options.sweep_path);
+  const int all = options.threads > 0 ? options.threads : default_threads();
+  std::printf("slipsweep bench: %s, %zu cells, dt %g s\n", options.sweep_path.c_str(), sweep.cell_count(),
+              sweep.options.integrator.dt);
+  std::printf("CPU %s, %d threads, SIMD %d doubles, %s, flags %s\n", cpu_model().c_str(), all, kLanes,
+              compiler().c_str(), SLIPSWEEP_CXX_FLAGS);
+  std::fflush(stdout);
+
+  std::vector<Measurement> rows;
+  rows.push_back(measure_kernel(sweep));
+  std::vector<RunResult> reference, other;
+  rows.push_back(measure_engine(sweep, EngineKind::scalar, 1, reference));
+  rows.push_back(measure_engine(sweep, EngineKind::scalar, all, other));
+  bool identical = same_results(reference, other);
+  rows.push_back(measure_engine(sweep, EngineKind::batch, 1, other));
+  identical = identical && same_results(reference, other);
+  rows.push_back(measure_engine(sweep, EngineKind::batch, all, other));
+  identical = identical && same_results(reference, other);
+
+  std::printf("\n%-20s %7s %10s %12s %14s\n", "", "threads", "seconds", "runs/s", "RK4 steps/s");
+  for (const Measurement& m : rows)
+    std::printf("%-20s %7d %10.3f %12.1f %14.4g\n", m.name.c_str(), m.threads, m.seconds,
+                m.runs ? m.runs_per_s() : 0.0, m.steps_per_s());
+  const double ceiling = rows[0].steps_per_s();
+  const double batch_of_ceiling = rows[3].steps_per_s() / ceiling;
+  const double speedup = rows[3].runs_per_s() / rows[1].runs_per_s();
+  const double scaling = rows[4].runs_per_s() / rows[3].runs_per_s();
+  const double scalar_scaling = rows[2].runs_per_s() / rows[1].runs_per_s();
+  std::printf("\nbatch engine, 1 thread: %.0f%% of the bare kernel's steps/s\n", 100.0 * batch_of_ceiling);
+  std::printf("batch over scalar, 1 thread: %.2fx\n", speedup);
+  std::printf("thread scaling 1 -> %d: batch %.2fx, scalar %.2fx\n", all, scaling, scalar_scaling);
+  std::printf("every cell identical across engines and thread counts: %s\n", identical ? "yes" : "NO");
+
+  if (!options.json_path.empty()) {
+    std::ofstream out(options.json_path);
+    out.precision(6);
+    out << "{\"sweep\": \"" << options.sweep_path << "\", \"cells\": " << sweep.cell_count()
+        << ", \"cpu\": \"" << cpu_model() << "\", \"simd_doubles\": " << kLanes << ", \"compiler\": \"" << compiler()
+        << "\", \"flags\": \"" << SLIPSWEEP_CXX_FLAGS << "\", \"rows\": [";
+    for (std::size_t i = 0; i < rows.size(); ++i)
+      out << (i ? ", " : "") << "{\"name\": \"" << rows[i].name << "\", \"threads\": " << rows[i].threads
+          << ", \"seconds\": " << rows[i].seconds << ", \"runs\": " << rows[i].runs
+          << ", \"rk4_steps\": " << rows[i].steps << "}";
+    out << "], \"batch_fraction_of_kernel\": " << batch_of_ceiling << ", \"batch_speedup_over_scalar\": " << speedup
+        << ", \"batch_thread_scaling\": " << scaling << ", \"identical\": " << (identical ? "true" : "false")
+        << "}\n";
+    if (!out) throw RuntimeError(options.json_path + ": cannot write");
+  }
+  return identical ? 0 : 1;
+}
+
+RunTimeEstimate estimate_run_time(const Sweep& sweep) {
+  const std::size_t cells = sweep.cell_count();
+  const std::size_t sample = std::min<std::size_t>(cells, 64);
+  std::vector<RunResult> out(sample);
+  const auto t0 = Clock::now();
+  run_batch(sweep.options, sample, [&](std::size_t i) { return sweep.cell_params(i * cells / sample); }, out.data());
+  RunTimeEstimate est;
+  est.threads = default_threads();
+  est.sampled_cells = sample;
+  est.seconds = seconds_since(t0) / double(sample) * double(cells) / est.threads;
+  est.run_class = est.seconds < 60 ? "seconds" : est.seconds < 3600 ? "minutes" : est.seconds < 86400 ? "hours" : "days";
+  return est;
+}
+
+}  // namespace slipsweep

@@ -1,0 +1,50 @@
+#include "progress.hpp"
+
+#include <unistd.h>
+
+#include <cstdio>
+
+namespace slipsweep {
+
+Progress::Progress(std::uint64_t total, std::uint64_t already_done, bool quiet)
+    : total_(total), done_(already_done), start_done_(already_done), quiet_(quiet),
+      tty_(isatty(STDERR_FILENO) != 0), start_(Clock::now()), last_draw_(start_) {}
+
+void Progress::advance(std::uint64_t cells) {
+  done_ += cells;
+  if (quiet_) return;
+  const auto now = Clock::now();
+  const auto interval = tty_ ? std::chrono::milliseconds(200) : std::chrono::milliseconds(5000);
+  if (now - last_draw_ >= interval) {
+    last_draw_ = now;
+    draw(false);
+  }
+}
+
+void Progress::finish() {
+  if (!quiet_ && tty_) draw(true);
+}
+
+void Progress::draw(bool final_line) {
+  const double seconds = std::chrono::duration<double>(Clock::now() - start_).count();
+  const double rate = seconds > 0 ? static_cast<double>(done_ - start_done_) / seconds : 0.0;
+  const double eta = rate > 0 ? static_cast<double>(total_ - done_) / rate : 0.0;
+  const double fraction = total_ ? static_cast<double>(done_) / static_cast<double>(total_) : 1.0;
+  if (tty_) {
+    constexpr int width = 30;
+    char bar[width + 1];
+    const int filled = static_cast<int>(fraction * width);
+    for (int i = 0; i < width; ++i) bar[i] = i < filled ? '#' : '.';
+    bar[width] = '\0';
+    std::fprintf(stderr, "\r[%s] %llu/%llu cells  %.0f runs/s  ETA %.0f s   %s", bar,
+                 static_cast<unsigned long long>(done_), static_cast<unsigned long long>(total_), rate, eta,
+                 final_line ? "\n" : "");
+  } else {
+    std::fprintf(stderr, "progress: %llu/%llu cells (%.1f%%), %.0f runs/s, ETA %.0f s\n",
+                 static_cast<unsigned long long>(done_), static_cast<unsigned long long>(total_),
+                 100.0 * fraction, rate, eta);
+  }
+  std::fflush(stderr);
+}
+
+}  // namespace slipsweep

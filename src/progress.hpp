@@ -1,0 +1,26 @@
+#pragma once
+// Progress line on stderr: a redrawn bar on a terminal, a plain line every few seconds
+// otherwise, nothing when quiet.
+
+#include <chrono>
+#include <cstdint>
+
+namespace slipsweep {
+
+class Progress {
+ public:
+  Progress(std::uint64_t total, std::uint64_t already_done, bool quiet);
+  /// Report that `cells` more cells are done (call from one thread at a time).
+  void advance(std::uint64_t cells);
+  /// Final line (ends the redrawn bar).
+  void finish();
+
+ private:
+  void draw(bool final_line);
+  using Clock = std::chrono::steady_clock;
+  std::uint64_t total_, done_, start_done_;
+  bool quiet_, tty_;
+  Clock::time_point start_, last_draw_;
+};
+
+}  // namespace slipsweep

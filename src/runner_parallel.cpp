@@ -1,0 +1,201 @@
+// The only file that includes omp.h: work units handed to threads, one writer at a time.
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <exception>
+#include <functional>
+#include <span>
+#include <sstream>
+#include <vector>
+
+#include "progress.hpp"
+#include "slipsweep/batch.hpp"
+#include "slipsweep/engine.hpp"
+#include "slipsweep/runner.hpp"
+
+namespace slipsweep {
+
+namespace {
+
+/// One thread's queue over the shared list of work units: it opens the next unit when its
+/// own are exhausted, so lanes never wait at a unit boundary, and hands each unit to `sink`
+/// once all of its cells are done. At most a few units per thread are in flight.
+class UnitQueue final : public RunQueue {
+ public:
+  using Sink = std::function<void(std::size_t unit, std::span<const RunResult>)>;
+  UnitQueue(const Sweep& sweep, const ChunkLayout& layout, const std::vector<std::size_t>& todo,
+            std::atomic<std::size_t>& next_unit, const std::function<bool()>& stop, const Sink& sink)
+      : sweep_(sweep), layout_(layout), todo_(todo), next_unit_(next_unit), stop_(stop), sink_(sink) {}
+
+  bool next(std::size_t& id, ModelParams& params) override {
+    if (cell_ == end_ && !open_unit()) return false;
+    id = cell_++;
+    params = sweep_.cell_params(id);
+    return true;
+  }
+
+  void done(std::size_t id, const RunResult& result) override {
+    for (std::size_t i = 0; i < flight_.size(); ++i) {
+      InFlight& f = flight_[i];
+      const WorkUnit& u = layout_.units[f.unit];
+      if (id < u.begin || id >= u.end) continue;
+      f.results[id - u.begin] = result;
+      if (--f.remaining == 0) {
+        sink_(f.unit, std::span<const RunResult>(f.results.data(), u.end - u.begin));
+        spare_.push_back(std::move(f.results));
+        flight_.erase(flight_.begin() + static_cast<std::ptrdiff_t>(i));
+      }
+      return;
+    }
+  }
+
+ private:
+  struct InFlight {
+    std::size_t unit;
+    std::size_t remaining;
+    std::vector<RunResult> results;
+  };
+
+  bool open_unit() {
+    if (stop_()) return false;
+    const std::size_t i = next_unit_.fetch_add(1, std::memory_order_relaxed);
+    if (i >= todo_.size()) return false;
+    const WorkUnit& u = layout_.units[todo_[i]];
+    std::vector<RunResult> buffer;
+    if (!spare_.empty()) buffer = std::move(spare_.back()), spare_.pop_back();
+    buffer.resize(u.end - u.begin);
+    flight_.push_back({todo_[i], u.end - u.begin, std::move(buffer)});
+    cell_ = u.begin;
+    end_ = u.end;
+    return true;
+  }
+
+  const Sweep& sweep_;
+  const ChunkLayout& layout_;
+  const std::vector<std::size_t>& todo_;
+  std::atomic<std::size_t>& next_unit_;
+  const std::function<bool()>& stop_;
+  const Sink& sink_;
+  std::size_t cell_ = 0, end_ = 0;
+  std::vector<InFlight> flight_;
+  std::vector<std::vector<RunResult>> spare_;
+};
+
+/// Run the units `todo` of `layout` on `threads` threads; `sink` is called for each finished
+/// unit inside one critical section (one caller at a time).
+void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLayout& layout,
+               const std::vector<std::size_t>& todo, const std::function<bool()>& stop,
+               const UnitQueue::Sink& sink) {
+  std::atomic<std::size_t> next_unit{0};
+  std::exception_ptr failure;
+  std::atomic<bool> failed{false};
+  const std::function<bool()> halt = [&] { return failed.load(std::memory_order_relaxed) || stop(); };
+  const UnitQueue::Sink locked_sink = [&](std::size_t unit, std::span<const RunResult> results) {
+#pragma omp critical(slipsweep_writer)
+    {
+      if (!failed.load()) {
+        try {
+          sink(unit, results);
+        } catch (...) {
+          failure = std::current_exception();
+          failed.store(true);
+        }
+      }
+    }
+  };
+#pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
+  {
+    UnitQueue queue(sweep, layout, todo, next_unit, halt, locked_sink);
+    if (engine == EngineKind::batch) run_batch(sweep.options, queue);
+    else run_scalar(sweep.options, queue);
+  }
+  if (failure) std::rethrow_exception(failure);
+}
+
+}  // namespace
+
+void run_cells(const Sweep& sweep, EngineKind engine, std::size_t begin, std::size_t end, RunResult* out) {
+  if (engine == EngineKind::batch) {
+    run_cells_batch(sweep, begin, end, out);
+    return;
+  }
+  for (std::size_t cell = begin; cell < end; ++cell) out[cell - begin] = simulate(sweep.cell_params(cell), sweep.options);
+}
+
+int default_threads() { return omp_get_max_threads(); }
+
+void run_cells_parallel(const Sweep& sweep, EngineKind engine, int threads, RunResult* out) {
+  const ChunkLayout layout = chunk_layout(sweep.shape(), default_chunk_target(sweep.cell_count()));
+  std::vector<std::size_t> todo(layout.units.size());
+  for (std::size_t u = 0; u < todo.size(); ++u) todo[u] = u;
+  run_units(sweep, engine, threads, layout, todo, [] { return false; },
+            [&](std::size_t unit, std::span<const RunResult> results) {
+              std::copy(results.begin(), results.end(), out + layout.units[unit].begin);
+            });
+}
+
+SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions& options) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  const ChunkLayout& layout = file.layout();
+  std::vector<std::size_t> todo;
+  std::size_t done_cells = 0;
+  for (std::size_t u = 0; u < layout.units.size(); ++u) {
+    if (file.done()[u]) done_cells += layout.units[u].end - layout.units[u].begin;
+    else todo.push_back(u);
+  }
+
+  SweepSummary summary;
+  summary.cells_total = sweep.cell_count();
+  Progress progress(summary.cells_total, done_cells, options.quiet);
+  auto last_flush = Clock::now();
+  const auto stop = [&] { return options.stop != nullptr && options.stop->load(std::memory_order_relaxed) != 0; };
+  run_units(sweep, options.engine, options.threads, layout, todo, stop,
+            [&](std::size_t unit, std::span<const RunResult> results) {
+              file.write_unit(unit, results);
+              for (const RunResult& r : results) {
+                ++summary.outcome_counts[static_cast<std::size_t>(r.outcome)];
+                summary.rk4_steps += r.steps;
+              }
+              summary.cells += results.size();
+              progress.advance(results.size());
+              const auto now = Clock::now();
+              if (std::chrono::duration<double>(now - last_flush).count() >= options.checkpoint_seconds) {
+                file.flush();
+                last_flush = now;
+              }
+            });
+  file.flush();
+  progress.finish();
+  summary.interrupted = summary.cells + done_cells < summary.cells_total;
+  summary.wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return summary;
+}
+
+std::string SweepSummary::report() const {
+  std::ostringstream s;
+  const double rate = wall_seconds > 0 ? static_cast<double>(cells) / wall_seconds : 0.0;
+  const double step_rate = wall_seconds > 0 ? static_cast<double>(rk4_steps) / wall_seconds : 0.0;
+  s << (interrupted ? "interrupted: " : "") << cells << " cells computed";
+  if (cells != cells_total) s << " (" << cells_total << " in the sweep)";
+  s << " in " << wall_seconds << " s: " << rate << " runs/s, " << step_rate << " RK4 steps/s\n";
+  for (std::size_t i = 0; i < outcome_counts.size(); ++i)
+    s << "  " << kOutcomeNames[i] << ": " << outcome_counts[i] << "\n";
+  return s.str();
+}
+
+std::string SweepSummary::json() const {
+  std::ostringstream s;
+  s.precision(10);
+  s << "{\"cells\": " << cells << ", \"cells_total\": " << cells_total << ", \"rk4_steps\": " << rk4_steps
+    << ", \"wall_seconds\": " << wall_seconds << ", \"interrupted\": " << (interrupted ? "true" : "false")
+    << ", \"outcome_counts\": {";
+  for (std::size_t i = 0; i < outcome_counts.size(); ++i)
+    s << (i ? ", " : "") << "\"" << kOutcomeNames[i] << "\": " << outcome_counts[i];
+  s << "}}";
+  return s.str();
+}
+
+}  // namespace slipsweep
