@@ -28,3 +28,14 @@ if(SLIPSWEEP_PYTHON)
 else()
   message(STATUS "No /usr/bin/python3: the xarray check of the HDF5 layout is not registered")
 endif()
+
+# analysis/ scripts (issue #5): synthetic result, trace and return-map files; needs numpy,
+# h5py and matplotlib for /usr/bin/python3 (Debian packages), skipped (77) without them.
+if(NOT SLIPSWEEP_PYTHON)
+  find_program(SLIPSWEEP_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+endif()
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME analysis_synthetic
+           COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_analysis.py)
+  set_tests_properties(analysis_synthetic PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+endif()

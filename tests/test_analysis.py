@@ -1,0 +1,728 @@
+#!/usr/bin/env python3
+"""Tests of the analysis/ scripts (issue #5).
+
+Builds small synthetic result, trace and return-map files with h5py in the layouts the C++
+program writes, runs each script and checks exit codes, PNG sizes, the --stats-json
+summaries against counts computed here with numpy, and the bad-input handling.
+
+  /usr/bin/python3 tests/test_analysis.py [-v] [--slipsweep BIN --sweep SWEEP.json]
+
+With --slipsweep and --sweep it also runs the real pipeline (slipsweep run / trace /
+returnmap) and checks the scripts against those files.
+Exit code: 0 pass, 1 fail, 77 skip (numpy, h5py or matplotlib missing).
+"""
+
+import argparse
+import json
+import math
+import os
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+import unittest
+
+try:
+    import numpy as np
+    import h5py
+    import matplotlib  # noqa: F401
+except ImportError as exc:
+    print(f"test_analysis.py: SKIP: missing Python package '{exc.name}' "
+          f"(Debian: apt-get install python3-{exc.name})", file=sys.stderr)
+    sys.exit(77)
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ANALYSIS = os.path.join(os.path.dirname(HERE), "analysis")
+BASIN = os.path.join(ANALYSIS, "plot_basin.py")
+TRAJECTORY = os.path.join(ANALYSIS, "plot_trajectory.py")
+RETURNMAP = os.path.join(ANALYSIS, "plot_return_map.py")
+
+OUTCOMES = ["periodic", "fall", "diverging", "invalid"]
+REASONS = ["periodic", "flight_ground", "stance_ground", "backward", "budget", "unbounded",
+           "stance_timeout", "no_start"]
+OUTCOME_OF_REASON = [0, 1, 1, 1, 2, 2, 2, 3]
+U8_FILL, U32_FILL, U64_FILL = 255, 2**32 - 1, 2**64 - 1
+MODEL = {"m": 80.0, "l0": 1.0, "g": 9.81, "k": 20000.0, "c": 0.0, "tau": 0.0,
+         "gamma_td": math.radians(22.0), "energy": 1860.0, "apex_height": 1.0}
+COORDS = {  # name -> (units, long_name), as the C++ writer names them
+    "k": ("N m-1", "leg stiffness"),
+    "gamma_td_deg": ("degree", "touchdown leg angle from vertical"),
+    "gamma_td": ("rad", "touchdown leg angle from vertical"),
+    "energy": ("J", "system energy"),
+    "apex_height": ("m", "start apex height"),
+}
+CONFIG = {"slipsweep": None, "sweep": None}
+
+
+# --- synthetic files -----------------------------------------------------------------------
+
+def write_result(path, axes, outcome, reason=None, complete=True, title="synthetic",
+                 string_type="vlen"):
+    """A result file like `slipsweep run` writes: fields over `axes` [(name, values)]."""
+    outcome = np.asarray(outcome, dtype=np.uint8)
+    shape = outcome.shape
+    computed = outcome != U8_FILL
+    rng = np.random.default_rng(7)
+    if reason is None:
+        reason = np.full(shape, U8_FILL, dtype=np.uint8)
+        choices = {0: [0], 1: [1, 2, 3], 2: [4, 5, 6], 3: [7]}
+        for idx in np.ndindex(shape):
+            if computed[idx]:
+                reason[idx] = rng.choice(choices[int(outcome[idx])])
+    apex_h = np.where(computed, 0.9 + 0.1 * rng.random(shape), np.nan)
+    apex_v = np.where(computed, 4.0 + rng.random(shape), np.nan)
+    period = np.where(outcome == 0, 1 + (rng.random(shape) < 0.3), 0).astype(np.uint8)
+    period[~computed] = U8_FILL
+    strides = rng.integers(1, 100, shape).astype(np.uint32)
+    strides[~computed] = U32_FILL
+    steps = rng.integers(1000, 10**6, shape).astype(np.uint64)
+    steps[~computed] = U64_FILL
+
+    def s(text):
+        return np.bytes_(text) if string_type == "fixed" else text
+
+    sweep = {"name": title, "model": {k: v for k, v in MODEL.items()},
+             "axes": [{"name": n, "values": list(map(float, v))} for n, v in axes]}
+    with h5py.File(path, "w") as f:
+        scales = []
+        for name, values in axes:
+            d = f.create_dataset(name, data=np.asarray(values, dtype=np.float64))
+            d.make_scale(name)
+            d.attrs["units"] = s(COORDS[name][0])
+            d.attrs["long_name"] = s(COORDS[name][1])
+            scales.append(d)
+        fields = [
+            ("outcome", outcome, "1", "outcome class of the run", np.uint8(U8_FILL),
+             "periodic fall diverging invalid"),
+            ("reason", reason, "1", "why the run ended", np.uint8(U8_FILL), " ".join(REASONS)),
+            ("period", period, "1", "period of the periodic orbit in strides (0 if not periodic)",
+             np.uint8(U8_FILL), None),
+            ("strides", strides, "1", "number of the stride in which the run ended",
+             np.uint32(U32_FILL), None),
+            ("apex_height", apex_h, "m", "apex height of the periodic orbit, or of the last apex reached",
+             np.float64(np.nan), None),
+            ("apex_speed", apex_v, "m s-1", "forward speed at that apex", np.float64(np.nan), None),
+            ("steps", steps, "1", "RK4 steps taken, event bisection included", np.uint64(U64_FILL),
+             None),
+        ]
+        for name, data, units, long_name, fill, meanings in fields:
+            d = f.create_dataset(name, data=data, fillvalue=fill)
+            d.attrs["units"] = s(units)
+            d.attrs["long_name"] = s(long_name)
+            d.attrs["_FillValue"] = fill
+            if meanings:
+                n = len(meanings.split())
+                d.attrs["flag_values"] = np.arange(n, dtype=np.uint8)
+                d.attrs["flag_meanings"] = s(meanings)
+            for i, sc in enumerate(scales):
+                d.dims[i].attach_scale(sc)
+        f.attrs["title"] = s(title)
+        f.attrs["sweep"] = json.dumps(sweep)
+        f.attrs["slipsweep_version"] = s("0.1.0")
+        f.attrs["model_conventions"] = s("MODEL.md")
+        f.attrs["Conventions"] = s("CF-1.8")
+        f.attrs["complete"] = np.uint8(1 if complete else 0)
+        if complete:
+            f.attrs["summary"] = json.dumps({"cells": int(outcome.size)})
+        g = f.create_group("progress")
+        g.create_dataset("done", data=np.ones(1, dtype=np.uint8))
+
+
+# 3 x 4 grid, k on axis 0, gamma_td_deg on axis 1, two cells not computed
+GRID_K = [15000.0, 20000.0, 25000.0]
+GRID_G = [18.0, 20.0, 22.0, 24.0]
+GRID_OUTCOME = np.array([[0, 0, 1, 2],
+                         [3, 0, U8_FILL, 1],
+                         [1, U8_FILL, 2, 0]], dtype=np.uint8)
+GRID_COUNTS = {"periodic": 4, "fall": 3, "diverging": 2, "invalid": 1, "not computed": 2}
+
+
+def counts_of(arr, names):
+    """Category counts of a flag array, computed independently of the scripts."""
+    arr = np.asarray(arr)
+    c = {name: int(np.sum(arr == k)) for k, name in enumerate(names)}
+    c["not computed"] = int(np.sum(arr == U8_FILL))
+    return c
+
+
+def ballistic_trace(n_strides=2, dt=1e-3):
+    """A trace with closed-form ballistic flights and a symmetric, smooth stance arc.
+
+    Flight: x = x0 + vx t, y = y0 + vy0 t - g t^2 / 2. Stance: the leg angle sweeps from
+    -gamma_td to +gamma_td while the leg length dips by 5 cm (a stand-in for the spring).
+    """
+    m, l0, g, k = MODEL["m"], MODEL["l0"], MODEL["g"], MODEL["k"]
+    gtd = MODEL["gamma_td"]
+    y0 = 1.0
+    vx = math.sqrt(2.0 * (MODEL["energy"] / m - g * y0))
+    ytd = l0 * math.cos(gtd)
+    t_fall = math.sqrt(2.0 * (y0 - ytd) / g)
+    t_stance = 2.0 * l0 * math.sin(gtd) / vx
+    rows = []
+    t0, x0 = 0.0, 0.0
+
+    def flight(t_start, x_start, y_start, vy_start, duration, include_end):
+        ts = np.arange(0.0, duration, dt)
+        if include_end:
+            ts = np.append(ts, duration)
+        for s in ts:
+            rows.append((t_start + s, x_start + vx * s, y_start + vy_start * s - 0.5 * g * s * s,
+                         vx, vy_start - g * s, 0, l0, 0.0, 0.0, np.nan))
+
+    for _ in range(n_strides):
+        flight(t0, x0, y0, 0.0, t_fall, False)  # apex -> touchdown (excl.)
+        t_td, x_td = t0 + t_fall, x0 + vx * t_fall
+        foot = x_td + l0 * math.sin(gtd)
+        ts = np.arange(0.0, t_stance, dt)
+        for s in ts:
+            u = s / t_stance
+            theta = -gtd + 2.0 * gtd * u
+            leg = l0 - 0.05 * math.sin(math.pi * u)
+            xb, yb = foot + leg * math.sin(theta), leg * math.cos(theta)
+            f = k * (l0 - leg)
+            rows.append((t_td + s, xb, yb, vx, 0.0, 1, leg, f * math.sin(theta),
+                         f * math.cos(theta), foot))
+        # liftoff at the mirror image of the touchdown state, then up to the next apex
+        t_lo, x_lo = t_td + t_stance, foot + l0 * math.sin(gtd)
+        vy_lo = g * t_fall
+        flight(t_lo, x_lo, ytd, vy_lo, t_fall, False)
+        t0, x0 = t_lo + t_fall, x_lo + vx * t_fall
+    flight(t0, x0, y0, 0.0, 0.1, True)
+    return np.array(rows, dtype=np.float64)
+
+
+TRACE_COLS = ["t", "x", "y", "vx", "vy", "phase", "leg_length", "grf_x", "grf_y", "foot_x"]
+
+
+def write_trace_h5(path, table):
+    with h5py.File(path, "w") as f:
+        for j, name in enumerate(TRACE_COLS):
+            data = table[:, j].astype(np.uint8) if name == "phase" else table[:, j]
+            f.create_dataset(name, data=data)
+        f.attrs["kind"] = "slipsweep trace"
+        for key, value in MODEL.items():
+            f.attrs[key] = np.float64(value)
+        f.attrs["outcome"] = "periodic"
+        f.attrs["reason"] = "periodic"
+
+
+def write_trace_csv(path, table):
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write("# kind = slipsweep trace\n")
+        for key, value in MODEL.items():
+            fh.write(f"# {key} = {value!r}\n")
+        fh.write("# outcome = periodic\n# reason = periodic\n")
+        fh.write(",".join(TRACE_COLS) + "\n")
+        for row in table:
+            fh.write(",".join("nan" if not math.isfinite(v) else
+                              (str(int(v)) if j == 5 else repr(float(v)))
+                              for j, v in enumerate(row)) + "\n")
+
+
+def write_returnmap(path, y_in, y_out):
+    m, g, l0, gtd, e = MODEL["m"], MODEL["g"], MODEL["l0"], MODEL["gamma_td"], MODEL["energy"]
+    y_out = np.asarray(y_out, dtype=np.float64)
+    with h5py.File(path, "w") as f:
+        f.create_dataset("apex_height_in", data=np.asarray(y_in, dtype=np.float64))
+        f.create_dataset("apex_height_out", data=y_out)
+        f.create_dataset("apex_speed_out", data=np.sqrt(2.0 * (e / m - g * y_out)))
+        f.attrs["kind"] = "slipsweep returnmap"
+        for key, value in MODEL.items():
+            f.attrs[key] = np.float64(value)
+        f.attrs["y_touchdown"] = np.float64(l0 * math.cos(gtd))
+        f.attrs["y_max"] = np.float64(e / (m * g))
+
+
+# --- helpers -------------------------------------------------------------------------------
+
+def png_size(path):
+    with open(path, "rb") as fh:
+        head = fh.read(24)
+    if len(head) < 24 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
+        raise AssertionError(f"{path}: not a PNG file")
+    return struct.unpack(">II", head[16:24])
+
+
+def run_script(script, *args, env=None, python=None):
+    cmd = [python or sys.executable, script] + [str(a) for a in args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+
+
+class Case(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.mkdtemp(prefix="slipsweep_analysis_")
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.tmp, ignore_errors=True)
+
+    def path(self, name):
+        return os.path.join(self.tmp, name)
+
+    def ok(self, script, *args, size=None, **kw):
+        r = run_script(script, *args, **kw)
+        self.assertEqual(r.returncode, 0, f"{os.path.basename(script)} {args}: "
+                                          f"rc {r.returncode}\n{r.stderr}")
+        self.assertEqual(r.stderr.strip(), "", "unexpected output on stderr")
+        out = args[list(args).index("-o") + 1]
+        self.assertTrue(os.path.isfile(out), f"{out} not written")
+        if size is not None:
+            self.assertEqual(png_size(out), size)
+        return r
+
+    def fails(self, script, *args, out=None, contains=None):
+        """Exit 2, exactly one line on stderr, no traceback and no output file."""
+        if out is not None and os.path.exists(out):
+            os.unlink(out)
+        r = run_script(script, *args)
+        self.assertEqual(r.returncode, 2, f"{args}: rc {r.returncode}\n{r.stderr}")
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        self.assertEqual(len(lines), 1, f"{args}: expected one line, got:\n{r.stderr}")
+        self.assertNotIn("Traceback", r.stderr)
+        if contains:
+            for c in ([contains] if isinstance(contains, str) else contains):
+                self.assertIn(c, lines[0])
+        if out is not None:
+            self.assertFalse(os.path.exists(out), f"{out} written despite the error")
+            leftovers = [n for n in os.listdir(os.path.dirname(out)) if n.endswith(".tmp")]
+            self.assertEqual(leftovers, [], "temporary files left behind")
+        return lines[0]
+
+    def stats(self, path):
+        with open(path, encoding="utf-8") as fh:
+            return json.load(fh)
+
+
+# --- plot_basin.py --------------------------------------------------------------------------
+
+class BasinTests(Case):
+    @classmethod
+    def setUpClass(cls):
+        super().setUpClass()
+        cls.grid = os.path.join(cls.tmp, "grid.h5")
+        write_result(cls.grid, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME,
+                     complete=False)
+        cls.grid_fixed = os.path.join(cls.tmp, "grid_fixed_strings.h5")
+        write_result(cls.grid_fixed, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME,
+                     string_type="fixed")
+        rng = np.random.default_rng(3)
+        cls.e3 = [1700.0, 1780.0, 1860.0, 1940.0, 2020.0]
+        cube = rng.integers(0, 4, (3, 4, 5)).astype(np.uint8)
+        cube[0, 1, 2] = cube[2, 3, 4] = cube[1, 1, 0] = U8_FILL
+        cls.cube = cube
+        cls.cube_path = os.path.join(cls.tmp, "cube.h5")
+        write_result(cls.cube_path, [("k", GRID_K), ("gamma_td_deg", GRID_G),
+                                     ("energy", cls.e3)], cube, complete=False)
+        cls.line_path = os.path.join(cls.tmp, "line.h5")
+        cls.line = np.array([0, 0, 1, U8_FILL, 2, 3, 0], dtype=np.uint8)
+        write_result(cls.line_path, [("energy", np.linspace(1600, 2200, 7))], cls.line)
+        cls.wide_path = os.path.join(cls.tmp, "wide.h5")
+        write_result(cls.wide_path, [("k", np.geomspace(5e3, 8e4, 20)),
+                                     ("gamma_td_deg", [20.0, 22.0, 24.0])],
+                     rng.integers(0, 4, (20, 3)).astype(np.uint8))
+
+    def test_outcome_grid_counts_and_size(self):
+        out, js = self.path("grid.png"), self.path("grid.json")
+        self.ok(BASIN, self.grid, "-o", out, "--stats-json", js, size=(800, 600))
+        st = self.stats(js)
+        self.assertEqual(st["counts"], GRID_COUNTS)
+        with h5py.File(self.grid, "r") as f:
+            self.assertEqual(st["counts"], counts_of(f["outcome"][()], OUTCOMES))
+        self.assertEqual((st["y"], st["x"]), ("k", "gamma_td_deg"))
+        self.assertEqual(st["cells"], 12)
+
+    def test_fixed_length_string_attributes(self):
+        out, js = self.path("grid_fixed.png"), self.path("grid_fixed.json")
+        self.ok(BASIN, self.grid_fixed, "-o", out, "--stats-json", js, "--figsize", "5", "4",
+                "--dpi", "60", size=(300, 240))
+        self.assertEqual(self.stats(js)["counts"], GRID_COUNTS)
+
+    def test_reason_counts(self):
+        out, js = self.path("reason.png"), self.path("reason.json")
+        self.ok(BASIN, self.grid, "-o", out, "--field", "reason", "--stats-json", js,
+                "--figsize", "6", "4", "--dpi", "50", size=(300, 200))
+        with h5py.File(self.grid, "r") as f:
+            expected = counts_of(f["reason"][()], REASONS)
+        self.assertEqual(self.stats(js)["counts"], expected)
+        self.assertEqual(sum(expected.values()), 12)
+
+    def test_numeric_fields(self):
+        with h5py.File(self.grid, "r") as f:
+            apex = f["apex_height"][()]
+        for field in ("apex_height", "apex_speed", "period", "strides", "steps"):
+            out, js = self.path(f"{field}.png"), self.path(f"{field}.json")
+            self.ok(BASIN, self.grid, "-o", out, "--field", field, "--stats-json", js,
+                    size=(800, 600))
+            st = self.stats(js)
+            self.assertEqual(st["counts"]["not computed"], 2, field)
+            self.assertEqual(st["counts"]["computed"], 10, field)
+        st = self.stats(self.path("apex_height.json"))
+        self.assertAlmostEqual(st["min"], float(np.nanmin(apex)), places=12)
+        self.assertAlmostEqual(st["max"], float(np.nanmax(apex)), places=12)
+        self.ok(BASIN, self.grid, "-o", self.path("steps_log.png"), "--field", "steps", "--log")
+
+    def test_angle_of_attack_and_transpose(self):
+        js = self.path("aoa.json")
+        self.ok(BASIN, self.grid, "-o", self.path("aoa.png"), "--angle-of-attack",
+                "--transpose", "--stats-json", js, size=(800, 600))
+        st = self.stats(js)
+        self.assertEqual((st["x"], st["y"]), ("k", "alpha0"))
+        self.assertEqual(st["counts"], GRID_COUNTS)
+
+    def test_pdf_and_svg(self):
+        for ext, magic in (("pdf", b"%PDF"), ("svg", b"<svg")):
+            out = self.path(f"grid.{ext}")
+            self.ok(BASIN, self.grid, "-o", out)
+            with open(out, "rb") as fh:
+                self.assertIn(magic, fh.read(4096))
+
+    def test_cube_needs_at_or_facet(self):
+        out = self.path("cube_bad.png")
+        self.fails(BASIN, self.cube_path, "-o", out, out=out,
+                   contains=["k", "gamma_td_deg", "energy", "--at", "--facet"])
+
+    def test_cube_at_nearest(self):
+        js = self.path("cube_at.json")
+        self.ok(BASIN, self.cube_path, "-o", self.path("cube_at.png"), "--at", "energy=1850",
+                "--stats-json", js, size=(800, 600))
+        st = self.stats(js)
+        self.assertEqual(len(st["fixed"]), 1)
+        fx = st["fixed"][0]
+        self.assertEqual((fx["axis"], fx["index"], fx["value"], fx["requested"]),
+                         ("energy", 2, 1860.0, 1850.0))
+        self.assertEqual(st["counts"], counts_of(self.cube[:, :, 2], OUTCOMES))
+
+    def test_cube_facet(self):
+        js = self.path("cube_facet.json")
+        self.ok(BASIN, self.cube_path, "-o", self.path("cube_facet.png"), "--facet", "energy",
+                "--figsize", "10", "8", "--dpi", "80", "--stats-json", js, size=(800, 640))
+        st = self.stats(js)
+        self.assertEqual(st["facet"], "energy")
+        self.assertEqual(st["counts"], counts_of(self.cube, OUTCOMES))
+        self.assertEqual(len(st["panels"]), 5)
+        for j, panel in enumerate(st["panels"]):
+            self.assertEqual(panel["value"], self.e3[j])
+            self.assertEqual(panel["counts"], counts_of(self.cube[:, :, j], OUTCOMES))
+
+    def test_cube_facet_with_at(self):
+        js = self.path("cube_facet_at.json")
+        self.ok(BASIN, self.cube_path, "-o", self.path("cube_facet_at.png"), "--facet", "k",
+                "--at", "alpha0=68", "--stats-json", js)
+        st = self.stats(js)
+        self.assertEqual(st["fixed"][0]["axis"], "gamma_td_deg")
+        self.assertEqual(st["fixed"][0]["value"], 22.0)
+        self.assertEqual(st["counts"], counts_of(self.cube[:, 2, :], OUTCOMES))
+
+    def test_strip_of_one_free_axis(self):
+        js = self.path("strip.json")
+        self.ok(BASIN, self.cube_path, "-o", self.path("strip.png"),
+                "--at", "k=20000,gamma_td_deg=22", "--stats-json", js, size=(800, 300))
+        self.assertEqual(self.stats(js)["counts"], counts_of(self.cube[1, 2, :], OUTCOMES))
+        js = self.path("line.json")
+        self.ok(BASIN, self.line_path, "-o", self.path("line.png"), "--stats-json", js,
+                size=(800, 300))
+        self.assertEqual(self.stats(js)["counts"], counts_of(self.line, OUTCOMES))
+        self.ok(BASIN, self.line_path, "-o", self.path("line_speed.png"), "--field",
+                "apex_speed", size=(800, 600))
+
+    def test_log_spaced_axis_and_facet_cap(self):
+        js = self.path("wide.json")
+        self.ok(BASIN, self.wide_path, "-o", self.path("wide.png"), "--stats-json", js)
+        with h5py.File(self.wide_path, "r") as f:
+            self.assertEqual(self.stats(js)["counts"], counts_of(f["outcome"][()], OUTCOMES))
+        out = self.path("wide_facet.png")
+        self.fails(BASIN, self.wide_path, "-o", out, "--facet", "k", out=out,
+                   contains=["20 values", "16"])
+
+    def test_bad_input(self):
+        out = self.path("bad.png")
+        text = self.path("not_hdf5.h5")
+        with open(text, "w") as fh:
+            fh.write("this is not HDF5\n")
+        bare = self.path("bare.h5")
+        with h5py.File(bare, "w") as f:
+            f.create_dataset("outcome", data=np.zeros((2, 2), dtype=np.uint8))
+        trace = self.path("a_trace.h5")
+        write_trace_h5(trace, ballistic_trace(1))
+        self.fails(BASIN, text, "-o", out, out=out, contains="not an HDF5 file")
+        self.fails(BASIN, bare, "-o", out, out=out, contains="not a slipsweep result")
+        self.fails(BASIN, self.path("missing.h5"), "-o", out, out=out, contains="no such file")
+        self.fails(BASIN, trace, "-o", out, out=out, contains="plot_trajectory.py")
+        self.fails(BASIN, self.grid, "-o", out, "--field", "nosuch", out=out,
+                   contains=["nosuch", "outcome"])
+        self.fails(BASIN, self.grid, "-o", out, "--at", "nosuch=1", out=out,
+                   contains=["nosuch", "gamma_td_deg"])
+        self.fails(BASIN, self.grid, "-o", out, "--at", "k=abc", out=out, contains="abc")
+        self.fails(BASIN, self.grid, "-o", out, "--at", "k", out=out, contains="P=VALUE")
+        self.fails(BASIN, self.grid, "-o", out, "--facet", "nosuch", out=out, contains="nosuch")
+        self.fails(BASIN, self.line_path, "-o", out, "--angle-of-attack", out=out,
+                   contains="gamma_td")
+        self.fails(BASIN, self.grid, "-o", out, "--field", "outcome", "--log", out=out)
+        self.fails(BASIN, self.grid, "-o", self.path("bad.jpg"), out=self.path("bad.jpg"),
+                   contains=".jpg")
+        self.fails(BASIN, self.grid, "-o", self.path("nodir/x.png"), contains="does not exist")
+        self.fails(BASIN, self.grid, out=None, contains="-o")  # argparse: one line too
+
+    def test_help(self):
+        for script in (BASIN, TRAJECTORY, RETURNMAP):
+            r = run_script(script, "--help")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("usage:", r.stdout)
+            self.assertIn("--stats-json", r.stdout)
+
+
+# --- plot_trajectory.py ------------------------------------------------------------------------
+
+class TrajectoryTests(Case):
+    @classmethod
+    def setUpClass(cls):
+        super().setUpClass()
+        cls.table = ballistic_trace(2)
+        cls.h5 = os.path.join(cls.tmp, "trace.h5")
+        cls.csv = os.path.join(cls.tmp, "trace.csv")
+        write_trace_h5(cls.h5, cls.table)
+        write_trace_csv(cls.csv, cls.table)
+
+    def check_stats(self, js):
+        st = self.stats(js)
+        phase = self.table[:, 5]
+        self.assertEqual(st["samples"], len(phase))
+        self.assertEqual(st["touchdowns"], 2)
+        self.assertEqual(st["liftoffs"], 2)
+        self.assertEqual(st["stance_samples"], int(np.sum(phase == 1)))
+        self.assertEqual(len(st["apex_heights"]), 3)  # the start apex and one per stride
+        for h in st["apex_heights"]:
+            self.assertAlmostEqual(h, 1.0, delta=1e-4)
+
+    def test_hdf5(self):
+        js = self.path("trace_h5.json")
+        self.ok(TRAJECTORY, self.h5, "-o", self.path("trace_h5.png"), "--stats-json", js,
+                size=(900, 700))
+        self.check_stats(js)
+
+    def test_csv(self):
+        js = self.path("trace_csv.json")
+        self.ok(TRAJECTORY, self.csv, "-o", self.path("trace_csv.png"), "--stats-json", js,
+                "--figsize", "8", "6", "--dpi", "75", size=(600, 450))
+        self.check_stats(js)
+
+    def test_bad_input(self):
+        out = self.path("bad_trace.png")
+        junk = self.path("junk.csv")
+        with open(junk, "w") as fh:
+            fh.write("a,b\n1,2\n")
+        binary = self.path("binary.bin")
+        with open(binary, "wb") as fh:
+            fh.write(bytes(range(256)) * 4)
+        result = self.path("result_for_trace.h5")
+        write_result(result, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME)
+        rmap = self.path("rm_for_trace.h5")
+        write_returnmap(rmap, [1.0, 1.1], [1.0, 1.1])
+        self.fails(TRAJECTORY, self.path("missing.h5"), "-o", out, out=out,
+                   contains="no such file")
+        self.fails(TRAJECTORY, junk, "-o", out, out=out, contains="not a slipsweep trace")
+        self.fails(TRAJECTORY, binary, "-o", out, out=out, contains="not a slipsweep trace")
+        self.fails(TRAJECTORY, result, "-o", out, out=out, contains="plot_basin.py")
+        self.fails(TRAJECTORY, rmap, "-o", out, out=out, contains="plot_return_map.py")
+
+
+# --- plot_return_map.py ------------------------------------------------------------------------
+
+class ReturnMapTests(Case):
+    def test_stable_fixed_point(self):
+        y_in = np.linspace(0.90, 1.05, 61)
+        y_out = 0.937 + 0.5 * (y_in - 0.937)
+        y_out[y_in <= MODEL["l0"] * math.cos(MODEL["gamma_td"])] = np.nan  # falls
+        path, js = self.path("rm.h5"), self.path("rm.json")
+        write_returnmap(path, y_in, y_out)
+        self.ok(RETURNMAP, path, "-o", self.path("rm.png"), "--stats-json", js,
+                size=(700, 600))
+        fps = self.stats(js)
+        self.assertEqual(len(fps), 1, fps)
+        self.assertAlmostEqual(fps[0]["apex_height"], 0.937, delta=1e-3)
+        self.assertAlmostEqual(fps[0]["slope"], 0.5, delta=0.05)
+        self.assertIs(fps[0]["stable"], True)
+
+    def test_stable_and_unstable(self):
+        # y_out = y + 2 (y - 0.94)(y - 1.0): fixed points 0.94 (slope 0.88) and 1.0 (slope 1.12),
+        # sampled off the grid points, with a stretch of falls in the middle of nowhere
+        y_in = np.linspace(0.9013, 1.0413, 50)
+        y_out = y_in + 2.0 * (y_in - 0.94) * (y_in - 1.0)
+        y_out[:3] = np.nan
+        path, js = self.path("rm2.h5"), self.path("rm2.json")
+        write_returnmap(path, y_in, y_out)
+        self.ok(RETURNMAP, path, "-o", self.path("rm2.png"), "--stats-json", js,
+                "--figsize", "6", "6", "--dpi", "100", size=(600, 600))
+        fps = self.stats(js)
+        self.assertEqual(len(fps), 2, fps)
+        self.assertAlmostEqual(fps[0]["apex_height"], 0.94, delta=1e-3)
+        self.assertAlmostEqual(fps[0]["slope"], 0.88, delta=0.02)
+        self.assertIs(fps[0]["stable"], True)
+        self.assertAlmostEqual(fps[1]["apex_height"], 1.0, delta=1e-3)
+        self.assertAlmostEqual(fps[1]["slope"], 1.12, delta=0.02)
+        self.assertIs(fps[1]["stable"], False)
+
+    def test_no_fixed_point(self):
+        y_in = np.linspace(0.95, 1.05, 11)
+        path, js = self.path("rm3.h5"), self.path("rm3.json")
+        write_returnmap(path, y_in, y_in - 0.05)
+        self.ok(RETURNMAP, path, "-o", self.path("rm3.png"), "--stats-json", js)
+        self.assertEqual(self.stats(js), [])
+
+    def test_bad_input(self):
+        out = self.path("bad_rm.png")
+        trace = self.path("trace_for_rm.h5")
+        write_trace_h5(trace, ballistic_trace(1))
+        bare = self.path("bare_rm.h5")
+        with h5py.File(bare, "w") as f:
+            f.create_dataset("apex_height_in", data=np.ones(3))
+        text = self.path("rm.txt")
+        with open(text, "w") as fh:
+            fh.write("0.9 0.9\n")
+        self.fails(RETURNMAP, self.path("missing.h5"), "-o", out, out=out,
+                   contains="no such file")
+        self.fails(RETURNMAP, text, "-o", out, out=out, contains="not an HDF5 file")
+        self.fails(RETURNMAP, bare, "-o", out, out=out, contains="not a slipsweep returnmap")
+        self.fails(RETURNMAP, trace, "-o", out, out=out, contains="plot_trajectory.py")
+
+
+# --- the interpreter bootstrap ---------------------------------------------------------------
+
+def python_without_numpy():
+    """Another python3 on PATH that lacks numpy (e.g. a pyenv shim), or None."""
+    for cand in (shutil.which("python3"), shutil.which("python")):
+        if not cand:
+            continue
+        try:
+            if os.path.samefile(cand, sys.executable):
+                continue
+        except OSError:
+            continue
+        try:
+            r = subprocess.run([cand, "-c", "import numpy"], capture_output=True, timeout=60)
+        except (OSError, subprocess.TimeoutExpired):
+            continue
+        if r.returncode != 0:
+            return cand
+    return None
+
+
+class BootstrapTests(Case):
+    def test_reexec_and_missing_package_message(self):
+        py = python_without_numpy()
+        if py is None:
+            self.skipTest("no python3 without numpy on PATH to test the re-exec with")
+        if not os.path.exists("/usr/bin/python3"):
+            self.skipTest("no /usr/bin/python3")
+        grid = self.path("boot.h5")
+        write_result(grid, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME)
+        out = self.path("boot.png")
+        self.ok(BASIN, grid, "-o", out, size=(800, 600), python=py)
+        r = run_script(BASIN, "--help", python=py)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        env = dict(os.environ, SLIPSWEEP_ANALYSIS_NO_REEXEC="1")
+        for script in (BASIN, TRAJECTORY, RETURNMAP):
+            r = run_script(script, grid, "-o", self.path("never.png"), python=py, env=env)
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertEqual(r.stderr.strip(),
+                             f"{os.path.basename(script)}: missing Python package 'numpy' "
+                             "(Debian: apt-get install python3-numpy)")
+        self.assertFalse(os.path.exists(self.path("never.png")))
+
+
+# --- the real pipeline (only with --slipsweep and --sweep) -----------------------------------
+
+class PipelineTests(Case):
+    def setUp(self):
+        if not (CONFIG["slipsweep"] and CONFIG["sweep"]):
+            self.skipTest("needs --slipsweep BIN --sweep SWEEP.json")
+
+    def slipsweep(self, *args):
+        r = subprocess.run([CONFIG["slipsweep"]] + [str(a) for a in args], capture_output=True,
+                           text=True, timeout=3600)
+        self.assertEqual(r.returncode, 0, f"slipsweep {' '.join(map(str, args))}: rc "
+                                          f"{r.returncode}\n{r.stderr}")
+        return r
+
+    def test_pipeline(self):
+        sweep = CONFIG["sweep"]
+        res, trace, rmap = self.path("r.h5"), self.path("t.h5"), self.path("rm.h5")
+        self.slipsweep("run", sweep, "-o", res, "--quiet", "--force")
+        self.slipsweep("trace", sweep, "--at", "k=20000,gamma_td_deg=22", "-o", trace)
+        self.slipsweep("returnmap", sweep, "--at", "k=20000,gamma_td_deg=22", "-o", rmap)
+
+        # the basin of the real result: fix every axis beyond two at its first value
+        with h5py.File(res, "r") as f:
+            outcome = f["outcome"]
+            names = [outcome.dims[i][0].name.rsplit("/", 1)[-1] for i in range(outcome.ndim)]
+            coords = [f[n][()] for n in names]
+            data = outcome[()]
+            reason = f["reason"][()]
+        at, idx = [], []
+        for i, name in enumerate(names):
+            if i >= 2 and len(coords[i]) > 1:
+                at += ["--at", f"{name}={coords[i][0]!r}"]
+                idx.append(0)
+            else:
+                idx.append(slice(None))
+        idx = tuple(idx)
+        for field, arr, names_ in (("outcome", data, OUTCOMES), ("reason", reason, REASONS)):
+            js = self.path(f"real_{field}.json")
+            self.ok(BASIN, res, "-o", self.path(f"real_{field}.png"), "--field", field,
+                    "--stats-json", js, *at, size=(800, 600))
+            got = self.stats(js)["counts"]
+            got.pop("other", None)
+            self.assertEqual(got, counts_of(arr[idx], names_))
+        for field in ("apex_height", "apex_speed", "period", "strides", "steps"):
+            self.ok(BASIN, res, "-o", self.path(f"real_{field}.png"), "--field", field, *at,
+                    size=(800, 600))
+
+        js = self.path("real_trace.json")
+        self.ok(TRAJECTORY, trace, "-o", self.path("real_trace.png"), "--stats-json", js,
+                size=(900, 700))
+        with h5py.File(trace, "r") as f:
+            phase = f["phase"][()]
+        st = self.stats(js)
+        self.assertEqual(st["samples"], len(phase))
+        self.assertEqual(st["touchdowns"], int(np.sum((phase[1:] == 1) & (phase[:-1] == 0))))
+        self.assertEqual(st["liftoffs"], int(np.sum((phase[1:] == 0) & (phase[:-1] == 1))))
+
+        js = self.path("real_rm.json")
+        self.ok(RETURNMAP, rmap, "-o", self.path("real_rm.png"), "--stats-json", js,
+                size=(700, 600))
+        with h5py.File(rmap, "r") as f:
+            y_in, y_out = f["apex_height_in"][()], f["apex_height_out"][()]
+            attrs = {k: f.attrs[k] for k in f.attrs}
+        o = np.argsort(y_in)
+        d = (y_out - y_in)[o]
+        ok = np.isfinite(d)
+        crossings = int(np.sum(ok[:-1] & ok[1:] & (np.sign(d[:-1]) * np.sign(d[1:]) < 0))
+                        + np.sum(ok & (d == 0)))
+        fps = self.stats(js)
+        self.assertEqual(len(fps), crossings)
+        seyfarth = all(abs(float(attrs.get(k, np.nan)) - v) < 1e-9 * max(1.0, abs(v))
+                       for k, v in (("m", 80.0), ("l0", 1.0), ("k", 20000.0),
+                                    ("energy", 1860.0), ("gamma_td", math.radians(22.0)),
+                                    ("c", 0.0), ("tau", 0.0)))
+        if seyfarth:  # MODEL.md: a stable fixed point near 0.937 m
+            near = [fp for fp in fps if abs(fp["apex_height"] - 0.937) < 0.01]
+            self.assertTrue(near and near[0]["stable"], fps)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--slipsweep", metavar="BIN", help="slipsweep executable")
+    parser.add_argument("--sweep", metavar="SWEEP.json", help="sweep for the pipeline test")
+    args, rest = parser.parse_known_args()
+    if bool(args.slipsweep) != bool(args.sweep):
+        parser.error("--slipsweep and --sweep go together")
+    CONFIG.update(slipsweep=args.slipsweep and os.path.abspath(args.slipsweep),
+                  sweep=args.sweep and os.path.abspath(args.sweep))
+    prog = unittest.main(argv=[sys.argv[0]] + rest, exit=False)
+    sys.exit(0 if prog.result.wasSuccessful() else 1)
+
+
+if __name__ == "__main__":
+    main()
