@@ -11,6 +11,7 @@ endif()
 option(SLIPSWEEP_PORTABLE "Build for a generic x86-64 target instead of -march=native" OFF)
 option(SLIPSWEEP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SLIPSWEEP_TESTS "Build the test suite" ON)
+set(SLIPSWEEP_LANE_REGISTERS 2 CACHE STRING "SIMD registers per quantity in the batch engine (lanes = width x this)")
 
 # Numerics flags, applied to every target of the project:
 #  -fno-math-errno  lets GCC inline vector sqrt (7-8x on the stance kernel);
@@ -54,7 +55,8 @@ target_link_libraries(slipsweep_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlo
   PRIVATE ${HDF5_LIBRARIES} ${HDF5_HL_LIBRARIES})
 # EIGEN_FAST_MATH=0: Eigen's AVX-512 psqrt otherwise uses rsqrt14 plus Newton steps, which is
 # not correctly rounded and made SIMD lanes differ from the scalar engine in the last bit.
-target_compile_definitions(slipsweep_core PUBLIC SLIPSWEEP_VERSION="${PROJECT_VERSION}" EIGEN_FAST_MATH=0)
+target_compile_definitions(slipsweep_core PUBLIC SLIPSWEEP_VERSION="${PROJECT_VERSION}" EIGEN_FAST_MATH=0
+  SLIPSWEEP_LANE_REGISTERS=${SLIPSWEEP_LANE_REGISTERS})
 
 add_executable(slipsweep src/cli_main.cpp src/bench.cpp)
 target_link_libraries(slipsweep PRIVATE slipsweep_core CLI11::CLI11)

@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include "slipsweep/engine.hpp"
 #include "slipsweep/rk4.hpp"
@@ -40,26 +41,34 @@ class Batch {
     const double dt = options_.integrator.dt;
     const auto f = [this](const StanceState<Lanes>& y) { return stance_rhs(coeffs_, y); };
     while (active_count_ > 0) {
-      // One RK4 step of every lane, then the event predicates at the step ends.
+      // One RK4 step of every lane (idle lanes too: they integrate a resting dummy).
       const StanceState<Lanes> start = state_;
       state_ = rk4_step(f, start, dt);
-      const Lanes grf = ground_reaction_y(coeffs_, state_);
+      steps_ += 1.0;
+      stance_steps_ += 1.0;
+      // Event predicates of all lanes at once; the common step needs no lane attention.
+      const Lanes indicator = liftoff_indicator(coeffs_, state_);
       const Lanes sum = state_.x + state_.y + state_.vx + state_.vy;
+      const bool attention = ((state_.y <= 0.0) || (loaded_ > 0.0 && indicator <= 0.0) || !sum.isFinite() ||
+                              (stance_steps_ >= timeout_steps_))
+                                 .any();
+      if (!attention) {
+        loaded_ = (indicator > 0.0).select(1.0, loaded_);
+        continue;
+      }
       for (int l = 0; l < kLanes; ++l) {
         if (!active_[l]) continue;
-        ++steps_[l];
-        const bool event = state_.y[l] <= 0.0 || (loaded_[l] && grf[l] <= 0.0);
+        const bool loaded = loaded_[l] > 0.0;
         if (!std::isfinite(sum[l])) {
           end_stance(l, StanceEndKind::nonfinite, {});
-        } else if (event) {
+        } else if (state_.y[l] <= 0.0 || (loaded && indicator[l] <= 0.0)) {  // event_predicate
           const EventLocation ev = locate_event(lane_coeffs(coeffs_, l), lane_state(start, l),
-                                                lane_state(state_, l), loaded_[l], dt,
-                                                options_.integrator.event_tol);
+                                                lane_state(state_, l), loaded, dt, options_.integrator.event_tol);
           steps_[l] += ev.steps;
           end_stance(l, ev.ground ? StanceEndKind::ground : StanceEndKind::liftoff, ev.state);
         } else {
-          loaded_[l] = loaded_[l] || grf[l] > 0.0;
-          if (++stance_steps_[l] == runs_[l].timeout_steps()) end_stance(l, StanceEndKind::timeout, {});
+          if (indicator[l] > 0.0) loaded_[l] = 1.0;
+          if (stance_steps_[l] >= timeout_steps_[l]) end_stance(l, StanceEndKind::timeout, {});
         }
       }
     }
@@ -69,8 +78,8 @@ class Batch {
   /// A stance of lane l ended: next stance of the same run, or the next run.
   void end_stance(int l, StanceEndKind kind, const StanceState<double>& end) {
     RunTracker& run = runs_[l];
-    run.add_steps(steps_[l]);
-    steps_[l] = 0;
+    run.add_steps(static_cast<std::uint64_t>(steps_[l]));
+    steps_[l] = 0.0;
     if (kind == StanceEndKind::liftoff && run.on_liftoff(end)) {
       begin_stance(l);
       return;
@@ -82,8 +91,9 @@ class Batch {
 
   void begin_stance(int l) {
     set_lane(state_, l, runs_[l].touchdown());
-    loaded_[l] = runs_[l].loaded_at_touchdown();
-    stance_steps_[l] = 0;
+    loaded_[l] = runs_[l].loaded_at_touchdown() ? 1.0 : 0.0;
+    stance_steps_[l] = 0.0;
+    timeout_steps_[l] = static_cast<double>(runs_[l].timeout_steps());
   }
 
   /// Give lane l the next cell whose run reaches a stance; cells that end at their start
@@ -105,6 +115,8 @@ class Batch {
       return true;
     }
     if (was_active) --active_count_;
+    timeout_steps_[l] = std::numeric_limits<double>::infinity();  // an idle lane never times out
+    loaded_[l] = 0.0;
     return false;
   }
 
@@ -114,9 +126,12 @@ class Batch {
   StanceCoeffs<Lanes> coeffs_{};
   std::array<RunTracker, kLanes> runs_{};
   std::array<std::size_t, kLanes> cell_{};
-  std::array<std::uint64_t, kLanes> steps_{};         // RK4 steps of the current stance
-  std::array<std::uint64_t, kLanes> stance_steps_{};  // accepted full steps of the current stance
-  std::array<bool, kLanes> loaded_{};
+  // Per-lane counters and flags as doubles (exact integers), so the common step updates
+  // them with vector operations.
+  Lanes steps_ = Lanes::Zero();          // RK4 steps of the current stance, bisection included
+  Lanes stance_steps_ = Lanes::Zero();   // full steps of the current stance
+  Lanes timeout_steps_ = Lanes::Zero();  // stance_timeout in steps
+  Lanes loaded_ = Lanes::Zero();         // 1: the leg has loaded in this stance
   std::array<bool, kLanes> active_{};
   int active_count_ = 0;
 };

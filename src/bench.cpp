@@ -94,7 +94,8 @@ int run_bench(const BenchOptions& options) {
   const int all = options.threads > 0 ? options.threads : default_threads();
   std::printf("slipsweep bench: %s, %zu cells, dt %g s\n", options.sweep_path.c_str(), sweep.cell_count(),
               sweep.options.integrator.dt);
-  std::printf("CPU %s, %d threads, SIMD %d doubles, %s, flags %s\n", cpu_model().c_str(), all, kLanes,
+  std::printf("CPU %s, %d threads, SIMD %d doubles, %d lanes per batch, %s, flags %s\n", cpu_model().c_str(), all,
+              kSimdWidth, kLanes,
               compiler().c_str(), SLIPSWEEP_CXX_FLAGS);
   std::fflush(stdout);
 
@@ -127,7 +128,7 @@ int run_bench(const BenchOptions& options) {
     std::ofstream out(options.json_path);
     out.precision(6);
     out << "{\"sweep\": \"" << options.sweep_path << "\", \"cells\": " << sweep.cell_count()
-        << ", \"cpu\": \"" << cpu_model() << "\", \"simd_doubles\": " << kLanes << ", \"compiler\": \"" << compiler()
+        << ", \"cpu\": \"" << cpu_model() << "\", \"simd_doubles\": " << kSimdWidth << ", \"lanes\": " << kLanes << ", \"compiler\": \"" << compiler()
         << "\", \"flags\": \"" << SLIPSWEEP_CXX_FLAGS << "\", \"rows\": [";
     for (std::size_t i = 0; i < rows.size(); ++i)
       out << (i ? ", " : "") << "{\"name\": \"" << rows[i].name << "\", \"threads\": " << rows[i].threads

@@ -38,7 +38,7 @@ bool RunTracker::start(const ModelParams& p, const RunOptions& o) {
   const double half_period = std::numbers::pi * std::sqrt(p.m / p.k);
   timeout_steps_ = static_cast<std::uint64_t>(std::ceil(o.integrator.stance_timeout_periods * half_period /
                                                         o.integrator.dt));
-  loaded_td_ = ground_reaction_y(coeffs_, StanceState<double>{x_td_, y_td_, 0.0, 0.0}) > 0.0;
+  loaded_td_ = liftoff_indicator(coeffs_, StanceState<double>{x_td_, y_td_, 0.0, 0.0}) > 0.0;
   apex_index_ = 0;
   result_ = RunResult{};
 

@@ -13,7 +13,7 @@ bool next_apex(const ModelParams& p, const IntegratorOptions& o, const Apex& fro
   const double half_period = std::numbers::pi * std::sqrt(p.m / p.k);
   const auto timeout = static_cast<std::uint64_t>(std::ceil(o.stance_timeout_periods * half_period / o.dt));
   StanceState<double> lo{};
-  const StanceEndKind kind = integrate_stance(c, td, ground_reaction_y(c, td) > 0.0, o, timeout, steps, lo,
+  const StanceEndKind kind = integrate_stance(c, td, liftoff_indicator(c, td) > 0.0, o, timeout, steps, lo,
                                               [](double, const StanceState<double>&) {});
   if (kind != StanceEndKind::liftoff) return false;
   to = apex_after_liftoff(lo, p.g);

@@ -39,3 +39,9 @@ if(SLIPSWEEP_PYTHON)
            COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_analysis.py)
   set_tests_properties(analysis_synthetic PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
 endif()
+
+# The command line end to end (exit codes, no half-written output, thread/engine invariance).
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME cli COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.py $<TARGET_FILE:slipsweep>)
+  set_tests_properties(cli PROPERTIES SKIP_RETURN_CODE 77)
+endif()

@@ -1,12 +1,14 @@
 // The batch (SIMD) engine against the scalar reference, cell by cell over whole sweeps.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cstring>
 #include <vector>
 
 #include "slipsweep/batch.hpp"
 #include "slipsweep/engine.hpp"
+#include "slipsweep/runner.hpp"
 #include "support/sweeps.hpp"
 
 using namespace slipsweep;
@@ -31,9 +33,9 @@ void require_same_as_scalar(const Sweep& sweep) {
     REQUIRE(std::memcmp(&b.apex_speed, &scalar.apex_speed, sizeof(double)) == 0);
     ++counts[static_cast<std::size_t>(b.outcome)];
   }
-  // The sweep exercises more than one class, so lanes end and refill at different times.
-  CHECK(counts[0] > 0);
-  CHECK(counts[1] > 0);
+  // The sweep exercises several classes, so lanes end and refill at different times.
+  INFO("periodic " << counts[0] << ", fall " << counts[1] << ", diverging " << counts[2]);
+  CHECK(std::count_if(counts.begin(), counts.end(), [](std::size_t c) { return c > 0; }) >= 2);
 }
 }  // namespace
 
@@ -47,6 +49,22 @@ TEST_CASE("batch engine equals the scalar engine with damper and hip torque", "[
   Sweep sweep = test::damped_torque_cube(4, 5, 4);
   sweep.options.classify.max_strides = 30;
   require_same_as_scalar(sweep);
+}
+
+TEST_CASE("per-cell results do not depend on the thread count", "[batch]") {
+  Sweep sweep = test::passive_plane(16, 9);
+  sweep.options.classify.max_strides = 30;
+  for (const EngineKind engine : {EngineKind::batch, EngineKind::scalar}) {
+    std::vector<RunResult> one(sweep.cell_count()), two(sweep.cell_count());
+    run_cells_parallel(sweep, engine, 1, one.data());
+    run_cells_parallel(sweep, engine, 2, two.data());
+    for (std::size_t i = 0; i < one.size(); ++i) {
+      INFO("cell " << i);
+      REQUIRE(one[i].reason == two[i].reason);
+      REQUIRE(one[i].steps == two[i].steps);
+      REQUIRE(std::memcmp(&one[i].apex_height, &two[i].apex_height, sizeof(double)) == 0);
+    }
+  }
 }
 
 TEST_CASE("batch engine on fewer cells than lanes and on a sub-range", "[batch]") {

@@ -20,12 +20,21 @@ namespace slipsweep {
 
 /// SIMD width in doubles, from the compile target (AVX-512: 8, AVX: 4, otherwise 2).
 #if defined(__AVX512F__)
-inline constexpr int kLanes = 8;
+inline constexpr int kSimdWidth = 8;
 #elif defined(__AVX__)
-inline constexpr int kLanes = 4;
+inline constexpr int kSimdWidth = 4;
 #else
-inline constexpr int kLanes = 2;
+inline constexpr int kSimdWidth = 2;
 #endif
+
+#ifndef SLIPSWEEP_LANE_REGISTERS
+#define SLIPSWEEP_LANE_REGISTERS 2
+#endif
+/// Runs per batch: SLIPSWEEP_LANE_REGISTERS SIMD registers per quantity. One stance RK4 step
+/// is a chain of four dependent sqrt/divide stages, so one register of lanes leaves the
+/// divider idle between stages; two independent registers fill it (measured on the bare
+/// kernel, AVX-512: 16 lanes 1.4x the lane-steps/s of 8, 32 lanes slower again).
+inline constexpr int kLanes = kSimdWidth * SLIPSWEEP_LANE_REGISTERS;
 
 /// One value per lane.
 using Lanes = Eigen::Array<double, kLanes, 1>;

@@ -8,7 +8,8 @@
 ///  - ground contact: y <= 0;
 ///  - liftoff: ground_reaction_y <= 0 after the leg has loaded, i.e. ground_reaction_y > 0
 ///    held at touchdown or at an earlier step end (for c = tau = 0 the force is exactly 0
-///    at touchdown: that is not a liftoff).
+///    at touchdown: that is not a liftoff). The sign is read from liftoff_indicator
+///    (= ground_reaction_y l^2, no division), in both engines.
 /// When either predicate holds at a step end, the step is re-taken from its start with
 /// length s, bisecting the bracket [0, dt] on s until it is no wider than event_tol [s];
 /// the event state is the one at the bracket's upper end (the predicate holds there).
@@ -42,7 +43,7 @@ struct EventLocation {
 
 /// True when an event predicate holds in `s` (see the file comment).
 inline bool event_predicate(const StanceCoeffs<double>& p, const StanceState<double>& s, bool loaded) {
-  return s.y <= 0.0 || (loaded && ground_reaction_y(p, s) <= 0.0);
+  return s.y <= 0.0 || (loaded && liftoff_indicator(p, s) <= 0.0);
 }
 
 /// Bisection of an event inside the step [0, dt] that starts at `start`; `end` is the full
@@ -70,7 +71,7 @@ class RunTracker {
   /// Stance start from the current apex: x' = -l0 sin gamma_td, y = l0 cos gamma_td,
   /// vx = apex speed, vy = -sqrt(2 g (apex height - y)).
   StanceState<double> touchdown() const;
-  /// Whether the leg is loaded at touchdown (ground_reaction_y > 0 there).
+  /// Whether the leg is loaded at touchdown (liftoff_indicator > 0 there).
   bool loaded_at_touchdown() const { return loaded_td_; }
   /// Feed a liftoff state; returns false when the run ended at the apex it gives.
   bool on_liftoff(const StanceState<double>& lo);
@@ -118,7 +119,7 @@ StanceEndKind integrate_stance(const StanceCoeffs<double>& p, StanceState<double
       end = next;
       return StanceEndKind::nonfinite;
     }
-    const double grf = ground_reaction_y(p, next);
+    const double grf = liftoff_indicator(p, next);
     if (next.y <= 0.0 || (loaded && grf <= 0.0)) {  // event_predicate, reusing grf
       const EventLocation ev = locate_event(p, s, next, loaded, o.dt, o.event_tol);
       steps += ev.steps;

@@ -66,6 +66,16 @@ inline T ground_reaction_y(const StanceCoeffs<T>& p, const StanceState<T>& s) {
   return f.F * s.y * f.inv_l - p.tau * s.x * f.inv_l2;
 }
 
+/// ground_reaction_y * l^2 [N m^2]: the sign of the vertical ground reaction force without
+/// its divisions, for the liftoff predicate:
+///   F l = k (l0 - l) l - c (x' vx + y vy),   GRF_y l^2 = (F l) y - tau x'.
+template <class T>
+inline T liftoff_indicator(const StanceCoeffs<T>& p, const StanceState<T>& s) {
+  using std::sqrt;
+  const T l = sqrt(s.x * s.x + s.y * s.y);
+  return (p.k * (p.l0 - l) * l - p.c * (s.x * s.vx + s.y * s.vy)) * s.y - p.tau * s.x;
+}
+
 /// Time derivative of the stance state:
 ///   m x'' = F x'/l + tau y/l^2,   m y'' = F y/l - tau x'/l^2 - m g.
 template <class T>
