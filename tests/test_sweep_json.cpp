@@ -1,0 +1,669 @@
+// The JSON sweep format: validation messages, grid expansion, normalized round trip,
+// sweep comparison, output size, chunk layout, nearest cell and the shipped sweep files.
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "slipsweep/sweep.hpp"
+
+using namespace slipsweep;
+using Catch::Matchers::Contains;
+using Catch::Matchers::StartsWith;
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+/// The model object: a complete valid parameter set with `changes` applied ("DROP" removes a key).
+std::string model(std::vector<std::pair<std::string, std::string>> changes = {}) {
+  std::vector<std::pair<std::string, std::string>> p = {{"m", "80"},      {"l0", "1"},        {"g", "9.81"},
+                                                        {"k", "20000"},   {"gamma_td_deg", "22"},
+                                                        {"energy", "1860"}, {"apex_height", "1"}};
+  for (const auto& [key, value] : changes) {
+    auto it = std::find_if(p.begin(), p.end(), [&](const auto& kv) { return kv.first == key; });
+    if (value == "DROP") {
+      if (it != p.end()) p.erase(it);
+    } else if (it != p.end()) {
+      it->second = value;
+    } else {
+      p.emplace_back(key, value);
+    }
+  }
+  std::string s = "{";
+  for (const auto& [key, value] : p) s += (s.size() > 1 ? ", \"" : "\"") + key + "\": " + value;
+  return s + "}";
+}
+
+/// A sweep document: {"model": <model>, <rest>}.
+std::string doc(const std::string& model_json, const std::string& rest = "") {
+  return "{\"model\": " + model_json + (rest.empty() ? "" : ", " + rest) + "}";
+}
+
+/// The InputError message of parsing `text` as "t.json", or "(no error)".
+std::string error_of(const std::string& text) {
+  try {
+    parse_sweep(text, "t.json");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+/// The message starts with "t.json: <path>: " and contains every part.
+void require_error(const std::string& text, const std::string& path, std::vector<std::string> parts) {
+  const std::string msg = error_of(text);
+  INFO("message: " << msg);
+  CHECK_THAT(msg, StartsWith("t.json: " + path + ": "));
+  for (const std::string& part : parts) CHECK_THAT(msg, Contains(part));
+}
+
+void require_same(const Sweep& a, const Sweep& b) {
+  CHECK(a.name == b.name);
+  CHECK(a.output == b.output);
+  CHECK(a.normalized_json == b.normalized_json);
+  for (const ParamInfo& info : kParams) {
+    INFO(info.name);
+    CHECK(param_value(a.base, info.param) == param_value(b.base, info.param));
+  }
+  REQUIRE(a.axes.size() == b.axes.size());
+  for (std::size_t i = 0; i < a.axes.size(); ++i) {
+    CHECK(a.axes[i].name == b.axes[i].name);
+    CHECK(a.axes[i].param == b.axes[i].param);
+    CHECK(a.axes[i].to_si == b.axes[i].to_si);
+    CHECK(a.axes[i].units == b.axes[i].units);
+    CHECK(a.axes[i].values == b.axes[i].values);
+  }
+  const IntegratorOptions &ia = a.options.integrator, &ib = b.options.integrator;
+  CHECK(ia.dt == ib.dt);
+  CHECK(ia.event_tol == ib.event_tol);
+  CHECK(ia.stance_timeout_periods == ib.stance_timeout_periods);
+  const ClassifyOptions &ca = a.options.classify, &cb = b.options.classify;
+  CHECK(ca.max_strides == cb.max_strides);
+  CHECK(ca.max_period == cb.max_period);
+  CHECK(ca.periodic_tol == cb.periodic_tol);
+  CHECK(ca.max_apex_height == cb.max_apex_height);
+}
+
+std::filesystem::path sweeps_dir() { return std::filesystem::path(__FILE__).parent_path().parent_path() / "sweeps"; }
+
+Axis values_axis(const std::string& name, Param p, std::vector<double> v) { return Axis{name, p, 1.0, "", std::move(v)}; }
+
+}  // namespace
+
+// ---- validation messages ------------------------------------------------------------------
+
+TEST_CASE("sweep json: syntax errors name the byte", "[sweep_json]") {
+  // `{"name" "x"}`: the unexpected string token "x" ends at the 11th byte
+  require_error(R"({"name" "x"})", "(root)", {"invalid JSON", "byte 11", "line 1, column 11"});
+  // a trailing comma: the '}' after it is the 20th byte
+  require_error(R"({"model": {"m": 80,}})", "(root)", {"invalid JSON", "byte 20"});
+  require_error("", "(root)", {"invalid JSON", "byte 1"});
+}
+
+TEST_CASE("sweep json: duplicate keys", "[sweep_json]") {
+  require_error(R"({"model": {"m": 80, "m": 90}})", "model", {"duplicate key 'm'"});
+  // the index of the array element is tracked through nested arrays
+  require_error(doc(model({{"k", "DROP"}, {"energy", "DROP"}}),
+                    R"("axes": [{"param": "k", "linspace": [1, 2, 3]}, {"param": "energy", "values": [[1]], "param": "x"}])"),
+                "axes[1]", {"duplicate key 'param'"});
+}
+
+TEST_CASE("sweep json: unknown keys suggest the closest name", "[sweep_json]") {
+  SECTION("root") { require_error(doc(model(), R"("axis": [])"), "(root)", {"unknown key 'axis'; did you mean 'axes'?"}); }
+  SECTION("model, by synonym") {
+    require_error(doc(model({{"stifness", "3"}})), "model", {"unknown key 'stifness'; did you mean 'k'?"});
+    require_error(doc(model({{"mass", "3"}})), "model", {"unknown key 'mass'; did you mean 'm'?"});
+  }
+  SECTION("model, by spelling") {
+    require_error(doc(model({{"gamma_td_degree", "3"}})), "model", {"unknown key 'gamma_td_degree'; did you mean 'gamma_td_deg'?"});
+    require_error(doc(model({{"apex_hieght", "3"}})), "model", {"'apex_hieght'; did you mean 'apex_height'?"});
+  }
+  SECTION("axis") {
+    require_error(doc(model({{"k", "DROP"}}), R"("axes": [{"param": "k", "linspac": [1, 2, 3]}])"), "axes[0]",
+                  {"unknown key 'linspac'; did you mean 'linspace'?"});
+  }
+  SECTION("axis parameter") {
+    require_error(doc(model({{"k", "DROP"}}), R"("axes": [{"param": "stiffnes", "values": [1]}])"), "axes[0].param",
+                  {"unknown parameter 'stiffnes'; did you mean 'k'?"});
+  }
+  SECTION("integrator") {
+    require_error(doc(model(), R"("integrator": {"dtt": 1e-4})"), "integrator", {"unknown key 'dtt'; did you mean 'dt'?"});
+  }
+  SECTION("classify") {
+    require_error(doc(model(), R"("classify": {"max_stride": 5})"), "classify",
+                  {"unknown key 'max_stride'; did you mean 'max_strides'?"});
+  }
+}
+
+TEST_CASE("sweep json: wrong types", "[sweep_json]") {
+  SECTION("root") { require_error("[1]", "(root)", {"expected an object, got array [1]"}); }
+  SECTION("number") {
+    require_error(doc(model({{"k", "\"abc\""}})), "model.k", {"expected a number, got string \"abc\""});
+    require_error(doc(model({{"m", "true"}})), "model.m", {"expected a number, got boolean true"});
+    require_error(doc(model({{"m", "null"}})), "model.m", {"expected a number, got null"});
+  }
+  SECTION("string") {
+    require_error(doc(model(), R"("name": 5)"), "name", {"expected a string, got number 5"});
+    require_error(doc(model(), R"("output": ["a"])"), "output", {"expected a string, got array [\"a\"]"});
+    require_error(doc(model(), R"("name": "")"), "name", {"must not be empty"});
+  }
+  SECTION("object") {
+    require_error(R"({"model": [80]})", "model", {"expected an object, got array [80]"});
+    require_error(doc(model(), R"("integrator": 3)"), "integrator", {"expected an object, got number 3"});
+    require_error(doc(model({{"k", "DROP"}}), R"("axes": ["k"])"), "axes[0]", {"expected an object, got string \"k\""});
+  }
+  SECTION("array") {
+    require_error(doc(model(), R"("axes": {"param": "k"})"), "axes", {"expected an array, got object"});
+    require_error(doc(model({{"k", "DROP"}}), R"("axes": [{"param": "k", "values": 7}])"), "axes[0].values",
+                  {"expected an array, got number 7"});
+  }
+  SECTION("integer") {
+    require_error(doc(model({{"k", "DROP"}}), R"("axes": [{"param": "k", "linspace": [1, 2, 2.5]}])"),
+                  "axes[0].linspace[2]", {"expected an integer, got 2.5"});
+    require_error(doc(model(), R"("classify": {"max_strides": "10"})"), "classify.max_strides",
+                  {"expected an integer, got string \"10\""});
+    require_error(doc(model(), R"("classify": {"max_period": 1.5})"), "classify.max_period", {"expected an integer, got 1.5"});
+  }
+  SECTION("axis value") {
+    require_error(doc(model({{"k", "DROP"}}), R"("axes": [{"param": "k", "values": [1000, "x"]}])"), "axes[0].values[1]",
+                  {"expected a number, got string \"x\""});
+  }
+  SECTION("an integral float is an integer") {
+    const Sweep s = parse_sweep(doc(model({{"k", "DROP"}}), R"("axes": [{"param": "k", "linspace": [1, 2, 3.0]}], "classify": {"max_strides": 2e1})"), "t.json");
+    CHECK(s.axes[0].values.size() == 3);
+    CHECK(s.options.classify.max_strides == 20);
+  }
+}
+
+TEST_CASE("sweep json: missing parameters and keys", "[sweep_json]") {
+  require_error(doc(model({{"k", "DROP"}})), "model", {"missing parameter 'k'"});
+  require_error(doc(model({{"energy", "DROP"}})), "model", {"missing parameter 'energy'"});
+  require_error(doc(model({{"gamma_td_deg", "DROP"}})), "model", {"missing parameter 'gamma_td' (or gamma_td_deg)"});
+  require_error(R"({"name": "x"})", "(root)", {"missing key 'model'"});
+  require_error(doc(model({{"k", "DROP"}}), R"("axes": [{"values": [1]}])"), "axes[0]", {"missing key 'param'"});
+}
+
+TEST_CASE("sweep json: model rules on fixed parameters", "[sweep_json]") {
+  require_error(doc(model({{"m", "0"}})), "model.m", {"m = 0", "must be > 0"});
+  require_error(doc(model({{"l0", "-1"}})), "model.l0", {"l0 = -1", "must be > 0"});
+  require_error(doc(model({{"g", "0"}})), "model.g", {"g = 0", "must be > 0"});
+  require_error(doc(model({{"k", "-3"}})), "model.k", {"k = -3", "must be > 0"});
+  require_error(doc(model({{"c", "-0.5"}})), "model.c", {"c = -0.5", "must be >= 0"});
+  require_error(doc(model({{"apex_height", "0"}})), "model.apex_height", {"apex_height = 0", "must be > 0"});
+}
+
+TEST_CASE("sweep json: integrator and classify rules", "[sweep_json]") {
+  require_error(doc(model(), R"("integrator": {"dt": 0})"), "integrator.dt", {"dt = 0", "must be > 0"});
+  require_error(doc(model(), R"("integrator": {"dt": -0.5})"), "integrator.dt", {"dt = -0.5", "must be > 0"});
+  require_error(doc(model(), R"("integrator": {"event_tol": -2})"), "integrator.event_tol", {"event_tol = -2", "must be > 0"});
+  require_error(doc(model(), R"("integrator": {"dt": 0.001, "event_tol": 0.002})"), "integrator.event_tol",
+                {"event_tol = 0.002", "must be < dt"});
+  require_error(doc(model(), R"("integrator": {"dt": 0.5, "event_tol": 0.5})"), "integrator.event_tol",
+                {"event_tol = 0.5", "must be < dt"});
+  require_error(doc(model(), R"("integrator": {"stance_timeout_periods": 0})"), "integrator.stance_timeout_periods",
+                {"stance_timeout_periods = 0"});
+  require_error(doc(model(), R"("classify": {"max_strides": 0})"), "classify.max_strides", {"max_strides = 0", "must be >= 1"});
+  require_error(doc(model(), R"("classify": {"max_strides": -4})"), "classify.max_strides", {"max_strides = -4", "must be >= 1"});
+  require_error(doc(model(), R"("classify": {"max_period": 0})"), "classify.max_period", {"max_period = 0", "1..64"});
+  require_error(doc(model(), R"("classify": {"max_period": 65})"), "classify.max_period", {"max_period = 65", "1..64"});
+  require_error(doc(model(), R"("classify": {"max_period": 5000000000})"), "classify.max_period",
+                {"max_period = 5000000000", "1..64"});
+  require_error(doc(model(), R"("classify": {"periodic_tol": -1})"), "classify.periodic_tol", {"periodic_tol = -1"});
+  require_error(doc(model(), R"("classify": {"max_apex_height": 0})"), "classify.max_apex_height", {"max_apex_height = 0"});
+  // the limits themselves are valid
+  const Sweep s = parse_sweep(doc(model(), R"("classify": {"max_period": 64, "max_strides": 1})"), "t.json");
+  CHECK(s.options.classify.max_period == 64);
+  CHECK(s.options.classify.max_strides == 1);
+}
+
+TEST_CASE("sweep json: axis counts and forms", "[sweep_json]") {
+  const std::string m = model({{"k", "DROP"}});
+  require_error(doc(m, R"("axes": [{"param": "k", "linspace": [1, 2, 0]}])"), "axes[0].linspace[2]",
+                {"count = 0", "must be an integer >= 1"});
+  require_error(doc(m, R"("axes": [{"param": "k", "logspace": [1, 2, -3]}])"), "axes[0].logspace[2]",
+                {"count = -3", "must be an integer >= 1"});
+  require_error(doc(m, R"("axes": [{"param": "k", "linspace": [1, 2, 134217729]}])"), "axes[0].linspace[2]",
+                {"count = 134217729", "2^27"});
+  require_error(doc(m, R"("axes": [{"param": "k", "linspace": [1, 2]}])"), "axes[0].linspace",
+                {"expected [start, stop, count], got [1,2]"});
+  require_error(doc(m, R"("axes": [{"param": "k", "values": []}])"), "axes[0].values", {"must not be empty"});
+  require_error(doc(m, R"("axes": [{"param": "k"}])"), "axes[0]", {"give one of values, linspace, logspace"});
+  require_error(doc(m, R"("axes": [{"param": "k", "values": [1], "linspace": [1, 2, 2]}])"), "axes[0]",
+                {"give only one of", "values", "linspace"});
+  require_error(doc(m, R"("axes": [{"param": "k", "logspace": [-1, 10, 3]}])"), "axes[0].logspace[0]",
+                {"start = -1", "must be > 0 for logspace"});
+  require_error(doc(m, R"("axes": [{"param": "k", "logspace": [1, 0, 3]}])"), "axes[0].logspace[1]",
+                {"stop = 0", "must be > 0 for logspace"});
+}
+
+TEST_CASE("sweep json: touchdown angle limit in the units written", "[sweep_json]") {
+  require_error(doc(model({{"gamma_td_deg", "90"}})), "model.gamma_td_deg", {"gamma_td_deg = 90:", "< 90"});
+  require_error(doc(model({{"gamma_td_deg", "-91.5"}})), "model.gamma_td_deg", {"gamma_td_deg = -91.5", "< 90"});
+  require_error(doc(model({{"gamma_td_deg", "DROP"}, {"gamma_td", "1.6"}})), "model.gamma_td", {"gamma_td = 1.6", "pi/2"});
+  const std::string m = model({{"gamma_td_deg", "DROP"}});
+  require_error(doc(m, R"("axes": [{"param": "gamma_td_deg", "values": [10, 95]}])"), "axes[0].values[1]",
+                {"gamma_td_deg = 95:"});
+  require_error(doc(m, R"("axes": [{"param": "gamma_td_deg", "linspace": [10, 90, 5]}])"), "axes[0].linspace[1]",
+                {"gamma_td_deg = 90:"});
+  require_error(doc(m, R"("axes": [{"param": "gamma_td", "values": [0.1, -2]}])"), "axes[0].values[1]", {"gamma_td = -2"});
+  // 89.9 deg is allowed
+  CHECK(parse_sweep(doc(model({{"gamma_td_deg", "89.9"}})), "t.json").base.gamma_td == Approx(89.9 * kPi / 180));
+}
+
+TEST_CASE("sweep json: a parameter is fixed or swept once", "[sweep_json]") {
+  SECTION("both fixed and swept") {
+    require_error(doc(model(), R"("axes": [{"param": "k", "values": [1]}])"), "axes[0].param",
+                  {"'k' is both swept and fixed (model.k)"});
+    require_error(doc(model(), R"("axes": [{"param": "gamma_td", "values": [0.1]}])"), "axes[0].param",
+                  {"'gamma_td'", "fixed (model.gamma_td_deg)"});
+  }
+  SECTION("gamma_td and gamma_td_deg both fixed") {
+    require_error(doc(model({{"gamma_td", "0.3"}})), "model.gamma_td_deg",
+                  {"'gamma_td_deg' and 'gamma_td' are the same parameter"});
+  }
+  SECTION("duplicated axes") {
+    const std::string m = model({{"k", "DROP"}, {"gamma_td_deg", "DROP"}});
+    require_error(doc(m, R"("axes": [{"param": "k", "values": [1]}, {"param": "gamma_td", "values": [0.1]}, {"param": "k", "values": [2]}])"),
+                  "axes[2].param", {"'k' is already swept by axes[0]"});
+    require_error(doc(model({{"gamma_td_deg", "DROP"}}),
+                      R"("axes": [{"param": "gamma_td", "values": [0.1]}, {"param": "gamma_td_deg", "values": [5]}])"),
+                  "axes[1].param", {"'gamma_td_deg' is already swept by axes[0] ('gamma_td')"});
+  }
+}
+
+TEST_CASE("sweep json: non-finite numbers", "[sweep_json]") {
+  require_error(doc(model({{"k", "1e999"}})), "model.k", {"number overflow parsing '1e999'", "must be a finite number"});
+  require_error(doc(model({{"k", "DROP"}}), R"("axes": [{"param": "k", "values": [1, -1e400]}])"), "axes[0].values[1]",
+                {"'-1e400'", "finite"});
+  require_error(doc(model(), R"("integrator": {"dt": 1e999})"), "integrator.dt", {"'1e999'", "finite"});
+}
+
+TEST_CASE("sweep json: model rules on every axis value", "[sweep_json]") {
+  require_error(doc(model({{"k", "DROP"}}), R"("axes": [{"param": "k", "values": [1000, 2000, 3000, -5]}])"),
+                "axes[0].values[3]", {"k = -5", "must be > 0"});
+  require_error(doc(model(), R"("axes": [{"param": "c", "linspace": [-10, 10, 3]}])"), "axes[0].linspace[0]",
+                {"c = -10", "must be >= 0"});
+  require_error(doc(model({{"m", "DROP"}}), R"("axes": [{"param": "m", "linspace": [80, 0, 3]}])"), "axes[0].linspace[1]",
+                {"m = 0", "must be > 0"});
+  require_error(doc(model({{"l0", "DROP"}, {"g", "DROP"}}),
+                    R"("axes": [{"param": "l0", "logspace": [1, 2, 3]}, {"param": "g", "values": [9.81, 0]}])"),
+                "axes[1].values[1]", {"g = 0", "must be > 0"});
+  // energy below m g y0 is allowed (those cells are invalid runs, not bad input)
+  CHECK_NOTHROW(parse_sweep(doc(model({{"energy", "10"}})), "t.json"));
+  CHECK_NOTHROW(parse_sweep(doc(model({{"energy", "DROP"}}), R"("axes": [{"param": "energy", "values": [-5, 100]}])"), "t.json"));
+}
+
+TEST_CASE("sweep json: grid size limits", "[sweep_json]") {
+  const std::string m = model({{"k", "DROP"}, {"energy", "DROP"}, {"apex_height", "DROP"}});
+  // 2^22 cubed = 2^66 cells overflows 64 bits
+  require_error(doc(m, R"("axes": [{"param": "k", "linspace": [1, 2, 4194304]}, {"param": "energy", "linspace": [1, 2, 4194304]},
+                          {"param": "apex_height", "linspace": [1, 2, 4194304]}])"),
+                "axes", {"4194304 x 4194304 x 4194304", "64-bit"});
+  // 2^21 x 2^20 = 2^41 cells exceeds the 2^40 limit
+  require_error(doc(model({{"k", "DROP"}, {"energy", "DROP"}}),
+                    R"("axes": [{"param": "k", "linspace": [1, 2, 2097152]}, {"param": "energy", "linspace": [1, 2, 1048576]}])"),
+                "axes", {"2199023255552 cells", "2^40"});
+}
+
+TEST_CASE("sweep json: load_sweep reads files", "[sweep_json]") {
+  namespace fs = std::filesystem;
+  SECTION("missing file") {
+    try {
+      load_sweep("/nonexistent-dir/x.json");
+      FAIL("no error");
+    } catch (const InputError& e) {
+      CHECK(std::string(e.what()) == "/nonexistent-dir/x.json: cannot read: No such file or directory");
+    }
+  }
+  SECTION("a directory") {
+    const std::string dir = fs::temp_directory_path().string();
+    CHECK_THROWS_WITH(load_sweep(dir), Contains(dir + ": cannot read: Is a directory"));
+  }
+  SECTION("a file: the name defaults to its stem, errors name its path") {
+    const fs::path p = fs::temp_directory_path() / "slipsweep_test_load_sweep.json";
+    std::ofstream(p) << doc(model());
+    const Sweep s = load_sweep(p.string());
+    CHECK(s.name == "slipsweep_test_load_sweep");
+    CHECK(s.output == "results/slipsweep_test_load_sweep.h5");
+    std::ofstream(p) << doc(model({{"k", "-1"}}));
+    CHECK_THROWS_WITH(load_sweep(p.string()), StartsWith(p.string() + ": model.k: k = -1"));
+    fs::remove(p);
+  }
+}
+
+// ---- grid expansion -----------------------------------------------------------------------
+
+TEST_CASE("sweep json: linspace and logspace values", "[sweep_json]") {
+  const std::string m = model({{"k", "DROP"}, {"m", "DROP"}, {"energy", "DROP"}});
+  const Sweep s = parse_sweep(doc(m, R"("axes": [{"param": "k", "linspace": [5000, 50000, 10]},
+                                                 {"param": "m", "linspace": [0.5, 1.5, 11]},
+                                                 {"param": "energy", "logspace": [1, 1000, 4]}])"),
+                              "t.json");
+  REQUIRE(s.shape() == std::vector<std::size_t>{10, 11, 4});
+  // 5000 + 5000 i, exactly representable
+  for (std::size_t i = 0; i < 10; ++i) CHECK(s.axes[0].values[i] == 5000.0 + 5000.0 * double(i));
+  // 0.5 + i/10, endpoints exact
+  for (std::size_t i = 0; i < 11; ++i) CHECK(s.axes[1].values[i] == Approx(0.5 + 0.1 * double(i)).epsilon(1e-15));
+  CHECK(s.axes[1].values.front() == 0.5);
+  CHECK(s.axes[1].values.back() == 1.5);
+  // 10^i
+  const std::vector<double> decades = {1, 10, 100, 1000};
+  for (std::size_t i = 0; i < 4; ++i) CHECK(s.axes[2].values[i] == Approx(decades[i]).epsilon(1e-14));
+  CHECK(s.axes[2].values.back() == 1000.0);
+  // base holds each axis' first value
+  CHECK(s.base.k == 5000.0);
+  CHECK(s.base.m == 0.5);
+  CHECK(s.base.energy == 1.0);
+
+  SECTION("count 1 gives [start]") {
+    const Sweep one = parse_sweep(doc(model({{"k", "DROP"}}), R"("axes": [{"param": "k", "linspace": [3, 7, 1]}])"), "t.json");
+    CHECK(one.axes[0].values == std::vector<double>{3.0});
+    const Sweep lone = parse_sweep(doc(model({{"k", "DROP"}}), R"("axes": [{"param": "k", "logspace": [3, 7, 1]}])"), "t.json");
+    CHECK(lone.axes[0].values == std::vector<double>{3.0});
+  }
+  SECTION("logspace doubling") {
+    const Sweep d = parse_sweep(doc(model({{"k", "DROP"}}), R"("axes": [{"param": "k", "logspace": [2, 32, 5]}])"), "t.json");
+    const std::vector<double> powers = {2, 4, 8, 16, 32};
+    for (std::size_t i = 0; i < 5; ++i) CHECK(d.axes[0].values[i] == Approx(powers[i]).epsilon(1e-14));
+  }
+  SECTION("descending linspace") {
+    const Sweep d = parse_sweep(doc(model({{"k", "DROP"}}), R"("axes": [{"param": "k", "linspace": [400, 100, 4]}])"), "t.json");
+    CHECK(d.axes[0].values == std::vector<double>{400, 300, 200, 100});
+  }
+}
+
+TEST_CASE("sweep json: axis metadata and the degree conversion", "[sweep_json]") {
+  const Sweep s = parse_sweep(doc(model({{"k", "DROP"}, {"gamma_td_deg", "DROP"}}),
+                                  R"("axes": [{"param": "k", "values": [1000]}, {"param": "gamma_td_deg", "values": [30, 45]}])"),
+                              "t.json");
+  CHECK(s.axes[0].name == "k");
+  CHECK(s.axes[0].param == Param::k);
+  CHECK(s.axes[0].to_si == 1.0);
+  CHECK(s.axes[0].units == "N m-1");
+  CHECK(s.axes[1].name == "gamma_td_deg");
+  CHECK(s.axes[1].param == Param::gamma_td);
+  CHECK(s.axes[1].to_si == Approx(kPi / 180));
+  CHECK(s.axes[1].units == "degree");
+  CHECK(s.axes[1].values == std::vector<double>{30, 45});
+  CHECK(s.base.gamma_td == Approx(kPi / 6));
+  CHECK(s.cell_params(1).gamma_td == Approx(kPi / 4));
+
+  const Sweep rad = parse_sweep(doc(model({{"gamma_td_deg", "DROP"}}), R"("axes": [{"param": "gamma_td", "values": [0.25]}])"), "t.json");
+  CHECK(rad.axes[0].units == "rad");
+  CHECK(rad.axes[0].to_si == 1.0);
+  CHECK(rad.base.gamma_td == 0.25);
+
+  const Sweep fixed = parse_sweep(doc(model({{"gamma_td_deg", "22"}})), "t.json");
+  CHECK(fixed.base.gamma_td == Approx(22 * kPi / 180));
+  CHECK(fixed.base.c == 0.0);
+  CHECK(fixed.base.tau == 0.0);
+  CHECK(fixed.axes.empty());
+  CHECK(fixed.cell_count() == 1);
+  CHECK(fixed.cell_params(0).k == 20000.0);
+}
+
+TEST_CASE("sweep json: C-order cells", "[sweep_json]") {
+  const Sweep s = parse_sweep(doc(model({{"k", "DROP"}, {"gamma_td_deg", "DROP"}, {"energy", "DROP"}}),
+                                  R"("axes": [{"param": "k", "values": [1000, 2000, 3000]},
+                                              {"param": "gamma_td_deg", "values": [10, 20]},
+                                              {"param": "energy", "values": [1000, 1100, 1200, 1300]}])"),
+                              "t.json");
+  REQUIRE(s.shape() == std::vector<std::size_t>{3, 2, 4});
+  REQUIRE(s.cell_count() == 24);
+  // flat = (ik * 2 + ig) * 4 + ie
+  struct Case { std::size_t flat; double k, gamma_deg, energy; };
+  for (const Case& c : {Case{0, 1000, 10, 1000}, Case{5, 1000, 20, 1100}, Case{8, 2000, 10, 1000},
+                        Case{13, 2000, 20, 1100}, Case{18, 3000, 10, 1200}, Case{23, 3000, 20, 1300}}) {
+    INFO("flat " << c.flat);
+    const ModelParams p = s.cell_params(c.flat);
+    CHECK(p.k == c.k);
+    CHECK(p.gamma_td == Approx(c.gamma_deg * kPi / 180));
+    CHECK(p.energy == c.energy);
+    CHECK(p.m == 80.0);
+  }
+
+  SECTION("nearest_cell") {
+    // k 2200 -> 2000 (1), gamma 19 -> 20 (1), energy 1290 -> 1300 (3): (1*2+1)*4+3
+    CHECK(s.nearest_cell({{"k", 2200}, {"gamma_td_deg", 19}, {"energy", 1290}}) == 15);
+    CHECK(s.nearest_cell({{"energy", 0}, {"k", 1e9}, {"gamma_td_deg", 10}}) == 16);  // (2*2+0)*4+0
+    CHECK_THROWS_AS(s.nearest_cell({{"k", 2000}, {"gamma_td_deg", 20}}), InputError);  // energy has 4 values
+    CHECK_THROWS_WITH(s.nearest_cell({{"k", 1}, {"gamma_td_deg", 1}, {"energy", 1}, {"tau", 0}}), Contains("tau"));
+    const Sweep one = parse_sweep(doc(model({{"k", "DROP"}}), R"("axes": [{"param": "k", "values": [5]}])"), "t.json");
+    CHECK(one.nearest_cell({}) == 0);
+  }
+}
+
+// ---- normalized JSON and comparison -------------------------------------------------------
+
+TEST_CASE("sweep json: normalized JSON fills defaults and round-trips", "[sweep_json]") {
+  const std::string text = doc(model({{"k", "DROP"}, {"gamma_td_deg", "DROP"}}),
+                               R"("description": "test sweep",
+                                  "axes": [{"param": "k", "logspace": [5000, 50000, 7]},
+                                           {"param": "gamma_td_deg", "linspace": [10, 40, 5]},
+                                           {"param": "tau", "values": [-3.5, 0.1, 2]}],
+                                  "integrator": {"dt": 2e-4},
+                                  "classify": {"max_period": 4, "periodic_tol": 1e-7})");
+  const Sweep s = parse_sweep(text, "some/dir/my_sweep.json");
+  CHECK(s.name == "my_sweep");
+  CHECK(s.output == "results/my_sweep.h5");
+  CHECK(s.options.integrator.dt == 2e-4);
+  CHECK(s.options.integrator.event_tol == 1e-12);
+  CHECK(s.options.classify.max_period == 4);
+  CHECK(s.options.classify.max_strides == 100);
+  const std::string& n = s.normalized_json;
+  INFO(n);
+  // defaults present; keys sorted at the top level
+  CHECK_THAT(n, Contains("\"c\":0"));
+  CHECK_THAT(n, !Contains("\"tau\":0"));  // tau is swept, so not fixed
+  CHECK_THAT(n, Contains("\"description\":\"test sweep\""));
+  CHECK_THAT(n, Contains("\"stance_timeout_periods\":10.0"));
+  CHECK_THAT(n, Contains("\"max_strides\":100"));
+  CHECK_THAT(n, Contains("\"max_apex_height\":10.0"));
+  CHECK_THAT(n, Contains("\"output\":\"results/my_sweep.h5\""));
+  const std::vector<std::string> order = {"\"axes\"", "\"classify\"", "\"description\"", "\"integrator\"",
+                                          "\"model\"", "\"name\"", "\"output\""};
+  for (std::size_t i = 1; i < order.size(); ++i) CHECK(n.find(order[i - 1]) < n.find(order[i]));
+
+  // round trip: same sweep from any source, and the normalized text is a fixed point
+  const Sweep again = parse_sweep(n, "elsewhere.json");
+  require_same(s, again);
+
+  SECTION("a sweep with every field given") {
+    const Sweep full = parse_sweep(R"({"name": "full", "model": {"m": 70, "l0": 0.9, "g": 9.8, "k": 15000, "c": 12.5,
+                                         "tau": -1, "gamma_td": 0.3, "energy": 1500, "apex_height": 0.95},
+                                       "axes": [], "integrator": {"dt": 5e-5, "event_tol": 1e-11, "stance_timeout_periods": 3},
+                                       "classify": {"max_strides": 7, "max_period": 3, "periodic_tol": 0, "max_apex_height": 4},
+                                       "output": "out/full.h5"})",
+                                   "x.json");
+    CHECK(full.base.c == 12.5);
+    CHECK(full.base.gamma_td == 0.3);
+    CHECK(full.options.integrator.stance_timeout_periods == 3.0);
+    require_same(full, parse_sweep(full.normalized_json, "y.json"));
+  }
+}
+
+TEST_CASE("sweep json: describe_difference", "[sweep_json]") {
+  const std::string m = model({{"k", "DROP"}});
+  const std::string axes = R"("axes": [{"param": "k", "linspace": [5000, 50000, 64]}])";
+  const Sweep a = parse_sweep(doc(m, axes), "a.json");
+  CHECK(describe_difference(a.normalized_json, a.normalized_json).empty());
+
+  SECTION("output and description are ignored") {
+    const Sweep b = parse_sweep(doc(m, axes + R"(, "name": "a", "output": "x/y.h5", "description": "other")"), "b.json");
+    CHECK(describe_difference(a.normalized_json, b.normalized_json).empty());
+  }
+  SECTION("a model value") {
+    const Sweep f = parse_sweep(doc(model({{"k", "20000"}})), "s.json");
+    const Sweep g = parse_sweep(doc(model({{"k", "25000"}})), "s.json");
+    CHECK(describe_difference(f.normalized_json, g.normalized_json) == "model.k: 20000 in the file, 25000 in the sweep");
+  }
+  SECTION("an axis count") {
+    const Sweep b = parse_sweep(doc(m, R"("name": "a", "axes": [{"param": "k", "linspace": [5000, 50000, 32]}])"), "b.json");
+    CHECK(describe_difference(a.normalized_json, b.normalized_json) == "axes[0].linspace[2]: 64 in the file, 32 in the sweep");
+  }
+  SECTION("an extra axis") {
+    const Sweep b = parse_sweep(doc(model({{"k", "DROP"}, {"energy", "DROP"}}),
+                                    R"("name": "a", "axes": [{"param": "k", "linspace": [5000, 50000, 64]}, {"param": "energy", "values": [1800]}])"),
+                                "b.json");
+    // top-level keys are compared in sorted order: "axes" before "model" (where energy also differs)
+    CHECK(describe_difference(a.normalized_json, b.normalized_json) == "axes[1]: absent in the file, {\"param\":\"energy\",\"values\":[1800]} in the sweep");
+  }
+  SECTION("an option and the name") {
+    const Sweep b = parse_sweep(doc(m, axes + R"(, "name": "a", "integrator": {"dt": 0.0002})"), "b.json");
+    CHECK(describe_difference(a.normalized_json, b.normalized_json) == "integrator.dt: 0.0001 in the file, 0.0002 in the sweep");
+    const Sweep c = parse_sweep(doc(m, axes), "c.json");
+    CHECK(describe_difference(a.normalized_json, c.normalized_json) == "name: \"a\" in the file, \"c\" in the sweep");
+  }
+  SECTION("integers and floats of equal value are equal") {
+    CHECK(describe_difference(R"({"model": {"k": 20000}})", R"({"model": {"k": 20000.0}})").empty());
+    CHECK(describe_difference(R"({"model": {"k": 1}})", R"({"model": {}})") == "model.k: 1 in the file, absent in the sweep");
+    CHECK(describe_difference("[1]", "{}") == "(root): [1] in the file, {} in the sweep");
+  }
+}
+
+// ---- output size --------------------------------------------------------------------------
+
+TEST_CASE("sweep json: output size estimate and free space check", "[sweep_json]") {
+  // fields.hpp: outcome, reason, period u8 (3 x 1) + strides u32 (4) + apex_height, apex_speed f64 (2 x 8) + steps u64 (8)
+  CHECK(output_bytes_per_cell() == 31);
+  const Sweep s = parse_sweep(doc(model({{"k", "DROP"}, {"gamma_td_deg", "DROP"}}),
+                                  R"("axes": [{"param": "k", "linspace": [5000, 50000, 64]}, {"param": "gamma_td_deg", "linspace": [10, 40, 64]}])"),
+                              "t.json");
+  CHECK(estimated_output_bytes(s) == 64u * 64u * 31u);
+  const std::string deep = (std::filesystem::temp_directory_path() / "slipsweep-no-such-dir/a/b/out.h5").string();
+  CHECK_NOTHROW(check_output_fits(s, deep));
+
+  // 2^40 cells x 31 B = 34084860461056 B: about 34085 GB
+  Sweep huge;
+  huge.axes = {values_axis("k", Param::k, std::vector<double>(std::size_t{1} << 20, 1.0)),
+               values_axis("energy", Param::energy, std::vector<double>(std::size_t{1} << 20, 1.0))};
+  CHECK(estimated_output_bytes(huge) == 34084860461056u);
+  CHECK_THROWS_WITH(check_output_fits(huge, deep), StartsWith(deep + ": the output needs about 34085 GB but only ") &&
+                                                        Contains("GB are free"));
+  huge.axes[1].values.push_back(1.0);  // 2^20 x (2^20 + 1) cells: over the limit
+  CHECK_THROWS_WITH(check_output_fits(huge, deep), Contains("2^40"));
+}
+
+// ---- chunk layout -------------------------------------------------------------------------
+
+namespace {
+/// Units are non-empty, contiguous, in order and cover [0, cells) exactly once; none exceeds a chunk.
+void check_cover(const ChunkLayout& l, std::size_t cells) {
+  std::size_t chunk = 1;
+  for (std::size_t d : l.chunk_dims) chunk *= d;
+  std::size_t next = 0;
+  for (const WorkUnit& u : l.units) {
+    CHECK(u.begin == next);
+    CHECK(u.end > u.begin);
+    CHECK(u.end - u.begin <= chunk);
+    next = u.end;
+  }
+  CHECK(next == cells);
+}
+std::vector<std::pair<std::size_t, std::size_t>> ranges(const ChunkLayout& l) {
+  std::vector<std::pair<std::size_t, std::size_t>> r;
+  for (const WorkUnit& u : l.units) r.emplace_back(u.begin, u.end);
+  return r;
+}
+using Ranges = std::vector<std::pair<std::size_t, std::size_t>>;
+}  // namespace
+
+TEST_CASE("sweep json: chunk_layout", "[sweep_json]") {
+  SECTION("{3,5} target 4: the last axis exceeds the target, chunks (1,4), rows of 5 cut 4+1") {
+    const ChunkLayout l = chunk_layout({3, 5}, 4);
+    CHECK(l.chunk_dims == std::vector<std::size_t>{1, 4});
+    check_cover(l, 15);
+    CHECK(ranges(l) == Ranges{{0, 4}, {4, 5}, {5, 9}, {9, 10}, {10, 14}, {14, 15}});
+  }
+  SECTION("{1000} target 64: chunks of 64, the last 1000 - 15*64 = 40") {
+    const ChunkLayout l = chunk_layout({1000}, 64);
+    CHECK(l.chunk_dims == std::vector<std::size_t>{64});
+    check_cover(l, 1000);
+    REQUIRE(l.units.size() == 16);
+    for (std::size_t i = 0; i < 15; ++i) CHECK(l.units[i].end - l.units[i].begin == 64);
+    CHECK(l.units[15].begin == 960);
+    CHECK(l.units[15].end == 1000);
+  }
+  SECTION("{2,3,4} target 8: chunks (1, 8/4 = 2, 4); each 12-cell block cut 8+4") {
+    const ChunkLayout l = chunk_layout({2, 3, 4}, 8);
+    CHECK(l.chunk_dims == std::vector<std::size_t>{1, 2, 4});
+    check_cover(l, 24);
+    CHECK(ranges(l) == Ranges{{0, 8}, {8, 12}, {12, 20}, {20, 24}});
+  }
+  SECTION("{}: a single run, one unit") {
+    const ChunkLayout l = chunk_layout({}, 4096);
+    CHECK(l.chunk_dims.empty());
+    CHECK(ranges(l) == Ranges{{0, 1}});
+  }
+  SECTION("{10,100} default target: a = min(10, 4096/100 = 40) = 10, one chunk") {
+    const ChunkLayout l = chunk_layout({10, 100});
+    CHECK(l.chunk_dims == std::vector<std::size_t>{10, 100});
+    CHECK(ranges(l) == Ranges{{0, 1000}});
+  }
+  SECTION("{256,256} default target: chunks (16, 256)") {
+    const ChunkLayout l = chunk_layout({256, 256});
+    CHECK(l.chunk_dims == std::vector<std::size_t>{16, 256});
+    check_cover(l, 65536);
+    CHECK(l.units.size() == 16);
+  }
+}
+
+// ---- shipped sweep files ------------------------------------------------------------------
+
+TEST_CASE("sweep json: every shipped sweep parses", "[sweep_json]") {
+  namespace fs = std::filesystem;
+  std::size_t files = 0;
+  for (const auto& entry : fs::directory_iterator(sweeps_dir())) {
+    if (entry.path().extension() != ".json") continue;
+    INFO(entry.path().string());
+    CHECK_NOTHROW(load_sweep(entry.path().string()));
+    const Sweep s = load_sweep(entry.path().string());
+    CHECK(s.name == entry.path().stem().string());
+    CHECK(s.output == "results/" + s.name + ".h5");
+    ++files;
+  }
+  CHECK(files >= 5);
+  const auto load = [&](const char* name) { return load_sweep((sweeps_dir() / name).string()); };
+
+  const Sweep quick = load("quickstart.json");
+  CHECK(quick.shape() == std::vector<std::size_t>{64, 64});
+  CHECK(quick.axes[0].values.front() == 5000.0);
+  CHECK(quick.axes[0].values.back() == 50000.0);
+  CHECK(quick.axes[1].name == "gamma_td_deg");
+  CHECK(quick.base.energy == 1860.0);
+
+  const Sweep sey = load("seyfarth2002.json");
+  CHECK(sey.shape() == std::vector<std::size_t>{256, 256});
+  CHECK(sey.base.energy == Approx(80 * 9.81 * 1.0 + 0.5 * 80 * 5.0 * 5.0));  // 1 m apex at 5 m/s
+  CHECK(start_speed(sey.base) == Approx(5.0));
+  CHECK(sey.axes[1].values.front() == 10.0);  // alpha0 = 80 deg
+  CHECK(sey.axes[1].values.back() == 40.0);   // alpha0 = 50 deg
+  CHECK_THAT(sey.normalized_json, Contains("Seyfarth") && Contains("35:649-655"));
+
+  const Sweep scan = load("energy_scan.json");
+  CHECK(scan.shape() == std::vector<std::size_t>{32, 32, 8});
+  CHECK(scan.axes[2].param == Param::energy);
+
+  const Sweep dt = load("damped_torque.json");
+  REQUIRE(dt.axes.size() == 3);
+  CHECK(dt.axes[0].param == Param::c);
+  CHECK(dt.axes[0].values.front() == 0.0);
+  CHECK(dt.axes[0].values.back() == 100.0);
+  CHECK(dt.axes[1].param == Param::tau);
+  CHECK(dt.axes[1].values.front() == -30.0);
+  CHECK(dt.axes[1].values.back() == 30.0);
+  CHECK(dt.base.k == 20000.0);
+
+  const Sweep bench = load("bench.json");
+  CHECK(bench.shape() == std::vector<std::size_t>{32, 32});
+  CHECK(bench.options.integrator.dt == 1e-4);
+  CHECK(bench.output == "results/bench.h5");
+}
