@@ -7,12 +7,14 @@ add_executable(slipsweep_tests
   test_h5_output.cpp
   test_sweep_json.cpp
   test_batch.cpp
+  test_fields_doc.cpp
 )
 target_include_directories(slipsweep_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slipsweep_tests PRIVATE slipsweep_core Catch2::Catch2)
 # test_h5_output.cpp reads the result files back with the HDF5 C API.
 target_include_directories(slipsweep_tests PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(slipsweep_tests PRIVATE ${HDF5_LIBRARIES} ${HDF5_HL_LIBRARIES})
+target_compile_definitions(slipsweep_tests PRIVATE SLIPSWEEP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(slipsweep_tests)
 
 # HDF5 file read back by xarray (netCDF4 engine): the [xarray-fixture] case writes the file,
@@ -35,9 +37,11 @@ if(NOT SLIPSWEEP_PYTHON)
   find_program(SLIPSWEEP_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 endif()
 if(SLIPSWEEP_PYTHON)
-  add_test(NAME analysis_synthetic
-           COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_analysis.py)
-  set_tests_properties(analysis_synthetic PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+  # Synthetic files with known contents, plus the real pipeline on the quick-start sweep.
+  add_test(NAME analysis
+           COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_analysis.py
+                   --slipsweep $<TARGET_FILE:slipsweep> --sweep ${PROJECT_SOURCE_DIR}/sweeps/quickstart.json)
+  set_tests_properties(analysis PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS python)
 endif()
 
 # The command line end to end (exit codes, no half-written output, thread/engine invariance).

@@ -72,7 +72,7 @@ struct IntegratorOptions {
 /// Outcome classification.
 struct ClassifyOptions {
   std::uint32_t max_strides = 100;  ///< apexes after the start before diverging/budget, >= 1
-  std::uint32_t max_period = 8;     ///< largest period looked for, 1..255
+  std::uint32_t max_period = 8;     ///< largest period looked for, 1..64 (kMaxPeriodLimit)
   double periodic_tol = 1e-9;       ///< apex match tolerance (dy/l0 and dvx/sqrt(g l0)), >= 0
   double max_apex_height = 10.0;    ///< apex above this many l0 is diverging/unbounded, > 0
 };
