@@ -68,7 +68,7 @@ std::string describe_cell(const Sweep& sweep, std::size_t cell) {
 }
 
 int cmd_run(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force, bool resume,
-            const std::string& engine) {
+            const std::string& engine, double checkpoint_seconds) {
   const Sweep sweep = load_sweep(sweep_path);
   if (out.empty()) out = sweep.output;
   check_output_fits(sweep, out);
@@ -81,6 +81,7 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
   options.quiet = quiet;
   options.engine = engine == "scalar" ? EngineKind::scalar : EngineKind::batch;
   options.stop = &g_signal;
+  options.checkpoint_seconds = checkpoint_seconds;
   const SweepSummary summary = run_sweep(sweep, file, options);
   if (summary.interrupted) {
     const FileStatus status = read_status(out + ".partial");
@@ -182,7 +183,7 @@ int main(int argc, char** argv) {
   std::string sweep_path, out, engine = "batch", at, file;
   int threads = 0;
   bool quiet = false, force = false, resume = false;
-  double flight_dt = 2e-3;
+  double flight_dt = 2e-3, checkpoint_seconds = 5.0;
   std::uint32_t strides = 0;
   std::size_t samples = 400;
   BenchOptions bench;
@@ -196,6 +197,9 @@ int main(int argc, char** argv) {
   run->add_flag("--resume", resume, "Continue an interrupted run from OUT.partial");
   run->add_option("--engine", engine, "batch (SIMD, default) or scalar (the reference)")
       ->check(CLI::IsMember({"batch", "scalar"}));
+  run->add_option("--checkpoint-seconds", checkpoint_seconds,
+                  "Flush finished chunks to disk at least this often (default 5)")
+      ->check(CLI::PositiveNumber);
   run->get_option("--force")->excludes("--resume");
 
   auto* validate = app.add_subcommand("validate", "Check a sweep file; print grid size, output size, run time");
@@ -237,7 +241,7 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (*run) return cmd_run(sweep_path, out, threads, quiet, force, resume, engine);
+    if (*run) return cmd_run(sweep_path, out, threads, quiet, force, resume, engine, checkpoint_seconds);
     if (*validate) return cmd_validate(sweep_path);
     if (*status) return cmd_status(file);
     if (*trace) return cmd_trace(sweep_path, at, out, flight_dt, strides);

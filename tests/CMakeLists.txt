@@ -47,5 +47,11 @@ endif()
 # The command line end to end (exit codes, no half-written output, thread/engine invariance).
 if(SLIPSWEEP_PYTHON)
   add_test(NAME cli COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.py $<TARGET_FILE:slipsweep>)
-  set_tests_properties(cli PROPERTIES SKIP_RETURN_CODE 77)
+  set_tests_properties(cli PROPERTIES SKIP_RETURN_CODE 77 LABELS python)
+endif()
+
+# Interrupted sweeps and --resume (issue #6).
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME resume COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_resume.py $<TARGET_FILE:slipsweep>)
+  set_tests_properties(resume PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS python)
 endif()

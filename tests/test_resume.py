@@ -1,0 +1,161 @@
+#!/usr/bin/env python3
+"""Interrupted sweeps: SIGINT / SIGTERM / SIGKILL at seeded random moments, then --resume,
+compared field by field with an uninterrupted run; refusals of changed sweeps and damaged
+files; readers see undone cells as missing.
+
+Usage: test_resume.py SLIPSWEEP_BINARY   (an interpreter with h5py and numpy)."""
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+try:
+    import h5py
+    import numpy as np
+except ImportError as e:
+    print(f"SKIPPED: {e.name} missing (Debian: apt-get install python3-{e.name})")
+    sys.exit(77)
+
+BIN = None
+FIELDS = ["outcome", "reason", "period", "strides", "apex_height", "apex_speed", "steps"]
+SWEEP = {
+    "name": "resume_test",
+    "model": {"m": 80, "l0": 1.0, "g": 9.81, "energy": 1860, "apex_height": 1.0},
+    "axes": [{"param": "k", "linspace": [5000, 50000, 96]},
+             {"param": "gamma_td_deg", "linspace": [10, 40, 80]}],
+}
+
+
+def run(*args, timeout=600):
+    return subprocess.run([BIN, *map(str, args)], capture_output=True, text=True, timeout=timeout)
+
+
+class Resume(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory()
+        cls.dir = cls.tmp.name
+        cls.sweep = os.path.join(cls.dir, "s.json")
+        with open(cls.sweep, "w") as f:
+            json.dump(SWEEP, f)
+        cls.ref = os.path.join(cls.dir, "ref.h5")
+        t0 = time.monotonic()
+        r = run("run", cls.sweep, "-o", cls.ref, "--quiet")
+        cls.seconds = time.monotonic() - t0
+        assert r.returncode == 0, r.stderr
+        with h5py.File(cls.ref, "r") as f:
+            cls.expected = {k: f[k][()] for k in FIELDS}
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def assert_same_as_reference(self, path):
+        with h5py.File(path, "r") as f:
+            for k in FIELDS:
+                self.assertEqual(f[k][()].tobytes(), self.expected[k].tobytes(), k)
+            self.assertEqual(int(f.attrs["complete"]), 1)
+
+    def interrupt(self, out, sig, delay, resume):
+        args = ["run", self.sweep, "-o", out, "--quiet", "--checkpoint-seconds", "0.1"]
+        p = subprocess.Popen([BIN, *args] + (["--resume"] if resume else ["--force"]),
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(delay)
+        p.send_signal(sig)
+        _, err = p.communicate(timeout=600)
+        return p.returncode, err
+
+    def check_partial_readable_as_missing(self, partial):
+        """Undone chunks read as the fill value (missing), never as outcome 0."""
+        with h5py.File(partial, "r") as f:
+            outcome = f["outcome"][()]
+            self.assertEqual(int(f["outcome"].attrs["_FillValue"]), 255)
+            missing = outcome == 255
+            # Every computed cell equals the reference; the rest is missing.
+            same = outcome == self.expected["outcome"]
+            self.assertTrue(np.all(same | missing))
+            done = f["progress/done"][()]
+            self.assertLess(int(done.sum()), done.size)
+
+    def test_sigint_and_sigterm_then_resume(self):
+        rng = random.Random(20261214)
+        for trial, sig in enumerate([signal.SIGINT, signal.SIGINT, signal.SIGTERM]):
+            out = os.path.join(self.dir, f"int{trial}.h5")
+            rc, err = self.interrupt(out, sig, rng.uniform(0.1, 0.7) * self.seconds, resume=False)
+            if rc == 0:  # finished before the signal landed: nothing to resume
+                self.assert_same_as_reference(out)
+                continue
+            self.assertEqual(rc, 128 + sig, err)
+            self.assertIn("--resume", err)
+            self.assertFalse(os.path.exists(out))
+            self.check_partial_readable_as_missing(out + ".partial")
+            st = run("status", out + ".partial")
+            self.assertEqual(st.returncode, 0, st.stderr)
+            self.assertIn("incomplete", st.stdout)
+            # Interrupt the resumed run once more, then finish it.
+            rc2, err2 = self.interrupt(out, signal.SIGINT, rng.uniform(0.05, 0.3) * self.seconds, resume=True)
+            self.assertIn(rc2, (0, 130), err2)
+            if rc2 == 130:
+                r = run("run", self.sweep, "-o", out, "--quiet", "--resume")
+                self.assertEqual(r.returncode, 0, r.stderr)
+            self.assert_same_as_reference(out)
+
+    def test_sigkill_then_resume_or_refuse(self):
+        rng = random.Random(7)
+        resumed = 0
+        for trial in range(4):
+            out = os.path.join(self.dir, f"kill{trial}.h5")
+            rc, _ = self.interrupt(out, signal.SIGKILL, rng.uniform(0.1, 0.8) * self.seconds, resume=False)
+            if rc == 0:
+                self.assert_same_as_reference(out)
+                continue
+            self.assertEqual(rc, -signal.SIGKILL)
+            r = run("run", self.sweep, "-o", out, "--quiet", "--resume")
+            if r.returncode == 0:
+                self.assert_same_as_reference(out)
+                resumed += 1
+            else:  # refused: one clear line, never a crash or a wrong file
+                self.assertEqual(r.returncode, 2, r.stderr)
+                self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
+                self.assertIn("damaged", r.stderr)
+                self.assertFalse(os.path.exists(out))
+        print(f"\nSIGKILL trials resumed: {resumed} of 4", file=sys.stderr)
+
+    def test_changed_sweep_truncated_file_and_nothing_to_resume(self):
+        out = os.path.join(self.dir, "changed.h5")
+        rc, err = self.interrupt(out, signal.SIGINT, 0.3 * self.seconds, resume=False)
+        self.assertEqual(rc, 130, err)
+        changed = dict(SWEEP, model=dict(SWEEP["model"], energy=1900))
+        other = os.path.join(self.dir, "changed.json")
+        with open(other, "w") as f:
+            json.dump(changed, f)
+        r = run("run", other, "-o", out, "--resume")
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("model.energy", r.stderr)
+        self.assertIn("1900", r.stderr)
+        # Truncate a copy of the partial file to half its bytes.
+        cut = os.path.join(self.dir, "cut.h5")
+        with open(out + ".partial", "rb") as f:
+            data = f.read()
+        with open(cut + ".partial", "wb") as f:
+            f.write(data[: len(data) // 2])
+        r = run("run", self.sweep, "-o", cut, "--resume")
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
+        r = run("run", self.sweep, "-o", os.path.join(self.dir, "none.h5"), "--resume")
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("nothing to resume", r.stderr)
+        # A plain run next to an interrupted one asks for --resume or --force.
+        r = run("run", self.sweep, "-o", out, "--quiet")
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("--resume", r.stderr)
+
+
+if __name__ == "__main__":
+    BIN = sys.argv.pop(1)
+    unittest.main(verbosity=1)
