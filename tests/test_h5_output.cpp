@@ -1,0 +1,766 @@
+// The HDF5 result file (output.hpp): written by ResultFile, read back here with the HDF5 C API
+// and compared with the values the test put in (a known function of the flat cell index) and
+// with the layout the README documents.
+
+#include <hdf5.h>
+#include <hdf5_hl.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <csignal>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "slipsweep/fields.hpp"
+#include "slipsweep/output.hpp"
+#include "slipsweep/sweep.hpp"
+
+namespace fs = std::filesystem;
+using namespace slipsweep;
+
+namespace {
+
+// --- fixtures ---------------------------------------------------------------------------------
+
+/// A fresh directory per test case, unique per process (ctest may run cases in parallel).
+struct TempDir {
+  fs::path dir;
+  TempDir() {
+    static std::atomic<int> counter{0};
+    dir = fs::temp_directory_path() /
+          ("slipsweep_h5_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+  std::string file(const std::string& name) const { return (dir / name).string(); }
+};
+
+const std::string kPlaneJson =
+    R"({"name":"h5_plane","model":{"m":80,"l0":1,"g":9.81,"k":20000,"c":0,"tau":0,)"
+    R"("gamma_td_deg":22,"energy":1860,"apex_height":1},)"
+    R"("axes":[{"name":"k","values":[15000,20000,25000]},)"
+    R"({"name":"gamma_td_deg","values":[18,20,22,24,26]}],)"
+    R"("integrator":{"dt":0.0001,"event_tol":1e-12,"stance_timeout_periods":10},)"
+    R"("classify":{"max_strides":100,"max_period":8,"periodic_tol":1e-09,"max_apex_height":10}})";
+
+/// k = 15, 20, 25 kN/m x gamma_td = 18..26 degrees (shape 3 x 5).
+Sweep plane_sweep() {
+  Sweep s;
+  s.name = "h5_plane";
+  s.axes = {Axis{"k", Param::k, 1.0, "N m-1", {15000, 20000, 25000}},
+            Axis{"gamma_td_deg", Param::gamma_td, std::numbers::pi / 180, "degree", {18, 20, 22, 24, 26}}};
+  s.normalized_json = kPlaneJson;
+  return s;
+}
+
+/// k (2) x gamma_td_deg (3) x energy (5): chunks that span rows of a 3-D grid.
+Sweep cube_sweep(const std::string& json) {
+  Sweep s;
+  s.name = "h5_cube";
+  s.axes = {Axis{"k", Param::k, 1.0, "N m-1", {18000, 22000}},
+            Axis{"gamma_td_deg", Param::gamma_td, std::numbers::pi / 180, "degree", {20, 22, 24}},
+            Axis{"energy", Param::energy, 1.0, "J", {1700, 1800, 1900, 2000, 2100}}};
+  s.normalized_json = json;
+  return s;
+}
+const std::string kCubeJson =
+    R"({"name":"h5_cube","model":{"m":80,"l0":1},"axes":[{"name":"k","values":[18000,22000]},)"
+    R"({"name":"gamma_td_deg","values":[20,22,24]},{"name":"energy","values":[1700,1800,1900,2000,2100]}]})";
+
+// The synthetic result of cell `flat` and its fields, computed independently of fields.hpp.
+constexpr std::uint8_t kOutcomeOfReason[8] = {0, 1, 1, 1, 2, 2, 2, 3};
+std::uint8_t reason_at(std::size_t f) { return static_cast<std::uint8_t>(f % 8); }
+std::uint8_t outcome_at(std::size_t f) { return kOutcomeOfReason[f % 8]; }
+std::uint8_t period_at(std::size_t f) { return static_cast<std::uint8_t>(f % 5); }
+std::uint32_t strides_at(std::size_t f) { return static_cast<std::uint32_t>(1000 + 3 * f); }
+double height_at(std::size_t f) { return 0.5 + 0.001 * double(f); }
+double speed_at(std::size_t f) { return -2.0 + 0.25 * double(f); }
+std::uint64_t steps_at(std::size_t f) { return (std::uint64_t{1} << 40) + 7 * f; }  // > 2^32
+
+RunResult synthetic(std::size_t f) {
+  RunResult r;
+  r.reason = static_cast<Reason>(reason_at(f));
+  r.outcome = static_cast<Outcome>(outcome_at(f));
+  r.period = period_at(f);
+  r.strides = strides_at(f);
+  r.apex_height = height_at(f);
+  r.apex_speed = speed_at(f);
+  r.steps = steps_at(f);
+  return r;
+}
+
+void write_unit(ResultFile& file, std::size_t unit) {
+  const WorkUnit u = file.layout().units.at(unit);
+  std::vector<RunResult> rs;
+  for (std::size_t f = u.begin; f < u.end; ++f) rs.push_back(synthetic(f));
+  file.write_unit(unit, rs);
+}
+
+// --- HDF5 reading (independent of h5_output.cpp) ----------------------------------------------
+
+struct Id {
+  hid_t id;
+  herr_t (*closer)(hid_t);
+  Id(hid_t i, herr_t (*c)(hid_t)) : id(i), closer(c) { REQUIRE(i >= 0); }
+  Id(const Id&) = delete;
+  Id& operator=(const Id&) = delete;
+  ~Id() { closer(id); }
+  operator hid_t() const { return id; }
+};
+
+Id open_ro(const std::string& path) { return {H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose}; }
+Id dset(hid_t f, const std::string& name) { return {H5Dopen2(f, name.c_str(), H5P_DEFAULT), H5Dclose}; }
+
+std::vector<hsize_t> dims_of(hid_t ds) {
+  Id space(H5Dget_space(ds), H5Sclose);
+  std::vector<hsize_t> d(static_cast<std::size_t>(H5Sget_simple_extent_ndims(space)));
+  if (!d.empty()) H5Sget_simple_extent_dims(space, d.data(), nullptr);
+  return d;
+}
+
+template <class T>
+std::vector<T> read_all(hid_t f, const std::string& name, hid_t mem_type) {
+  Id ds = dset(f, name);
+  Id space(H5Dget_space(ds), H5Sclose);
+  std::vector<T> v(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)));
+  REQUIRE(H5Dread(ds, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) >= 0);
+  return v;
+}
+
+bool has_attr(hid_t obj, const char* name) { return H5Aexists(obj, name) > 0; }
+
+std::string str_attr(hid_t obj, const char* name) {
+  INFO("attribute " << name);
+  REQUIRE(has_attr(obj, name));
+  Id a(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose);
+  Id t(H5Aget_type(a), H5Tclose);
+  REQUIRE(H5Tget_class(t) == H5T_STRING);
+  REQUIRE(H5Tis_variable_str(t) == 0);  // fixed-length strings
+  std::string s(H5Tget_size(t), '\0');
+  REQUIRE(H5Aread(a, t, s.data()) >= 0);
+  s.resize(std::strlen(s.c_str()));
+  return s;
+}
+
+template <class T>
+std::vector<T> num_attr(hid_t obj, const char* name, hid_t mem_type, hid_t expect_file_type) {
+  INFO("attribute " << name);
+  REQUIRE(has_attr(obj, name));
+  Id a(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose);
+  Id t(H5Aget_type(a), H5Tclose);
+  CHECK(H5Tequal(t, expect_file_type) > 0);
+  Id space(H5Aget_space(a), H5Sclose);
+  std::vector<T> v(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)));
+  REQUIRE(H5Aread(a, mem_type, v.data()) >= 0);
+  return v;
+}
+
+/// Every field of every cell: the synthetic value where `written`, the missing value elsewhere.
+void check_values(hid_t f, const std::vector<bool>& written) {
+  const std::size_t n = written.size();
+  const auto outcome = read_all<std::uint8_t>(f, "outcome", H5T_NATIVE_UINT8);
+  const auto reason = read_all<std::uint8_t>(f, "reason", H5T_NATIVE_UINT8);
+  const auto period = read_all<std::uint8_t>(f, "period", H5T_NATIVE_UINT8);
+  const auto strides = read_all<std::uint32_t>(f, "strides", H5T_NATIVE_UINT32);
+  const auto height = read_all<double>(f, "apex_height", H5T_NATIVE_DOUBLE);
+  const auto speed = read_all<double>(f, "apex_speed", H5T_NATIVE_DOUBLE);
+  const auto steps = read_all<std::uint64_t>(f, "steps", H5T_NATIVE_UINT64);
+  REQUIRE(outcome.size() == n);
+  REQUIRE(steps.size() == n);
+  for (std::size_t i = 0; i < n; ++i) {
+    INFO("flat cell " << i << (written[i] ? " (written)" : " (not written)"));
+    if (written[i]) {
+      CHECK(outcome[i] == outcome_at(i));
+      CHECK(reason[i] == reason_at(i));
+      CHECK(period[i] == period_at(i));
+      CHECK(strides[i] == strides_at(i));
+      CHECK(height[i] == height_at(i));
+      CHECK(speed[i] == speed_at(i));
+      CHECK(steps[i] == steps_at(i));
+    } else {
+      CHECK(outcome[i] == 255);
+      CHECK(reason[i] == 255);
+      CHECK(period[i] == 255);
+      CHECK(strides[i] == 4294967295u);
+      CHECK(std::isnan(height[i]));
+      CHECK(std::isnan(speed[i]));
+      CHECK(steps[i] == 18446744073709551615ull);
+    }
+  }
+}
+
+std::vector<std::uint8_t> done_flags(hid_t f) {
+  return read_all<std::uint8_t>(f, "progress/done", H5T_NATIVE_UINT8);
+}
+
+template <class Ex, class F>
+std::string message_of(F&& f) {
+  try {
+    f();
+  } catch (const Ex& e) {
+    return e.what();
+  }
+  FAIL("no exception of the expected type");
+  return "";
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+
+TEST_CASE("h5: a finished 3 x 5 sweep has the documented layout and every value", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("sub/dir/plane.h5");  // the directories do not exist yet
+  const Sweep sweep = plane_sweep();
+  {
+    ResultFile file = ResultFile::create(path, sweep, false, 4);
+    // Last axis (5) exceeds the target (4): chunks (1, 4), cut at each row's end.
+    REQUIRE(file.layout().chunk_dims == std::vector<std::size_t>{1, 4});
+    const std::vector<std::pair<std::size_t, std::size_t>> expect{{0, 4},  {4, 5},   {5, 9},
+                                                                  {9, 10}, {10, 14}, {14, 15}};
+    REQUIRE(file.layout().units.size() == expect.size());
+    for (std::size_t u = 0; u < expect.size(); ++u) {
+      CHECK(file.layout().units[u].begin == expect[u].first);
+      CHECK(file.layout().units[u].end == expect[u].second);
+    }
+    CHECK(file.done() == std::vector<std::uint8_t>(6, 0));
+    CHECK(fs::exists(path + ".partial"));
+    CHECK_FALSE(fs::exists(path));
+    for (std::size_t u : {3, 0, 5, 1, 4, 2}) write_unit(file, u);  // any order
+    CHECK(file.done() == std::vector<std::uint8_t>(6, 1));
+    file.flush();
+    file.finish(R"({"cells":15,"outcome_counts":[2,6,5,2]})");
+  }
+  CHECK_FALSE(fs::exists(path + ".partial"));
+  REQUIRE(fs::exists(path));
+
+  const FileStatus st = read_status(path);
+  CHECK(st.sweep_name == "h5_plane");
+  CHECK(st.cells_total == 15);
+  CHECK(st.cells_done == 15);
+  CHECK(st.units_total == 6);
+  CHECK(st.units_done == 6);
+  CHECK(st.complete);
+
+  Id f = open_ro(path);
+  check_values(f, std::vector<bool>(15, true));
+
+  // Root attributes.
+  CHECK(str_attr(f, "title") == "h5_plane");
+  CHECK(str_attr(f, "sweep") == kPlaneJson);
+  CHECK(str_attr(f, "slipsweep_version") == SLIPSWEEP_VERSION);
+  CHECK(str_attr(f, "Conventions") == "CF-1.8");
+  CHECK(str_attr(f, "model_conventions") ==
+        "SLIP point mass on a massless spring leg (MODEL.md): gamma_td from vertical with the foot ahead "
+        "(+x); stance state relative to the foot; apex = vertex of the flight parabola; energy = m v^2/2 + "
+        "m g y + k (l-l0)^2/2; outcome/reason as CF flags");
+  CHECK(str_attr(f, "summary") == R"({"cells":15,"outcome_counts":[2,6,5,2]})");
+  CHECK(num_attr<std::uint8_t>(f, "complete", H5T_NATIVE_UINT8, H5T_STD_U8LE) ==
+        std::vector<std::uint8_t>{1});
+
+  // Progress.
+  CHECK(done_flags(f) == std::vector<std::uint8_t>(6, 1));
+  {
+    Id g(H5Gopen2(f, "progress", H5P_DEFAULT), H5Gclose);
+    CHECK(num_attr<std::uint64_t>(g, "chunk_target", H5T_NATIVE_UINT64, H5T_STD_U64LE) ==
+          std::vector<std::uint64_t>{4});
+    Id d = dset(f, "progress/done");
+    Id t(H5Dget_type(d), H5Tclose);
+    CHECK(H5Tequal(t, H5T_STD_U8LE) > 0);
+  }
+
+  // Coordinates: float64 dimension scales with units and long_name.
+  Id k = dset(f, "k");
+  Id g = dset(f, "gamma_td_deg");
+  CHECK(read_all<double>(f, "k", H5T_NATIVE_DOUBLE) == std::vector<double>{15000, 20000, 25000});
+  CHECK(read_all<double>(f, "gamma_td_deg", H5T_NATIVE_DOUBLE) == std::vector<double>{18, 20, 22, 24, 26});
+  for (hid_t c : {k.id, g.id}) {
+    Id t(H5Dget_type(c), H5Tclose);
+    CHECK(H5Tequal(t, H5T_IEEE_F64LE) > 0);
+    CHECK(H5DSis_scale(c) > 0);
+  }
+  char scale_name[64] = {};
+  REQUIRE(H5DSget_scale_name(k, scale_name, sizeof scale_name) > 0);
+  CHECK(std::string(scale_name) == "k");
+  REQUIRE(H5DSget_scale_name(g, scale_name, sizeof scale_name) > 0);
+  CHECK(std::string(scale_name) == "gamma_td_deg");
+  CHECK(str_attr(k, "units") == "N m-1");
+  CHECK(str_attr(k, "long_name") == "leg stiffness");
+  CHECK(str_attr(g, "units") == "degree");
+  CHECK(str_attr(g, "long_name") == "touchdown leg angle from vertical (degrees)");
+
+  // Fields: type, shape, chunks, filters, fill value, attributes, attached scales.
+  const hid_t file_types[7] = {H5T_STD_U8LE,   H5T_STD_U8LE,   H5T_STD_U8LE, H5T_STD_U32LE,
+                               H5T_IEEE_F64LE, H5T_IEEE_F64LE, H5T_STD_U64LE};
+  const char* names[7] = {"outcome", "reason", "period", "strides", "apex_height", "apex_speed", "steps"};
+  REQUIRE(kFields.size() == 7);
+  for (std::size_t i = 0; i < 7; ++i) {
+    INFO("field " << names[i]);
+    REQUIRE(kFields[i].name == names[i]);
+    Id ds = dset(f, names[i]);
+    Id t(H5Dget_type(ds), H5Tclose);
+    CHECK(H5Tequal(t, file_types[i]) > 0);
+    CHECK(dims_of(ds) == std::vector<hsize_t>{3, 5});
+    Id dcpl(H5Dget_create_plist(ds), H5Pclose);
+    REQUIRE(H5Pget_layout(dcpl) == H5D_CHUNKED);
+    hsize_t chunk[2] = {};
+    REQUIRE(H5Pget_chunk(dcpl, 2, chunk) == 2);
+    CHECK(chunk[0] == 1);
+    CHECK(chunk[1] == 4);
+    REQUIRE(H5Pget_nfilters(dcpl) == 2);
+    unsigned flags = 0, cd[4] = {};
+    std::size_t ncd = 4;
+    CHECK(H5Pget_filter2(dcpl, 0, &flags, &ncd, cd, 0, nullptr, nullptr) == H5Z_FILTER_SHUFFLE);
+    ncd = 4;
+    CHECK(H5Pget_filter2(dcpl, 1, &flags, &ncd, cd, 0, nullptr, nullptr) == H5Z_FILTER_DEFLATE);
+    CHECK(ncd == 1);
+    CHECK(cd[0] == 4);
+    CHECK(str_attr(ds, "units") == kFields[i].units);
+    CHECK(str_attr(ds, "long_name") == kFields[i].long_name);
+    CHECK(H5DSis_attached(ds, k, 0) > 0);
+    CHECK(H5DSis_attached(ds, g, 1) > 0);
+    CHECK(H5DSis_attached(ds, k, 1) == 0);
+    // The fill value of the dataset and the _FillValue attribute, in the dataset's own type.
+    if (i < 3) {
+      std::uint8_t fill = 0;
+      REQUIRE(H5Pget_fill_value(dcpl, H5T_NATIVE_UINT8, &fill) >= 0);
+      CHECK(fill == 255);
+      CHECK(num_attr<std::uint8_t>(ds, "_FillValue", H5T_NATIVE_UINT8, H5T_STD_U8LE) ==
+            std::vector<std::uint8_t>{255});
+    } else if (i == 3) {
+      std::uint32_t fill = 0;
+      REQUIRE(H5Pget_fill_value(dcpl, H5T_NATIVE_UINT32, &fill) >= 0);
+      CHECK(fill == 4294967295u);
+      CHECK(num_attr<std::uint32_t>(ds, "_FillValue", H5T_NATIVE_UINT32, H5T_STD_U32LE) ==
+            std::vector<std::uint32_t>{4294967295u});
+    } else if (i == 6) {
+      std::uint64_t fill = 0;
+      REQUIRE(H5Pget_fill_value(dcpl, H5T_NATIVE_UINT64, &fill) >= 0);
+      CHECK(fill == 18446744073709551615ull);
+      CHECK(num_attr<std::uint64_t>(ds, "_FillValue", H5T_NATIVE_UINT64, H5T_STD_U64LE) ==
+            std::vector<std::uint64_t>{18446744073709551615ull});
+    } else {
+      double fill = 0;
+      REQUIRE(H5Pget_fill_value(dcpl, H5T_NATIVE_DOUBLE, &fill) >= 0);
+      CHECK(std::isnan(fill));
+      const auto v = num_attr<double>(ds, "_FillValue", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE);
+      REQUIRE(v.size() == 1);
+      CHECK(std::isnan(v[0]));
+    }
+    if (i >= 2) {
+      CHECK_FALSE(has_attr(ds, "flag_values"));
+      CHECK_FALSE(has_attr(ds, "flag_meanings"));
+    }
+  }
+  CHECK(str_attr(dset(f, "apex_speed"), "units") == "m s-1");
+  CHECK(str_attr(dset(f, "apex_height"), "units") == "m");
+  // CF flags.
+  {
+    Id o = dset(f, "outcome");
+    CHECK(num_attr<std::uint8_t>(o, "flag_values", H5T_NATIVE_UINT8, H5T_STD_U8LE) ==
+          std::vector<std::uint8_t>{0, 1, 2, 3});
+    CHECK(str_attr(o, "flag_meanings") == "periodic fall diverging invalid");
+    Id r = dset(f, "reason");
+    CHECK(num_attr<std::uint8_t>(r, "flag_values", H5T_NATIVE_UINT8, H5T_STD_U8LE) ==
+          std::vector<std::uint8_t>{0, 1, 2, 3, 4, 5, 6, 7});
+    CHECK(str_attr(r, "flag_meanings") ==
+          "periodic flight_ground stance_ground backward budget unbounded stance_timeout no_start");
+  }
+}
+
+TEST_CASE("h5: an interrupted 3-D sweep resumes with its done flags and missing cells", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("cube.h5");
+  const Sweep sweep = cube_sweep(kCubeJson);
+  // Shape (2, 3, 5), target 10: chunks (1, 2, 5); units [0,10) [10,15) [15,25) [25,30).
+  {
+    ResultFile file = ResultFile::create(path, sweep, false, 10);
+    REQUIRE(file.layout().chunk_dims == std::vector<std::size_t>{1, 2, 5});
+    REQUIRE(file.layout().units.size() == 4);
+    CHECK(file.layout().units[2].begin == 15);
+    CHECK(file.layout().units[2].end == 25);
+    write_unit(file, 1);
+    write_unit(file, 2);
+    file.flush();
+  }  // destroyed unfinished: the .partial stays
+  REQUIRE(fs::exists(path + ".partial"));
+  CHECK_FALSE(fs::exists(path));
+
+  {
+    const FileStatus st = read_status(path);  // finds the .partial
+    CHECK(st.sweep_name == "h5_cube");
+    CHECK(st.cells_total == 30);
+    CHECK(st.units_total == 4);
+    CHECK(st.units_done == 2);
+    CHECK(st.cells_done == 5 + 10);
+    CHECK_FALSE(st.complete);
+    CHECK(read_status(path + ".partial").cells_done == 15);
+  }
+  {
+    Id f = open_ro(path + ".partial");
+    CHECK(num_attr<std::uint8_t>(f, "complete", H5T_NATIVE_UINT8, H5T_STD_U8LE) ==
+          std::vector<std::uint8_t>{0});
+    CHECK_FALSE(has_attr(f, "summary"));
+    CHECK(dims_of(dset(f, "energy")) == std::vector<hsize_t>{5});
+    check_values(f, [] {
+      std::vector<bool> w(30, false);
+      for (std::size_t i = 10; i < 25; ++i) w[i] = true;
+      return w;
+    }());
+  }
+
+  ResultFile file = ResultFile::resume(path, sweep);
+  CHECK(file.layout().chunk_dims == std::vector<std::size_t>{1, 2, 5});
+  REQUIRE(file.layout().units.size() == 4);
+  CHECK(file.done() == std::vector<std::uint8_t>{0, 1, 1, 0});
+  write_unit(file, 3);
+  CHECK(file.done() == std::vector<std::uint8_t>{0, 1, 1, 1});
+  file.finish("{}");
+  const FileStatus st = read_status(path);
+  CHECK(st.units_done == 3);
+  CHECK(st.cells_done == 20);
+  CHECK(st.complete);
+  Id f = open_ro(path);
+  CHECK(done_flags(f) == std::vector<std::uint8_t>{0, 1, 1, 1});
+  std::vector<bool> w(30, true);
+  for (std::size_t i = 0; i < 10; ++i) w[i] = false;  // unit 0 never written
+  check_values(f, w);
+  CHECK(num_attr<std::uint8_t>(f, "complete", H5T_NATIVE_UINT8, H5T_STD_U8LE) ==
+        std::vector<std::uint8_t>{1});
+}
+
+TEST_CASE("h5: resume refuses a missing, different, foreign or damaged file", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("r.h5");
+  const Sweep sweep = cube_sweep(kCubeJson);
+
+  CHECK(message_of<InputError>([&] { ResultFile::resume(path, sweep); }) ==
+        path + ".partial: nothing to resume (no interrupted run found)");
+
+  {
+    ResultFile file = ResultFile::create(path, sweep, false, 10);
+    write_unit(file, 0);
+    file.flush();
+  }
+
+  SECTION("a different sweep") {
+    std::string other_json = kCubeJson;
+    const std::string from = R"("m":80)";
+    other_json.replace(other_json.find(from), from.size(), R"("m":81)");
+    const std::string msg = message_of<InputError>([&] { ResultFile::resume(path, cube_sweep(other_json)); });
+    INFO(msg);
+    CHECK(msg.rfind(path + ".partial: the file was written for a different sweep: ", 0) == 0);
+    CHECK(msg.find("m") != std::string::npos);
+    CHECK(msg.find("80") != std::string::npos);
+    CHECK(msg.find("81") != std::string::npos);
+    // The same sweep still resumes afterwards.
+    CHECK(ResultFile::resume(path, sweep).done() == std::vector<std::uint8_t>{1, 0, 0, 0});
+  }
+  SECTION("a truncated copy") {
+    const std::string copy = tmp.file("copy.h5");
+    fs::copy_file(path + ".partial", copy + ".partial");
+    const auto size = fs::file_size(copy + ".partial");
+    REQUIRE(size > 1000);
+    fs::resize_file(copy + ".partial", size / 2);
+    const std::string msg = message_of<InputError>([&] { ResultFile::resume(copy, sweep); });
+    INFO(msg);
+    CHECK(msg.rfind(copy + ".partial: damaged, cannot be resumed (", 0) == 0);
+    CHECK(msg.find("); delete it to start over") != std::string::npos);
+    CHECK(msg.find('\n') == std::string::npos);
+  }
+  SECTION("a file that is not HDF5") {
+    const std::string junk = tmp.file("junk.h5");
+    std::ofstream(junk + ".partial") << "not an HDF5 file\n";
+    const std::string msg = message_of<InputError>([&] { ResultFile::resume(junk, sweep); });
+    INFO(msg);
+    CHECK(msg.rfind(junk + ".partial: damaged, cannot be resumed (", 0) == 0);
+  }
+  SECTION("an HDF5 file that is not a slipsweep file") {
+    const std::string foreign = tmp.file("foreign.h5");
+    { Id f(H5Fcreate((foreign + ".partial").c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose); }
+    const std::string msg = message_of<InputError>([&] { ResultFile::resume(foreign, sweep); });
+    CHECK(msg == foreign + ".partial: not a slipsweep result file (no 'sweep' attribute)");
+  }
+  SECTION("a file missing a dataset") {
+    {
+      Id f(H5Fopen((path + ".partial").c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+      REQUIRE(H5Ldelete(f, "apex_speed", H5P_DEFAULT) >= 0);
+    }
+    const std::string msg = message_of<InputError>([&] { ResultFile::resume(path, sweep); });
+    CHECK(msg == path + ".partial: not a complete slipsweep result file (no dataset 'apex_speed')");
+  }
+  // Refusals leak no HDF5 handle: no file or object is left open.
+  CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 0);
+}
+
+TEST_CASE("h5: create refuses existing results unless forced", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("plane.h5");
+  Sweep first = plane_sweep();
+  first.name = "first";
+  {
+    ResultFile file = ResultFile::create(path, first, false, 4);
+    for (std::size_t u = 0; u < file.layout().units.size(); ++u) write_unit(file, u);
+    file.finish("{}");
+  }
+  Sweep second = plane_sweep();
+  second.name = "second";
+  CHECK(message_of<InputError>([&] { ResultFile::create(path, second, false, 4); }) ==
+        path + ": exists; use --force to overwrite");
+  CHECK_FALSE(fs::exists(path + ".partial"));
+  {
+    ResultFile file = ResultFile::create(path, second, true, 4);
+    // The old result stays until the new one is finished.
+    CHECK(read_status(path).sweep_name == "first");
+    write_unit(file, 0);
+    file.finish("{}");
+  }
+  CHECK_FALSE(fs::exists(path + ".partial"));
+  {
+    const FileStatus st = read_status(path);
+    CHECK(st.sweep_name == "second");
+    CHECK(st.units_done == 1);
+    CHECK(st.cells_done == 4);
+  }
+
+  // An interrupted run blocks a new one unless forced.
+  const std::string other = tmp.file("other.h5");
+  { ResultFile file = ResultFile::create(other, second, false, 4); }
+  CHECK(message_of<InputError>([&] { ResultFile::create(other, second, false, 4); }) ==
+        other + ".partial: an interrupted run exists; use --resume to continue it or --force to start over");
+  {
+    ResultFile file = ResultFile::create(other, second, true, 4);
+    CHECK(file.done() == std::vector<std::uint8_t>(6, 0));
+  }
+  CHECK(read_status(other).units_done == 0);
+  CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 0);
+}
+
+TEST_CASE("h5: create in an unwritable place is a RuntimeError naming the path", "[h5]") {
+  TempDir tmp;
+  const Sweep sweep = plane_sweep();
+  // The parent "directory" is a regular file.
+  const std::string blocker = tmp.file("blocker");
+  std::ofstream(blocker) << "x";
+  const std::string under_file = blocker + "/sub/out.h5";
+  const std::string msg = message_of<RuntimeError>([&] { ResultFile::create(under_file, sweep, false); });
+  INFO(msg);
+  CHECK(msg.find(under_file) != std::string::npos);
+  CHECK(msg.find('\n') == std::string::npos);
+
+  // An existing directory where no file can be created (even by root).
+  if (fs::is_directory("/proc/self")) {
+    const std::string in_proc = "/proc/self/out.h5";
+    const std::string m2 = message_of<RuntimeError>([&] { ResultFile::create(in_proc, sweep, false); });
+    INFO(m2);
+    CHECK(m2.rfind(in_proc + ".partial: cannot create the file: ", 0) == 0);
+    CHECK(m2.find('\n') == std::string::npos);
+  }
+  CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 0);
+}
+
+TEST_CASE("h5: a 0-axis sweep is one scalar cell", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("single.h5");
+  Sweep sweep;
+  sweep.name = "single";
+  sweep.normalized_json = R"({"name":"single","model":{"k":20000},"axes":[]})";
+  {
+    ResultFile file = ResultFile::create(path, sweep, false);
+    CHECK(file.layout().chunk_dims.empty());
+    REQUIRE(file.layout().units.size() == 1);
+    const RunResult r = synthetic(13);
+    file.write_unit(0, std::span<const RunResult>(&r, 1));
+    file.finish("{}");
+  }
+  const FileStatus st = read_status(path);
+  CHECK(st.cells_total == 1);
+  CHECK(st.cells_done == 1);
+  CHECK(st.units_total == 1);
+  CHECK(st.complete);
+  Id f = open_ro(path);
+  for (const char* name : {"outcome", "reason", "period", "strides", "apex_height", "apex_speed", "steps"}) {
+    INFO(name);
+    Id ds = dset(f, name);
+    Id space(H5Dget_space(ds), H5Sclose);
+    CHECK(H5Sget_simple_extent_type(space) == H5S_SCALAR);
+    Id dcpl(H5Dget_create_plist(ds), H5Pclose);
+    CHECK(H5Pget_layout(dcpl) == H5D_CONTIGUOUS);
+    CHECK_FALSE(has_attr(ds, "DIMENSION_LIST"));
+    CHECK(str_attr(ds, "long_name").size() > 5);
+  }
+  // The one cell holds what was written for it (the values of flat index 13 of the synthetic table).
+  CHECK(read_all<std::uint8_t>(f, "outcome", H5T_NATIVE_UINT8) == std::vector<std::uint8_t>{2});  // reason 5
+  CHECK(read_all<std::uint8_t>(f, "reason", H5T_NATIVE_UINT8) == std::vector<std::uint8_t>{5});
+  CHECK(read_all<std::uint8_t>(f, "period", H5T_NATIVE_UINT8) == std::vector<std::uint8_t>{3});
+  CHECK(read_all<std::uint32_t>(f, "strides", H5T_NATIVE_UINT32) == std::vector<std::uint32_t>{1039});
+  CHECK(read_all<double>(f, "apex_height", H5T_NATIVE_DOUBLE) == std::vector<double>{height_at(13)});
+  CHECK(read_all<double>(f, "apex_speed", H5T_NATIVE_DOUBLE) == std::vector<double>{1.25});
+  CHECK(read_all<std::uint64_t>(f, "steps", H5T_NATIVE_UINT64) ==
+        std::vector<std::uint64_t>{1099511627867ull});
+  CHECK(done_flags(f) == std::vector<std::uint8_t>{1});
+  CHECK(str_attr(f, "sweep") == sweep.normalized_json);
+}
+
+TEST_CASE("h5: a sweep JSON longer than 64 KiB is stored whole", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("long.h5");
+  Sweep sweep = plane_sweep();
+  std::string json = R"({"name":"h5_plane","axes":[{"name":"k","values":[)";
+  for (int i = 0; i < 20000; ++i) {
+    if (i) json += ',';
+    json += std::to_string(10000 + i);
+  }
+  json += "]}]}";
+  REQUIRE(json.size() > 100000);
+  sweep.normalized_json = json;
+  {
+    ResultFile file = ResultFile::create(path, sweep, false, 4);
+    file.finish(json);
+  }
+  Id f = open_ro(path);
+  CHECK(str_attr(f, "sweep") == json);
+  CHECK(str_attr(f, "summary") == json);
+}
+
+TEST_CASE("h5: a full disk is a RuntimeError, not a crash", "[h5]") {
+  // A child process with a 256 KiB file size limit (EFBIG, the same path as ENOSPC) writes
+  // 1.6 MB of incompressible doubles.
+  TempDir tmp;
+  const std::string path = tmp.file("full.h5");
+  Sweep sweep;
+  sweep.name = "full";
+  sweep.normalized_json = "{}";
+  std::vector<double> ks(200), gs(500);
+  for (std::size_t i = 0; i < ks.size(); ++i) ks[i] = 10000 + double(i);
+  for (std::size_t i = 0; i < gs.size(); ++i) gs[i] = 10 + 0.01 * double(i);
+  sweep.axes = {Axis{"k", Param::k, 1.0, "N m-1", ks},
+                Axis{"gamma_td_deg", Param::gamma_td, std::numbers::pi / 180, "degree", gs}};
+  const std::string log = tmp.file("child.log");
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    std::signal(SIGXFSZ, SIG_IGN);
+    rlimit lim{256 * 1024, 256 * 1024};
+    ::setrlimit(RLIMIT_FSIZE, &lim);
+    int code = 3;  // no error at all
+    std::string msg;
+    try {
+      ResultFile file = ResultFile::create(path, sweep, false, 4096);
+      std::uint64_t x = 88172645463325252ull;
+      for (std::size_t u = 0; u < file.layout().units.size(); ++u) {
+        const WorkUnit w = file.layout().units[u];
+        std::vector<RunResult> rs(w.end - w.begin);
+        for (RunResult& r : rs) {  // xorshift: deflate cannot shrink these
+          x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+          r.apex_height = double(x >> 11) * 0x1.0p-53;
+          x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+          r.apex_speed = double(x >> 11) * 0x1.0p-53;
+          r.steps = x;
+        }
+        file.write_unit(u, rs);
+      }
+      file.flush();
+      file.finish("{}");
+    } catch (const RuntimeError& e) {
+      msg = e.what();
+      code = 0;
+    } catch (const std::exception& e) {
+      msg = e.what();
+      code = 4;
+    }
+    // Raise the limit again to write the log.
+    rlimit big{RLIM_INFINITY, RLIM_INFINITY};
+    ::setrlimit(RLIMIT_FSIZE, &big);
+    std::ofstream(log) << msg;
+    ::_exit(code);
+  }
+  int status = 0;
+  REQUIRE(::waitpid(pid, &status, 0) == pid);
+  std::string msg;
+  std::getline(std::ifstream(log), msg);
+  INFO("child message: " << msg);
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 0);
+  CHECK(msg.rfind(path + ".partial: ", 0) == 0);
+  CHECK(msg.find("File too large") != std::string::npos);
+  CHECK_FALSE(fs::exists(path));
+}
+
+TEST_CASE("h5: file for the xarray check (tests/xarray_open.py)", "[h5][xarray-fixture]") {
+  // The 3 x 5 plane in chunks of 4 with unit 3 (flat cells 9) never written; xarray_open.py
+  // checks dims, coordinates, attributes, values and that cell (1, 4) is missing. Written under a
+  // unique name and renamed, so that parallel runs of this case never see a half-written file.
+  const fs::path fixture = SLIPSWEEP_XARRAY_FIXTURE;
+  const std::string tmp_path = fixture.string() + "." + std::to_string(::getpid()) + ".h5";
+  {
+    ResultFile file = ResultFile::create(tmp_path, plane_sweep(), true, 4);
+    REQUIRE(file.layout().units.size() == 6);
+    REQUIRE(file.layout().units[3].begin == 9);
+    REQUIRE(file.layout().units[3].end == 10);
+    for (std::size_t u : {0, 1, 2, 4, 5}) write_unit(file, u);
+    file.finish(R"({"fixture":true})");
+  }
+  fs::create_directories(fixture.parent_path());
+  fs::rename(tmp_path, fixture);
+  REQUIRE(read_status(fixture.string()).cells_done == 14);
+}
+
+TEST_CASE("h5: while another process writes, status reads it and resume is refused", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("busy.h5");
+  int ready[2], release[2];
+  REQUIRE(::pipe(ready) == 0);
+  REQUIRE(::pipe(release) == 0);
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    int code = 0;
+    try {
+      ResultFile file = ResultFile::create(path, plane_sweep(), false, 4);
+      write_unit(file, 2);
+      file.flush();
+      char c = 1;
+      (void)!::write(ready[1], &c, 1);
+      (void)!::read(release[0], &c, 1);  // keep the file open until the parent is done
+    } catch (...) {
+      code = 1;
+      char c = 0;
+      (void)!::write(ready[1], &c, 1);
+    }
+    ::_exit(code);
+  }
+  char c = 0;
+  REQUIRE(::read(ready[0], &c, 1) == 1);
+  REQUIRE(c == 1);
+  const FileStatus st = read_status(path);
+  CHECK(st.units_done == 1);
+  CHECK(st.cells_done == 4);  // unit 2 = flat cells [5, 9)
+  CHECK_FALSE(st.complete);
+  const std::string msg = message_of<InputError>([&] { ResultFile::resume(path, plane_sweep()); });
+  INFO(msg);
+  CHECK(msg.rfind(path + ".partial: cannot be opened for writing (", 0) == 0);
+  CHECK(msg.find("is another slipsweep run still writing it?") != std::string::npos);
+  (void)!::write(release[1], &c, 1);
+  int status = 0;
+  REQUIRE(::waitpid(pid, &status, 0) == pid);
+  CHECK(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 0);
+  for (int fd : {ready[0], ready[1], release[0], release[1]}) ::close(fd);
+  // Once the writer is gone the run resumes.
+  CHECK(ResultFile::resume(path, plane_sweep()).done() == std::vector<std::uint8_t>{0, 0, 1, 0, 0, 0});
+}

@@ -1,0 +1,127 @@
+#!/usr/bin/python3
+"""Open a slipsweep result file with xarray (netCDF4 engine) and check the layout.
+
+Usage: xarray_open.py FILE
+
+FILE is written by the C++ test case "[xarray-fixture]" of tests/test_h5_output.cpp: the sweep
+k = 15000, 20000, 25000 N/m x gamma_td_deg = 18, 20, 22, 24, 26 degree in chunks of 4 cells
+(work units [0,4) [4,5) [5,9) [9,10) [10,14) [14,15)), every unit written except [9,10), so
+cell (k index 1, gamma index 4) was never computed. Written cells hold a known function of the
+flat C-order index f (the same table as the C++ test):
+    reason = f % 8, outcome = class of that reason, period = f % 5, strides = 1000 + 3 f,
+    apex_height = 0.5 + 0.001 f, apex_speed = -2 + 0.25 f, steps = 2^40 + 7 f.
+
+Exit codes: 0 pass, 1 a check failed, 77 xarray or netCDF4 missing (ctest reports "skipped").
+"""
+
+import sys
+
+try:
+    import numpy as np
+    import xarray as xr
+    import netCDF4  # noqa: F401  (the engine)
+except ImportError as exc:
+    name = getattr(exc, "name", None) or "xarray"
+    print(f"SKIPPED: python3-xarray missing (import of {name} failed: {exc})")
+    sys.exit(77)
+
+OUTCOME_OF_REASON = [0, 1, 1, 1, 2, 2, 2, 3]  # periodic | 3 falls | 3 diverging | invalid
+K = [15000.0, 20000.0, 25000.0]
+GAMMA = [18.0, 20.0, 22.0, 24.0, 26.0]
+MISSING_FLAT = 9  # (1, 4)
+
+FIELDS = {  # name: (units, raw dtype, raw missing value)
+    "outcome": ("1", np.uint8, 255),
+    "reason": ("1", np.uint8, 255),
+    "period": ("1", np.uint8, 255),
+    "strides": ("1", np.uint32, 2**32 - 1),
+    "apex_height": ("m", np.float64, None),
+    "apex_speed": ("m s-1", np.float64, None),
+    "steps": ("1", np.uint64, 2**64 - 1),
+}
+
+failures = []
+
+
+def check(cond, what):
+    if not cond:
+        failures.append(what)
+        print("FAIL:", what)
+
+
+def expected(name, f):
+    return {
+        "outcome": OUTCOME_OF_REASON[f % 8],
+        "reason": f % 8,
+        "period": f % 5,
+        "strides": 1000 + 3 * f,
+        "apex_height": 0.5 + 0.001 * f,
+        "apex_speed": -2.0 + 0.25 * f,
+        "steps": 2**40 + 7 * f,
+    }[name]
+
+
+def main(path):
+    ds = xr.open_dataset(path, engine="netcdf4")
+    check(dict(ds.sizes) == {"k": 3, "gamma_td_deg": 5}, f"dims {dict(ds.sizes)}")
+    check(set(ds.coords) == {"k", "gamma_td_deg"},
+          f"coords {list(ds.coords)}")
+    check(ds["k"].values.tolist() == K, f"k values {ds['k'].values}")
+    check(ds["gamma_td_deg"].values.tolist() == GAMMA, f"gamma values {ds['gamma_td_deg'].values}")
+    check(ds["k"].dtype == np.float64 and ds["gamma_td_deg"].dtype == np.float64, "coordinate dtypes")
+    check(ds["k"].attrs.get("units") == "N m-1", f"k units {ds['k'].attrs}")
+    check(ds["k"].attrs.get("long_name") == "leg stiffness", f"k long_name {ds['k'].attrs}")
+    check(ds["gamma_td_deg"].attrs.get("units") == "degree", f"gamma units {ds['gamma_td_deg'].attrs}")
+    check(ds["gamma_td_deg"].attrs.get("long_name") == "touchdown leg angle from vertical (degrees)",
+          f"gamma long_name {ds['gamma_td_deg'].attrs}")
+    check(ds.attrs.get("Conventions") == "CF-1.8", f"Conventions {ds.attrs.get('Conventions')}")
+    check(ds.attrs.get("title") == "h5_plane", f"title {ds.attrs.get('title')}")
+    check(int(ds.attrs.get("complete", -1)) == 1, f"complete {ds.attrs.get('complete')}")
+    check(ds.attrs.get("summary") == '{"fixture":true}', f"summary {ds.attrs.get('summary')}")
+
+    check(set(ds.data_vars) == set(FIELDS), f"data variables {sorted(ds.data_vars)}")
+    check(ds["outcome"].attrs.get("flag_meanings") == "periodic fall diverging invalid",
+          f"outcome flag_meanings {ds['outcome'].attrs}")
+    check(list(ds["outcome"].attrs.get("flag_values", [])) == [0, 1, 2, 3], "outcome flag_values")
+    check(ds["reason"].attrs.get("flag_meanings") ==
+          "periodic flight_ground stance_ground backward budget unbounded stance_timeout no_start",
+          f"reason flag_meanings {ds['reason'].attrs}")
+    check(list(ds["reason"].attrs.get("flag_values", [])) == list(range(8)), "reason flag_values")
+
+    for name, (units, raw_dtype, raw_missing) in FIELDS.items():
+        var = ds[name]
+        check(var.dims == ("k", "gamma_td_deg"), f"{name} dims {var.dims}")
+        check(var.attrs.get("units") == units, f"{name} units {var.attrs.get('units')}")
+        check(bool(var.attrs.get("long_name")), f"{name} long_name")
+        check(np.dtype(var.encoding.get("dtype")) == np.dtype(raw_dtype),
+              f"{name} stored dtype {var.encoding.get('dtype')}")
+        values = var.values.reshape(-1)  # decoded: missing cells are NaN
+        for f in range(15):
+            if f == MISSING_FLAT:
+                check(np.isnan(values[f]), f"{name}[{f}] = {values[f]}, expected missing (NaN)")
+            else:
+                check(values[f] == expected(name, f), f"{name}[{f}] = {values[f]}, expected {expected(name, f)}")
+    # The raw fill value is what the README documents as "missing".
+    raw = xr.open_dataset(path, engine="netcdf4", mask_and_scale=False)
+    for name, (_, raw_dtype, raw_missing) in FIELDS.items():
+        v = raw[name].values.reshape(-1)
+        check(v.dtype == np.dtype(raw_dtype), f"raw {name} dtype {v.dtype}")
+        if raw_missing is None:
+            check(np.isnan(v[MISSING_FLAT]) and np.isnan(raw[name].attrs.get("_FillValue")),
+                  f"raw {name} missing value")
+        else:
+            check(int(v[MISSING_FLAT]) == raw_missing and int(raw[name].attrs.get("_FillValue")) == raw_missing,
+                  f"raw {name}[{MISSING_FLAT}] = {v[MISSING_FLAT]}, _FillValue {raw[name].attrs.get('_FillValue')}")
+    raw.close()
+    ds.close()
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        print(__doc__)
+        sys.exit(2)
+    main(sys.argv[1])
+    if failures:
+        print(f"{len(failures)} check(s) failed")
+        sys.exit(1)
+    print("xarray_open: all checks passed")
