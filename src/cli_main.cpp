@@ -1,6 +1,9 @@
 // slipsweep command line: run, validate, status, trace, returnmap, bench.
 // Exit codes: 0 success, 2 bad input, 1 run-time failure, 130/143 interrupted by SIGINT/SIGTERM.
 #include <CLI/CLI.hpp>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include <atomic>
 #include <csignal>
@@ -176,6 +179,13 @@ int cmd_returnmap(const std::string& sweep_path, const std::string& at, const st
 }  // namespace
 
 int main(int argc, char** argv) {
+#if defined(__GLIBC__)
+  // zlib allocates and frees ~256 KiB per compressed chunk; without these glibc gives the
+  // memory back with brk at every free and page-faults it in again: 60x slower writes of
+  // small chunks (measured with strace -c: 4500 brk calls for 160 chunks).
+  mallopt(M_TRIM_THRESHOLD, 64 << 20);
+  mallopt(M_TOP_PAD, 16 << 20);
+#endif
   CLI::App app{"slipsweep: parameter-space explorer for the SLIP running model"};
   app.set_version_flag("--version", std::string("slipsweep ") + SLIPSWEEP_VERSION);
   app.require_subcommand(1);
