@@ -3,11 +3,15 @@
 /// Classic fixed-step RK4, written once for any state type with `State + State` and
 /// `double * State` (a struct of doubles, or of Eigen arrays holding W lanes).
 
+/// Force inlining of the small numerical kernels: GCC otherwise keeps stance_rhs out of
+/// line for the lane type, and every RK4 stage then goes through memory.
+#define SLIPSWEEP_INLINE [[gnu::always_inline]] inline
+
 namespace slipsweep {
 
 /// One RK4 step of length h for dy/dt = f(y) (autonomous).
 template <class State, class Rhs>
-inline State rk4_step(const Rhs& f, const State& y, double h) {
+SLIPSWEEP_INLINE State rk4_step(const Rhs& f, const State& y, double h) {
   const double half = 0.5 * h;
   const State k1 = f(y);               // k1 = f(y_n)
   const State k2 = f(y + half * k1);   // k2 = f(y_n + h/2 k1)

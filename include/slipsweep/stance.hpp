@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "slipsweep/model.hpp"
+#include "slipsweep/rk4.hpp"
 
 namespace slipsweep {
 
@@ -17,10 +18,10 @@ struct StanceState {
   T vx;  ///< forward velocity [m/s]
   T vy;  ///< vertical velocity [m/s]
 
-  friend StanceState operator+(const StanceState& a, const StanceState& b) {
+  SLIPSWEEP_INLINE friend StanceState operator+(const StanceState& a, const StanceState& b) {
     return {a.x + b.x, a.y + b.y, a.vx + b.vx, a.vy + b.vy};
   }
-  friend StanceState operator*(double h, const StanceState& a) {
+  SLIPSWEEP_INLINE friend StanceState operator*(double h, const StanceState& a) {
     return {h * a.x, h * a.y, h * a.vx, h * a.vy};
   }
 };
@@ -50,7 +51,7 @@ struct LegForce {
 };
 
 template <class T>
-inline LegForce<T> leg_force(const StanceCoeffs<T>& p, const StanceState<T>& s) {
+SLIPSWEEP_INLINE LegForce<T> leg_force(const StanceCoeffs<T>& p, const StanceState<T>& s) {
   using std::sqrt;
   const T l2 = s.x * s.x + s.y * s.y;           // l^2 = x'^2 + y^2
   const T l = sqrt(l2);
@@ -61,7 +62,7 @@ inline LegForce<T> leg_force(const StanceCoeffs<T>& p, const StanceState<T>& s) 
 
 /// Vertical ground reaction force F y/l - tau x'/l^2 [N]. Liftoff is its crossing to <= 0.
 template <class T>
-inline T ground_reaction_y(const StanceCoeffs<T>& p, const StanceState<T>& s) {
+SLIPSWEEP_INLINE T ground_reaction_y(const StanceCoeffs<T>& p, const StanceState<T>& s) {
   const LegForce<T> f = leg_force(p, s);
   return f.F * s.y * f.inv_l - p.tau * s.x * f.inv_l2;
 }
@@ -70,7 +71,7 @@ inline T ground_reaction_y(const StanceCoeffs<T>& p, const StanceState<T>& s) {
 /// its divisions, for the liftoff predicate:
 ///   F l = k (l0 - l) l - c (x' vx + y vy),   GRF_y l^2 = (F l) y - tau x'.
 template <class T>
-inline T liftoff_indicator(const StanceCoeffs<T>& p, const StanceState<T>& s) {
+SLIPSWEEP_INLINE T liftoff_indicator(const StanceCoeffs<T>& p, const StanceState<T>& s) {
   using std::sqrt;
   const T l = sqrt(s.x * s.x + s.y * s.y);
   return (p.k * (p.l0 - l) * l - p.c * (s.x * s.vx + s.y * s.vy)) * s.y - p.tau * s.x;
@@ -79,7 +80,7 @@ inline T liftoff_indicator(const StanceCoeffs<T>& p, const StanceState<T>& s) {
 /// Time derivative of the stance state:
 ///   m x'' = F x'/l + tau y/l^2,   m y'' = F y/l - tau x'/l^2 - m g.
 template <class T>
-inline StanceState<T> stance_rhs(const StanceCoeffs<T>& p, const StanceState<T>& s) {
+SLIPSWEEP_INLINE StanceState<T> stance_rhs(const StanceCoeffs<T>& p, const StanceState<T>& s) {
   const LegForce<T> f = leg_force(p, s);
   const T ax = p.inv_m * (f.F * s.x * f.inv_l + p.tau * s.y * f.inv_l2);
   const T ay = p.inv_m * (f.F * s.y * f.inv_l - p.tau * s.x * f.inv_l2) - p.g;
