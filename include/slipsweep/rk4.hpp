@@ -1,7 +1,8 @@
 #pragma once
 /// @file rk4.hpp
 /// Classic fixed-step RK4, written once for any state type with `State + State` and
-/// `double * State` (a struct of doubles, or of Eigen arrays holding W lanes).
+/// `Step * State` (a struct of doubles, or of Eigen arrays holding W lanes; the step is a
+/// double, or one step length per lane).
 
 /// Force inlining of the small numerical kernels: GCC otherwise keeps stance_rhs out of
 /// line for the lane type, and every RK4 stage then goes through memory.
@@ -10,15 +11,16 @@
 namespace slipsweep {
 
 /// One RK4 step of length h for dy/dt = f(y) (autonomous).
-template <class State, class Rhs>
-SLIPSWEEP_INLINE State rk4_step(const Rhs& f, const State& y, double h) {
-  const double half = 0.5 * h;
+template <class State, class Rhs, class Step = double>
+SLIPSWEEP_INLINE State rk4_step(const Rhs& f, const State& y, const Step& h) {
+  const Step half = 0.5 * h;
+  const Step sixth = h / 6.0;
   const State k1 = f(y);               // k1 = f(y_n)
   const State k2 = f(y + half * k1);   // k2 = f(y_n + h/2 k1)
   const State k3 = f(y + half * k2);   // k3 = f(y_n + h/2 k2)
   const State k4 = f(y + h * k3);      // k4 = f(y_n + h k3)
   // y_{n+1} = y_n + h/6 (k1 + 2 k2 + 2 k3 + k4)
-  return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  return y + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
 }
 
 }  // namespace slipsweep

@@ -4,6 +4,7 @@
 /// (double, or Eigen::Array<double, W, 1>). Positions are relative to the foot.
 
 #include <cmath>
+#include <type_traits>
 
 #include "slipsweep/model.hpp"
 #include "slipsweep/rk4.hpp"
@@ -22,6 +23,12 @@ struct StanceState {
     return {a.x + b.x, a.y + b.y, a.vx + b.vx, a.vy + b.vy};
   }
   SLIPSWEEP_INLINE friend StanceState operator*(double h, const StanceState& a) {
+    return {h * a.x, h * a.y, h * a.vx, h * a.vy};
+  }
+  /// One step length per lane.
+  SLIPSWEEP_INLINE friend StanceState operator*(const T& h, const StanceState& a)
+    requires(!std::is_same_v<T, double>)
+  {
     return {h * a.x, h * a.y, h * a.vx, h * a.vy};
   }
 };
