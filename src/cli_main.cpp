@@ -75,10 +75,14 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
   const Sweep sweep = load_sweep(sweep_path);
   if (out.empty()) out = sweep.output;
   check_output_fits(sweep, out);
-  ResultFile file = resume ? ResultFile::resume(out, sweep) : ResultFile::create(out, sweep, force, default_chunk_target(sweep.cell_count()));
-
+  // Before opening: a signal while resume() verifies the file stops the run cleanly.
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  ResultFile file = resume ? ResultFile::resume(out, sweep) : ResultFile::create(out, sweep, force);
+  if (resume && file.units_rejected() > 0)
+    std::fprintf(stderr, "slipsweep: %zu chunks of %s.partial failed verification and will be recomputed\n",
+                 file.units_rejected(), out.c_str());
+
   RunnerOptions options;
   options.threads = threads;
   options.quiet = quiet;

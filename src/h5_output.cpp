@@ -5,11 +5,16 @@
 ///   /<field>            one dataset per row of kFields, the grid's shape (C order), chunked like
 ///                       chunk_layout(), shuffle + deflate 4, fill value = _FillValue = "missing"
 ///                       (255, UINT32_MAX, UINT64_MAX, NaN); scalar and contiguous for 0 axes
-///   /<axis>             float64 coordinate per axis (axis units), an H5DS dimension scale
-///                       attached to every field at the axis's dimension
+///   /<coordinate>       float64 coordinate per axis (axis units), an H5DS dimension scale
+///                       attached to every field at the axis's dimension; named coordinate_name()
 ///   /progress/done      uint8 flag per work unit; attribute chunk_target (uint64)
+///   /progress/checksum  uint64 FNV-1a per work unit of its stored field bytes (0: none)
 ///   root attributes     title, sweep, slipsweep_version, model_conventions, Conventions,
 ///                       complete (0/1), summary (at finish)
+/// Crash safety: write_unit only writes data; flush() flushes it, then writes the flags and
+/// checksums of those units and flushes again. resume() re-reads every done unit and recomputes
+/// those whose bytes do not match their checksum (after a kill -9, metadata that HDF5 wrote out
+/// of order can leave a chunk index pointing at the wrong bytes).
 /// Every failing HDF5 call becomes a one-line RuntimeError; HDF5's own error printing is off.
 
 #include <hdf5.h>
@@ -17,6 +22,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -40,6 +46,7 @@ constexpr const char* kModelConventions =
     "energy = m v^2/2 + m g y + k (l-l0)^2/2; outcome/reason as CF flags";
 constexpr const char* kProgressGroup = "progress";
 constexpr const char* kDoneName = "done";
+constexpr const char* kChecksumName = "checksum";
 constexpr int kDeflateLevel = 4;
 
 // ---------------------------------------------------------------------------------------------
@@ -256,6 +263,23 @@ std::size_t word_count(std::string_view s) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Checksums
+
+constexpr std::uint64_t kFnvOffset = 14695981039346656037ull;
+constexpr std::uint64_t kFnvPrime = 1099511628211ull;
+
+/// Continue FNV-1a hash `h` over `n` values of `size` bytes held in native order, taking each
+/// value's bytes as stored in the file (little-endian).
+std::uint64_t fnv1a_stored(std::uint64_t h, const unsigned char* p, std::size_t n, std::size_t size) {
+  for (std::size_t i = 0; i < n; ++i, p += size)
+    for (std::size_t b = 0; b < size; ++b) {
+      const std::size_t k = std::endian::native == std::endian::little ? b : size - 1 - b;
+      h = (h ^ p[k]) * kFnvPrime;
+    }
+  return h;
+}
+
+// ---------------------------------------------------------------------------------------------
 // Attributes
 
 bool has_attr(hid_t obj, const char* name) {
@@ -378,17 +402,22 @@ bool link_exists(hid_t loc, const char* name) {
   return check_tri(H5Lexists(loc, name, H5P_DEFAULT), std::string("looking up '") + name + "'");
 }
 
-/// Axis names become datasets next to the fields: they must not clash.
+bool is_field_name(std::string_view name) {
+  return std::any_of(kFields.begin(), kFields.end(), [&](const FieldInfo& f) { return f.name == name; });
+}
+
+/// Coordinates become datasets next to the fields: they must not clash.
 void check_names(const std::string& path, const Sweep& sweep) {
   for (std::size_t a = 0; a < sweep.axes.size(); ++a) {
     const std::string& name = sweep.axes[a].name;
-    const bool is_field =
-        std::any_of(kFields.begin(), kFields.end(), [&](const FieldInfo& f) { return f.name == name; });
-    if (is_field || name == kProgressGroup || name.empty() || name.find('/') != std::string::npos)
-      throw InputError(path + ": axis '" + name +
-                       "' cannot be stored: its name is taken by an output dataset of the file");
     for (std::size_t b = 0; b < a; ++b)
       if (sweep.axes[b].name == name) throw InputError(path + ": axis '" + name + "' appears twice");
+    const std::string coord = coordinate_name(sweep.axes[a]);
+    bool taken = is_field_name(coord) || coord == kProgressGroup;
+    for (std::size_t b = 0; b < a; ++b) taken = taken || coordinate_name(sweep.axes[b]) == coord;
+    if (taken || name.empty() || name.find('/') != std::string::npos)
+      throw InputError(path + ": axis '" + name +
+                       "' cannot be stored: its name is taken by an output dataset of the file");
   }
   if (sweep.cell_count() == 0) throw InputError(path + ": the sweep has no cells (an axis without values)");
 }
@@ -397,12 +426,13 @@ struct DoneInfo {
   std::uint64_t chunk_target = 0;
   ChunkLayout layout;
   std::vector<std::uint8_t> done;
+  std::vector<std::uint64_t> checksum;  ///< read only when asked for
 };
 
-/// Read /progress (chunk_target, done) of an open file whose grid has shape `shape`.
-/// Structural problems throw InputError naming `file`.
+/// Read /progress (chunk_target, done; with `checksum_ds_out` also the checksums, required then)
+/// of an open file whose grid has shape `shape`. Structural problems throw InputError naming `file`.
 DoneInfo read_progress(hid_t f, const std::string& file, const std::vector<hsize_t>& shape,
-                       H5Obj* done_ds_out) {
+                       H5Obj* done_ds_out, H5Obj* checksum_ds_out = nullptr) {
   if (!link_exists(f, kProgressGroup))
     throw InputError(file + ": not a slipsweep result file (no group '/progress')");
   H5Obj group{check_id(H5Gopen2(f, kProgressGroup, H5P_DEFAULT), "opening group '/progress'"), H5Gclose};
@@ -425,8 +455,97 @@ DoneInfo read_progress(hid_t f, const std::string& file, const std::vector<hsize
     check(H5Dread(ds.get(), H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, info.done.data()),
           "reading '/progress/done'");
   for (std::uint8_t& d : info.done) d = d != 0;
+  if (checksum_ds_out) {
+    if (!link_exists(group.get(), kChecksumName))
+      throw InputError(file + ": not a slipsweep result file (no dataset '/progress/checksum')");
+    H5Obj sums = open_dataset(group.get(), kChecksumName);
+    const std::vector<hsize_t> sdims = dataset_dims(sums.get(), "progress/checksum");
+    if (sdims != dims)
+      throw InputError(file + ": '/progress/checksum' has shape " + shape_text(sdims) +
+                       ", '/progress/done' " + shape_text(dims));
+    info.checksum.assign(info.layout.units.size(), 0);
+    if (!info.checksum.empty())
+      check(H5Dread(sums.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, info.checksum.data()),
+            "reading '/progress/checksum'");
+    *checksum_ds_out = std::move(sums);
+  }
   if (done_ds_out) *done_ds_out = std::move(ds);
   return info;
+}
+
+/// Write `data` (one `mem_type` value per index) to the elements `at` of 1-D dataset `ds`.
+void write_points(hid_t ds, const std::string& name, hid_t mem_type, const std::vector<hsize_t>& at,
+                  const void* data) {
+  if (at.empty()) return;
+  const std::string what = "writing '/" + name + "'";
+  H5Obj mem = simple_space({static_cast<hsize_t>(at.size())});
+  H5Obj space = dataset_space(ds, name);
+  check(H5Sselect_elements(space.get(), H5S_SELECT_SET, at.size(), at.data()), what);
+  check(H5Dwrite(ds, mem_type, mem.get(), space.get(), H5P_DEFAULT, data), what);
+}
+
+/// Write done = 0 and checksum = 0 for `units`.
+void clear_progress(hid_t done_ds, hid_t checksum_ds, const std::vector<hsize_t>& units) {
+  const std::vector<std::uint64_t> zeros(units.size(), 0);
+  write_points(done_ds, "progress/done", H5T_NATIVE_UINT64, units, zeros.data());
+  write_points(checksum_ds, "progress/checksum", H5T_NATIVE_UINT64, units, zeros.data());
+}
+
+/// The part of the grid that work unit `unit` covers: one chunk, a hyperslab (nothing for 0 axes).
+struct Slab {
+  std::vector<hsize_t> start, count;
+  std::size_t cells = 1;
+};
+
+Slab unit_slab(const std::vector<hsize_t>& shape, const ChunkLayout& layout, std::size_t unit) {
+  const WorkUnit& u = layout.units[unit];
+  const std::size_t rank = shape.size();
+  Slab slab;
+  slab.start.resize(rank);
+  slab.count.resize(rank);
+  std::size_t flat = u.begin;
+  for (std::size_t d = rank; d-- > 0;) {
+    slab.start[d] = flat % shape[d];
+    flat /= shape[d];
+  }
+  for (std::size_t d = 0; d < rank; ++d) {
+    slab.count[d] = std::min<hsize_t>(layout.chunk_dims[d], shape[d] - slab.start[d]);
+    slab.cells *= static_cast<std::size_t>(slab.count[d]);
+  }
+  if (slab.cells != u.end - u.begin) throw std::logic_error("work unit is not one chunk of the layout");
+  return slab;
+}
+
+/// Write (or read) `slab` of dataset `ds` from (into) `buf`, as `mem_type`.
+void transfer_slab(bool write, hid_t ds, const std::string& name, hid_t mem_type, const Slab& slab, void* buf,
+                   const std::string& what) {
+  if (slab.start.empty()) {
+    check(write ? H5Dwrite(ds, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf)
+                : H5Dread(ds, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf),
+          what);
+    return;
+  }
+  H5Obj mem_space = simple_space(slab.count);
+  H5Obj file_space = dataset_space(ds, name);
+  check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, slab.start.data(), nullptr, slab.count.data(),
+                            nullptr),
+        what);
+  check(write ? H5Dwrite(ds, mem_type, mem_space.get(), file_space.get(), H5P_DEFAULT, buf)
+              : H5Dread(ds, mem_type, mem_space.get(), file_space.get(), H5P_DEFAULT, buf),
+        what);
+}
+
+/// Read `slab` of every field (kFields order, `fields`) back and return the FNV-1a of the bytes.
+std::uint64_t read_back_checksum(const hid_t* fields, const Slab& slab, std::vector<unsigned char>& buf) {
+  buf.resize(slab.cells * 8);
+  std::uint64_t h = kFnvOffset;
+  for (std::size_t i = 0; i < kFields.size(); ++i) {
+    const std::string name(kFields[i].name);
+    const TypeSpec spec = type_spec(kFields[i].type);
+    transfer_slab(false, fields[i], name, spec.mem_type, slab, buf.data(), "reading back '" + name + "'");
+    h = fnv1a_stored(h, buf.data(), slab.cells, spec.size);
+  }
+  return h;
 }
 
 /// Open field `info` of an open file and check its shape and type; InputError naming `file`.
@@ -458,21 +577,57 @@ struct ResultFile::Impl {
   bool replace_existing = false;  ///< finish() may replace an existing `path`
   std::vector<hsize_t> shape;
   ChunkLayout layout;
-  std::vector<std::uint8_t> done;
+  std::vector<std::uint8_t> done;  ///< in memory: committed or pending
+  std::vector<std::pair<std::size_t, std::uint64_t>> pending;  ///< (unit, checksum) not yet committed
+  std::size_t rejected = 0;
   bool finished = false;
   // Handles: destroyed in reverse order, so the datasets close before the file.
   H5Obj file;
   std::array<H5Obj, kFields.size()> fields;
   H5Obj done_ds;
+  H5Obj checksum_ds;
 
+  /// An unfinished file keeps the units written since the last checkpoint.
+  ~Impl() {
+    if (finished || !file || pending.empty()) return;
+    try {
+      commit();
+    } catch (...) {  // the data may not be on disk: those units are recomputed on resume
+    }
+  }
   void close_objects() noexcept {
+    checksum_ds.reset();
     done_ds.reset();
     for (H5Obj& f : fields) f.reset();
   }
   void open_check() const {
     if (finished || !file) throw std::logic_error(partial + ": the result file is already finished");
   }
+  /// Flush the data, then write the pending units' checksums and flags, then flush again.
+  void commit() {
+    check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "flushing (checkpoint)");
+    if (pending.empty()) return;
+    // One entry per unit, the last write winning.
+    std::stable_sort(pending.begin(), pending.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::vector<hsize_t> at;
+    std::vector<std::uint64_t> sums;
+    for (std::size_t i = 0; i < pending.size(); ++i)
+      if (i + 1 == pending.size() || pending[i + 1].first != pending[i].first) {
+        at.push_back(pending[i].first);
+        sums.push_back(pending[i].second);
+      }
+    const std::vector<std::uint8_t> ones(at.size(), 1);
+    write_points(checksum_ds.get(), "progress/checksum", H5T_NATIVE_UINT64, at, sums.data());
+    write_points(done_ds.get(), "progress/done", H5T_NATIVE_UINT8, at, ones.data());
+    check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "flushing (checkpoint)");
+    pending.clear();
+  }
 };
+
+std::string coordinate_name(const Axis& axis) {
+  return is_field_name(axis.name) ? "start_" + axis.name : axis.name;
+}
 
 ResultFile::ResultFile(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 ResultFile::ResultFile(ResultFile&&) noexcept = default;
@@ -481,6 +636,7 @@ ResultFile::~ResultFile() = default;
 
 const ChunkLayout& ResultFile::layout() const { return impl_->layout; }
 const std::vector<std::uint8_t>& ResultFile::done() const { return impl_->done; }
+std::size_t ResultFile::units_rejected() const { return impl_->rejected; }
 
 ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool force,
                               std::size_t chunk_target) {
@@ -505,7 +661,7 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
   impl->partial = partial;
   impl->replace_existing = force;
   impl->shape = to_hsize(sweep.shape());
-  chunk_target = std::max<std::size_t>(chunk_target, 1);
+  if (chunk_target == 0) chunk_target = default_chunk_target(sweep.cell_count());
   impl->layout = chunk_layout(sweep.shape(), chunk_target);
   impl->done.assign(impl->layout.units.size(), 0);
 
@@ -541,15 +697,16 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
       // Coordinates: one float64 dimension scale per axis.
       std::vector<H5Obj> coords;
       for (const Axis& axis : sweep.axes) {
-        const std::string what = "creating coordinate '" + axis.name + "'";
+        const std::string coord = coordinate_name(axis);
+        const std::string what = "creating coordinate '" + coord + "'";
         H5Obj space = simple_space({static_cast<hsize_t>(axis.values.size())});
-        H5Obj ds{check_id(H5Dcreate2(f, axis.name.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT,
+        H5Obj ds{check_id(H5Dcreate2(f, coord.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT,
                                      attr_order.get(), H5P_DEFAULT),
                           what),
                  H5Dclose};
         check(H5Dwrite(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, axis.values.data()),
-              "writing coordinate '" + axis.name + "'");
-        check(H5DSset_scale(ds.get(), axis.name.c_str()), "making '" + axis.name + "' a dimension scale");
+              "writing coordinate '" + coord + "'");
+        check(H5DSset_scale(ds.get(), coord.c_str()), "making '" + coord + "' a dimension scale");
         std::string long_name(param_info(axis.param).long_name);
         if (axis.name == "gamma_td_deg") long_name += " (degrees)";
         write_attr_string(ds.get(), "units", axis.units);
@@ -590,7 +747,7 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
         }
         for (std::size_t a = 0; a < coords.size(); ++a)
           check(H5DSattach_scale(ds.get(), coords[a].get(), static_cast<unsigned>(a)),
-                "attaching scale '" + sweep.axes[a].name + "' to '" + name + "'");
+                "attaching scale '" + coordinate_name(sweep.axes[a]) + "' to '" + name + "'");
         impl->fields[i] = std::move(ds);
       }
       coords.clear();
@@ -616,6 +773,19 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
             "writing '/progress/done'");
       write_attr_string(impl->done_ds.get(), "long_name",
                         "1 when the results of the work unit (one chunk) are on disk");
+      H5Obj sum_dcpl = plist(H5P_DATASET_CREATE, "creating a dataset creation property list");
+      const std::uint64_t no_sum = 0;
+      check(H5Pset_fill_value(sum_dcpl.get(), H5T_NATIVE_UINT64, &no_sum), "creating '/progress/checksum'");
+      impl->checksum_ds = H5Obj(check_id(H5Dcreate2(group.get(), kChecksumName, H5T_STD_U64LE, space.get(),
+                                                    H5P_DEFAULT, sum_dcpl.get(), H5P_DEFAULT),
+                                         "creating '/progress/checksum'"),
+                                H5Dclose);
+      const std::vector<std::uint64_t> no_sums(impl->layout.units.size(), 0);
+      check(H5Dwrite(impl->checksum_ds.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                     no_sums.data()),
+            "writing '/progress/checksum'");
+      write_attr_string(impl->checksum_ds.get(), "long_name",
+                        "64-bit FNV-1a of the work unit's stored bytes of every field in order (0: none)");
       check(H5Fflush(f, H5F_SCOPE_GLOBAL), "flushing the new file");
     });
   } catch (...) {
@@ -663,13 +833,34 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep) {
     for (std::size_t i = 0; i < kFields.size(); ++i)
       impl->fields[i] = open_field(f, partial, kFields[i], impl->shape);
     for (const Axis& axis : sweep.axes) {
-      if (!link_exists(f, axis.name.c_str()))
-        throw InputError(partial + ": not a complete slipsweep result file (no coordinate '" + axis.name +
-                         "')");
+      const std::string coord = coordinate_name(axis);
+      if (!link_exists(f, coord.c_str()))
+        throw InputError(partial + ": not a complete slipsweep result file (no coordinate '" + coord + "')");
     }
-    DoneInfo progress = read_progress(f, partial, impl->shape, &impl->done_ds);
+    DoneInfo progress = read_progress(f, partial, impl->shape, &impl->done_ds, &impl->checksum_ds);
     impl->layout = std::move(progress.layout);
     impl->done = std::move(progress.done);
+    // Every done unit must read back with its checksum; the others are recomputed and their
+    // flags cleared on disk (so `status` does not count them).
+    std::array<hid_t, kFields.size()> fields{};
+    for (std::size_t i = 0; i < kFields.size(); ++i) fields[i] = impl->fields[i].get();
+    std::vector<hsize_t> rejected;
+    std::vector<unsigned char> buf;
+    for (std::size_t u = 0; u < impl->done.size(); ++u) {
+      if (!impl->done[u]) continue;
+      bool ok = false;
+      try {
+        const Slab slab = unit_slab(impl->shape, impl->layout, u);
+        ok = read_back_checksum(fields.data(), slab, buf) == progress.checksum[u];
+      } catch (const RuntimeError&) {  // unreadable: as good as wrong
+      }
+      if (!ok) {
+        impl->done[u] = 0;
+        rejected.push_back(u);
+      }
+    }
+    impl->rejected = rejected.size();
+    clear_progress(impl->done_ds.get(), impl->checksum_ds.get(), rejected);
     // Running again: not complete until finish().
     write_attr_u8(f, "complete", 0);
     delete_attr_if_present(f, "summary");
@@ -692,48 +883,19 @@ void ResultFile::write_unit(std::size_t unit, std::span<const RunResult> results
     throw std::invalid_argument("write_unit: unit " + std::to_string(unit) + " has " + std::to_string(n) +
                                 " cells, got " + std::to_string(results.size()) + " results");
   with_path(m.partial, [&] {
-    const std::size_t rank = m.shape.size();
-    std::vector<hsize_t> start(rank), count(rank);
-    std::size_t flat = u.begin;
-    for (std::size_t d = rank; d-- > 0;) {
-      start[d] = flat % m.shape[d];
-      flat /= m.shape[d];
-    }
-    std::size_t cells = 1;
-    for (std::size_t d = 0; d < rank; ++d) {
-      count[d] = std::min<hsize_t>(m.layout.chunk_dims[d], m.shape[d] - start[d]);
-      cells *= count[d];
-    }
-    if (cells != n) throw std::logic_error("write_unit: unit is not one chunk of the layout");
-    H5Obj mem_space = simple_space(count);
-
+    const Slab slab = unit_slab(m.shape, m.layout, unit);
     std::vector<unsigned char> buf(n * 8);
+    std::uint64_t sum = kFnvOffset;
     for (std::size_t i = 0; i < kFields.size(); ++i) {
       const FieldInfo& info = kFields[i];
       const TypeSpec spec = type_spec(info.type);
       for (std::size_t j = 0; j < n; ++j) store(info.type, field_value(results[j], i), &buf[j * spec.size]);
-      const std::string what =
-          "writing '" + std::string(info.name) + "' of work unit " + std::to_string(unit);
-      const hid_t ds = m.fields[i].get();
-      if (rank == 0) {
-        check(H5Dwrite(ds, spec.mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), what);
-      } else {
-        H5Obj file_space = dataset_space(ds, std::string(info.name));
-        check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(),
-                                  nullptr),
-              what);
-        check(H5Dwrite(ds, spec.mem_type, mem_space.get(), file_space.get(), H5P_DEFAULT, buf.data()), what);
-      }
+      transfer_slab(true, m.fields[i].get(), std::string(info.name), spec.mem_type, slab, buf.data(),
+                    "writing '" + std::string(info.name) + "' of work unit " + std::to_string(unit));
+      sum = fnv1a_stored(sum, buf.data(), n, spec.size);
     }
-    // The flag after the data.
-    const hsize_t at = unit, one = 1;
-    const std::uint8_t flag = 1;
-    H5Obj flag_mem = simple_space({1});
-    H5Obj flag_space = dataset_space(m.done_ds.get(), "progress/done");
-    const std::string what = "marking work unit " + std::to_string(unit) + " done";
-    check(H5Sselect_hyperslab(flag_space.get(), H5S_SELECT_SET, &at, nullptr, &one, nullptr), what);
-    check(H5Dwrite(m.done_ds.get(), H5T_NATIVE_UINT8, flag_mem.get(), flag_space.get(), H5P_DEFAULT, &flag),
-          what);
+    // The flag and checksum go to disk at the next checkpoint, after the data.
+    m.pending.emplace_back(unit, sum);
   });
   m.done[unit] = 1;
 }
@@ -741,13 +903,14 @@ void ResultFile::write_unit(std::size_t unit, std::span<const RunResult> results
 void ResultFile::flush() {
   Impl& m = *impl_;
   m.open_check();
-  with_path(m.partial, [&] { check(H5Fflush(m.file.get(), H5F_SCOPE_GLOBAL), "flushing (checkpoint)"); });
+  with_path(m.partial, [&] { m.commit(); });
 }
 
 void ResultFile::finish(const std::string& summary_json) {
   Impl& m = *impl_;
   m.open_check();
   with_path(m.partial, [&] {
+    m.commit();
     write_attr_string(m.file.get(), "summary", summary_json);
     write_attr_u8(m.file.get(), "complete", 1);
     m.close_objects();

@@ -206,6 +206,37 @@ void check_values(hid_t f, const std::vector<bool>& written) {
 std::vector<std::uint8_t> done_flags(hid_t f) {
   return read_all<std::uint8_t>(f, "progress/done", H5T_NATIVE_UINT8);
 }
+std::vector<std::uint64_t> checksums(hid_t f) {
+  return read_all<std::uint64_t>(f, "progress/checksum", H5T_NATIVE_UINT64);
+}
+
+/// 64-bit FNV-1a of the little-endian bytes the synthetic cells [begin, end) store, field by
+/// field (outcome, reason, period u8; strides u32; apex_height, apex_speed f64; steps u64).
+std::uint64_t expected_checksum(std::size_t begin, std::size_t end) {
+  std::uint64_t h = 14695981039346656037ull;
+  const auto bytes = [&](std::uint64_t v, int size) {
+    for (int b = 0; b < size; ++b) h = (h ^ ((v >> (8 * b)) & 0xFF)) * 1099511628211ull;
+  };
+  const auto bits = [](double d) {
+    std::uint64_t u;
+    std::memcpy(&u, &d, 8);
+    return u;
+  };
+  for (std::size_t f = begin; f < end; ++f) bytes(outcome_at(f), 1);
+  for (std::size_t f = begin; f < end; ++f) bytes(reason_at(f), 1);
+  for (std::size_t f = begin; f < end; ++f) bytes(period_at(f), 1);
+  for (std::size_t f = begin; f < end; ++f) bytes(strides_at(f), 4);
+  for (std::size_t f = begin; f < end; ++f) bytes(bits(height_at(f)), 8);
+  for (std::size_t f = begin; f < end; ++f) bytes(bits(speed_at(f)), 8);
+  for (std::size_t f = begin; f < end; ++f) bytes(steps_at(f), 8);
+  return h;
+}
+
+/// What is on disk now (what a kill -9 would leave): a byte copy opened on its own.
+std::string disk_copy(const std::string& partial, const std::string& copy) {
+  fs::copy_file(partial, copy, fs::copy_options::overwrite_existing);
+  return copy;
+}
 
 template <class Ex, class F>
 std::string message_of(F&& f) {
@@ -443,6 +474,166 @@ TEST_CASE("h5: an interrupted 3-D sweep resumes with its done flags and missing 
         std::vector<std::uint8_t>{1});
 }
 
+TEST_CASE("h5: done flags and checksums reach the disk only at a checkpoint, after the data", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("ckpt.h5");
+  const std::string copy = tmp.file("copy.h5");
+  // 3 x 5 in chunks of 4: unit 2 = flat [5, 9), unit 4 = [10, 14).
+  {
+    ResultFile file = ResultFile::create(path, plane_sweep(), false, 4);
+    write_unit(file, 2);
+    CHECK(file.done() == std::vector<std::uint8_t>{0, 0, 1, 0, 0, 0});  // in memory at once
+    CHECK(read_status(path).units_done == 0);                          // not yet in the file
+    {
+      Id f = open_ro(disk_copy(path + ".partial", copy));
+      CHECK(done_flags(f) == std::vector<std::uint8_t>(6, 0));
+      CHECK(checksums(f) == std::vector<std::uint64_t>(6, 0));
+    }
+    file.flush();
+    CHECK(read_status(path).units_done == 1);
+    {
+      Id f = open_ro(disk_copy(path + ".partial", copy));
+      CHECK(done_flags(f) == std::vector<std::uint8_t>{0, 0, 1, 0, 0, 0});
+      CHECK(checksums(f) == std::vector<std::uint64_t>{0, 0, expected_checksum(5, 9), 0, 0, 0});
+      std::vector<bool> w(15, false);
+      for (std::size_t i = 5; i < 9; ++i) w[i] = true;
+      check_values(f, w);
+    }
+    write_unit(file, 4);
+  }  // destroyed unfinished without flush(): unit 4 is committed too
+  {
+    Id f = open_ro(path + ".partial");
+    CHECK(done_flags(f) == std::vector<std::uint8_t>{0, 0, 1, 0, 1, 0});
+    CHECK(checksums(f) == std::vector<std::uint64_t>{0, 0, expected_checksum(5, 9), 0, expected_checksum(10, 14), 0});
+    Id d = dset(f, "progress/checksum");
+    Id t(H5Dget_type(d), H5Tclose);
+    CHECK(H5Tequal(t, H5T_STD_U64LE) > 0);
+  }
+  ResultFile file = ResultFile::resume(path, plane_sweep());
+  CHECK(file.units_rejected() == 0);
+  CHECK(file.done() == std::vector<std::uint8_t>{0, 0, 1, 0, 1, 0});
+  // A unit written twice keeps the checksum of its last write.
+  write_unit(file, 0);
+  write_unit(file, 0);
+  file.finish("{}");
+  Id f = open_ro(path);
+  CHECK(checksums(f) ==
+        std::vector<std::uint64_t>{expected_checksum(0, 4), 0, expected_checksum(5, 9), 0, expected_checksum(10, 14), 0});
+}
+
+TEST_CASE("h5: resume recomputes done units whose data fails verification", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("bad.h5");
+  const Sweep sweep = cube_sweep(kCubeJson);
+  // Shape (2, 3, 5), target 10: units [0,10) [10,15) [15,25) [25,30), all done.
+  {
+    ResultFile file = ResultFile::create(path, sweep, false, 10);
+    for (std::size_t u = 0; u < 4; ++u) write_unit(file, u);
+    file.flush();
+  }
+  std::size_t bad = 0;
+  SECTION("a changed value") {
+    // apex_speed of flat cell 17 = (1, 0, 2), in unit 2.
+    bad = 2;
+    Id f(H5Fopen((path + ".partial").c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+    Id ds = dset(f, "apex_speed");
+    Id space(H5Dget_space(ds), H5Sclose);
+    const hsize_t at[3] = {1, 0, 2}, one[3] = {1, 1, 1};
+    REQUIRE(H5Sselect_hyperslab(space, H5S_SELECT_SET, at, nullptr, one, nullptr) >= 0);
+    Id mem(H5Screate_simple(3, one, nullptr), H5Sclose);
+    const double wrong = 42.0;
+    REQUIRE(H5Dwrite(ds, H5T_NATIVE_DOUBLE, mem, space, H5P_DEFAULT, &wrong) >= 0);
+  }
+  SECTION("an unreadable chunk") {
+    // The compressed chunk of `steps` for unit 0 overwritten with junk: deflate fails.
+    bad = 0;
+    haddr_t addr = 0;
+    hsize_t size = 0;
+    {
+      Id f = open_ro(path + ".partial");
+      Id ds = dset(f, "steps");
+      const hsize_t origin[3] = {0, 0, 0};
+      unsigned mask = 0;
+      REQUIRE(H5Dget_chunk_info_by_coord(ds, origin, &mask, &addr, &size) >= 0);
+      REQUIRE(size > 8);
+    }
+    std::fstream io(path + ".partial", std::ios::in | std::ios::out | std::ios::binary);
+    io.seekp(static_cast<std::streamoff>(addr));
+    const std::string junk(static_cast<std::size_t>(size), '\xA5');
+    io.write(junk.data(), static_cast<std::streamsize>(junk.size()));
+    REQUIRE(io.good());
+  }
+  std::vector<std::uint8_t> expect(4, 1);
+  expect[bad] = 0;
+  {
+    ResultFile file = ResultFile::resume(path, sweep);
+    CHECK(file.units_rejected() == 1);
+    CHECK(file.done() == expect);
+    // The rejected flag is cleared on disk too: `status` no longer counts it.
+    CHECK(read_status(path).units_done == 3);
+    write_unit(file, bad);
+    file.finish("{}");
+  }
+  Id f = open_ro(path);
+  CHECK(done_flags(f) == std::vector<std::uint8_t>(4, 1));
+  check_values(f, std::vector<bool>(30, true));
+}
+
+TEST_CASE("h5: an apex_height axis is stored as coordinate start_apex_height", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("apex.h5");
+  Sweep sweep;
+  sweep.name = "h5_apex";
+  sweep.axes = {Axis{"k", Param::k, 1.0, "N m-1", {18000, 22000}},
+                Axis{"apex_height", Param::apex_height, 1.0, "m", {0.9, 1.0, 1.1}}};
+  sweep.normalized_json =
+      R"({"name":"h5_apex","model":{"m":80},"axes":[{"name":"k","values":[18000,22000]},)"
+      R"({"name":"apex_height","values":[0.9,1.0,1.1]}]})";
+  CHECK(coordinate_name(sweep.axes[0]) == "k");
+  CHECK(coordinate_name(sweep.axes[1]) == "start_apex_height");
+  CHECK(coordinate_name(Axis{"gamma_td_deg", Param::gamma_td, 1.0, "degree", {}}) == "gamma_td_deg");
+  {
+    // chunk_target 0: default_chunk_target(6) = 64 cells, one unit.
+    ResultFile file = ResultFile::create(path, sweep, false);
+    CHECK(file.layout().chunk_dims == chunk_layout(sweep.shape(), default_chunk_target(6)).chunk_dims);
+    REQUIRE(file.layout().units.size() == 1);
+    write_unit(file, 0);
+    file.flush();
+  }
+  {
+    ResultFile file = ResultFile::resume(path, sweep);  // finds the renamed coordinate
+    CHECK(file.done() == std::vector<std::uint8_t>{1});
+    CHECK(file.units_rejected() == 0);
+    file.finish("{}");
+  }
+  Id f = open_ro(path);
+  {
+    Id g(H5Gopen2(f, "progress", H5P_DEFAULT), H5Gclose);
+    CHECK(num_attr<std::uint64_t>(g, "chunk_target", H5T_NATIVE_UINT64, H5T_STD_U64LE) ==
+          std::vector<std::uint64_t>{default_chunk_target(6)});
+  }
+  check_values(f, std::vector<bool>(6, true));
+  CHECK(read_all<double>(f, "start_apex_height", H5T_NATIVE_DOUBLE) == std::vector<double>{0.9, 1.0, 1.1});
+  Id k = dset(f, "k");
+  Id y = dset(f, "start_apex_height");
+  CHECK(H5DSis_scale(y) > 0);
+  char scale_name[64] = {};
+  REQUIRE(H5DSget_scale_name(y, scale_name, sizeof scale_name) > 0);
+  CHECK(std::string(scale_name) == "start_apex_height");
+  CHECK(str_attr(y, "units") == "m");
+  CHECK(str_attr(y, "long_name") == "start apex height");
+  for (const FieldInfo& info : kFields) {
+    INFO("field " << info.name);
+    Id ds = dset(f, std::string(info.name));
+    CHECK(dims_of(ds) == std::vector<hsize_t>{2, 3});
+    CHECK(H5DSis_attached(ds, k, 0) > 0);
+    CHECK(H5DSis_attached(ds, y, 1) > 0);
+  }
+  Id field = dset(f, "apex_height");  // the output field keeps its name
+  CHECK(H5DSis_scale(field) == 0);
+  CHECK(str_attr(field, "long_name") == "apex height of the periodic orbit, or of the last apex reached");
+}
+
 TEST_CASE("h5: resume refuses a missing, different, foreign or damaged file", "[h5]") {
   TempDir tmp;
   const std::string path = tmp.file("r.h5");
@@ -502,6 +693,14 @@ TEST_CASE("h5: resume refuses a missing, different, foreign or damaged file", "[
     }
     const std::string msg = message_of<InputError>([&] { ResultFile::resume(path, sweep); });
     CHECK(msg == path + ".partial: not a complete slipsweep result file (no dataset 'apex_speed')");
+  }
+  SECTION("a file without checksums") {
+    {
+      Id f(H5Fopen((path + ".partial").c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+      REQUIRE(H5Ldelete(f, "progress/checksum", H5P_DEFAULT) >= 0);
+    }
+    const std::string msg = message_of<InputError>([&] { ResultFile::resume(path, sweep); });
+    CHECK(msg == path + ".partial: not a slipsweep result file (no dataset '/progress/checksum')");
   }
   // Refusals leak no HDF5 handle: no file or object is left open.
   CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 0);
@@ -644,7 +843,7 @@ TEST_CASE("h5: a full disk is a RuntimeError, not a crash", "[h5]") {
   const std::string path = tmp.file("full.h5");
   Sweep sweep;
   sweep.name = "full";
-  sweep.normalized_json = "{}";
+  sweep.normalized_json = std::string("{}");
   std::vector<double> ks(200), gs(500);
   for (std::size_t i = 0; i < ks.size(); ++i) ks[i] = 10000 + double(i);
   for (std::size_t i = 0; i < gs.size(); ++i) gs[i] = 10 + 0.01 * double(i);

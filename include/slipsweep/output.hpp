@@ -1,8 +1,8 @@
 #pragma once
 /// @file output.hpp
 /// The HDF5 result file: one dataset per field of fields.hpp shaped like the grid, a
-/// dimension-scale coordinate per axis, CF attributes, and per-chunk `done` flags so that a
-/// sweep streams chunk by chunk and can resume. All HDF5 code lives in h5_output.cpp.
+/// dimension-scale coordinate per axis, CF attributes, and per-chunk `done` flags and checksums
+/// so that a sweep streams chunk by chunk and can resume. All HDF5 code lives in h5_output.cpp.
 
 #include <cstdint>
 #include <memory>
@@ -20,6 +20,11 @@ struct RuntimeError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// The HDF5 coordinate dataset name of an axis: its name, or "start_" + its name when that is
+/// also a field name of fields.hpp (the axis `apex_height`, the start apex height, is stored as
+/// `start_apex_height` next to the output field `apex_height`).
+std::string coordinate_name(const Axis& axis);
+
 class ResultFile {
  public:
   /// Start a new result for `sweep` at `path`. Writes to "<path>.partial" until finish().
@@ -29,21 +34,32 @@ class ResultFile {
   static ResultFile create(const std::string& path, const Sweep& sweep, bool force, std::size_t chunk_target = 0);
   /// Reopen "<path>.partial" of an interrupted run. Throws InputError if it is missing, not a
   /// slipsweep file, truncated, or its stored sweep differs from `sweep` (naming the difference).
+  /// Every unit flagged done on disk is read back and checked against its stored checksum; a
+  /// mismatch or read error makes it not done (to be recomputed), see units_rejected().
   static ResultFile resume(const std::string& path, const Sweep& sweep);
 
   ResultFile(ResultFile&&) noexcept;
   ResultFile& operator=(ResultFile&&) noexcept;
-  ~ResultFile();  ///< closes without renaming: an unfinished file stays "<path>.partial"
+  /// Closes without renaming: an unfinished file stays "<path>.partial". Commits the done flags
+  /// of units written since the last flush() first (never throws; a failure loses only them).
+  ~ResultFile();
 
   const ChunkLayout& layout() const;
-  /// One flag per work unit: 1 when its results are on disk.
+  /// One flag per work unit: 1 when its results were written (by write_unit, or verified by
+  /// resume). On disk a flag is 1 only once the unit's data was flushed (see flush()).
   const std::vector<std::uint8_t>& done() const;
+  /// Units that resume() found flagged done but whose data failed verification (checksum
+  /// mismatch or read error); they are not done and get recomputed. 0 for a created file.
+  std::size_t units_rejected() const;
   /// Write the results of work unit `unit` (results.size() == unit's cell count) and mark it done
-  /// (the flag is written after the data). Not thread-safe: call from one thread at a time.
+  /// in done(); its flag and checksum (64-bit FNV-1a of the stored little-endian bytes of each
+  /// field's part of the unit, in kFields order) go to disk at the next flush().
+  /// Not thread-safe: call from one thread at a time.
   void write_unit(std::size_t unit, std::span<const RunResult> results);
-  /// Flush everything written so far to disk (a checkpoint).
+  /// Checkpoint: flush the data written so far, then write the done flags and checksums of the
+  /// units written since the last flush and flush again, so a flag on disk always follows its data.
   void flush();
-  /// Store the summary attributes, close and rename "<path>.partial" to `path`.
+  /// flush(), store the summary attributes, close and rename "<path>.partial" to `path`.
   void finish(const std::string& summary_json);
 
  private:
