@@ -19,6 +19,9 @@
 
 #include <hdf5.h>
 #include <hdf5_hl.h>
+#include <unistd.h>
+
+#include <cerrno>
 
 #include <algorithm>
 #include <array>
@@ -603,10 +606,22 @@ struct ResultFile::Impl {
   void open_check() const {
     if (finished || !file) throw std::logic_error(partial + ": the result file is already finished");
   }
-  /// Flush the data, then write the pending units' checksums and flags, then flush again.
-  void commit() {
+  /// Flush HDF5's caches and fsync the file, so that what was written survives a power cut.
+  void sync() {
     check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "flushing (checkpoint)");
-    if (pending.empty()) return;
+    void* handle = nullptr;
+    check(H5Fget_vfd_handle(file.get(), H5P_DEFAULT, &handle), "getting the file descriptor");
+    if (handle != nullptr && ::fsync(*static_cast<int*>(handle)) != 0)
+      throw RuntimeError(std::string("fsync (checkpoint): ") + std::strerror(errno));
+  }
+  /// Sync the data, then write the pending units' checksums and flags, then sync again: a flag
+  /// on disk always follows its data on disk.
+  void commit() {
+    if (pending.empty()) {
+      check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "flushing (checkpoint)");
+      return;
+    }
+    sync();
     // One entry per unit, the last write winning.
     std::stable_sort(pending.begin(), pending.end(),
                      [](const auto& a, const auto& b) { return a.first < b.first; });
@@ -620,7 +635,7 @@ struct ResultFile::Impl {
     const std::vector<std::uint8_t> ones(at.size(), 1);
     write_points(checksum_ds.get(), "progress/checksum", H5T_NATIVE_UINT64, at, sums.data());
     write_points(done_ds.get(), "progress/done", H5T_NATIVE_UINT8, at, ones.data());
-    check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "flushing (checkpoint)");
+    sync();
     pending.clear();
   }
 };
