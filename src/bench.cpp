@@ -29,12 +29,19 @@ struct Measurement {
   double steps_per_s() const { return double(steps) / seconds; }
 };
 
+/// Best of `kRepeats` runs of the whole workload (the machines are shared and noisy).
+constexpr int kRepeats = 3;
+
 Measurement measure_engine(const Sweep& sweep, EngineKind engine, int threads, std::vector<RunResult>& out) {
   out.assign(sweep.cell_count(), RunResult{});
-  const auto t0 = Clock::now();
-  run_cells_parallel(sweep, engine, threads, out.data());
-  Measurement m{engine == EngineKind::batch ? "batch engine" : "scalar engine", threads, seconds_since(t0),
-                out.size(), 0};
+  double best = 0;
+  for (int r = 0; r < kRepeats; ++r) {
+    const auto t0 = Clock::now();
+    run_cells_parallel(sweep, engine, threads, out.data());
+    const double t = seconds_since(t0);
+    best = r == 0 ? t : std::min(best, t);
+  }
+  Measurement m{engine == EngineKind::batch ? "batch engine" : "scalar engine", threads, best, out.size(), 0};
   for (const RunResult& r : out) m.steps += r.steps;
   return m;
 }
@@ -110,7 +117,8 @@ int run_bench(const BenchOptions& options) {
   rows.push_back(measure_engine(sweep, EngineKind::batch, all, other));
   identical = identical && same_results(reference, other);
 
-  std::printf("\n%-20s %7s %10s %12s %14s\n", "", "threads", "seconds", "runs/s", "RK4 steps/s");
+  std::printf("\n%-20s %7s %10s %12s %14s   (engines: best of %d)\n", "", "threads", "seconds", "runs/s",
+              "RK4 steps/s", kRepeats);
   for (const Measurement& m : rows)
     std::printf("%-20s %7d %10.3f %12.1f %14.4g\n", m.name.c_str(), m.threads, m.seconds,
                 m.runs ? m.runs_per_s() : 0.0, m.steps_per_s());
