@@ -90,14 +90,18 @@ class Batch {
   void run() {
     const double dt = options_.integrator.dt;
     const auto f = [this](const StanceState<Lanes>& y) { return stance_rhs(coeffs_, y); };
+    StanceState<Lanes> k1 = f(state_);  // f at the current state: k1 of the next step
     while (active_count_ > 0) {
       // One RK4 step of every lane (idle lanes too: they integrate a resting dummy).
       const StanceState<Lanes> start = state_;
-      state_ = rk4_step(f, start, dt);
+      state_ = rk4_step_from_k1(f, start, k1, dt);
       steps_ += 1.0;
       stance_steps_ += 1.0;
+      // The next step's k1 and the liftoff indicators of the new state, from one evaluation.
+      const RhsAndIndicator<Lanes> next = stance_rhs_and_indicator(coeffs_, state_);
+      k1 = next.rhs;
+      const Lanes& indicator = next.indicator;
       // Event predicates of all lanes at once; the common step needs no lane attention.
-      const Lanes indicator = liftoff_indicator(coeffs_, state_);
       const Lanes sum = state_.x + state_.y + state_.vx + state_.vy;
       const bool attention = ((state_.y <= 0.0) || (loaded_ > 0.0 && indicator <= 0.0) || !sum.isFinite() ||
                               (stance_steps_ >= timeout_steps_))
@@ -121,6 +125,7 @@ class Batch {
           if (stance_steps_[l] >= timeout_steps_[l]) end_stance(l, StanceEndKind::timeout, {});
         }
       }
+      k1 = f(state_);  // lanes that landed again or took a new run have a new state
     }
   }
 

@@ -10,17 +10,23 @@
 
 namespace slipsweep {
 
-/// One RK4 step of length h for dy/dt = f(y) (autonomous).
+/// One RK4 step of length h for dy/dt = f(y) (autonomous), given k1 = f(y) (engines that
+/// already evaluated f at y reuse it).
 template <class State, class Rhs, class Step = double>
-SLIPSWEEP_INLINE State rk4_step(const Rhs& f, const State& y, const Step& h) {
+SLIPSWEEP_INLINE State rk4_step_from_k1(const Rhs& f, const State& y, const State& k1, const Step& h) {
   const Step half = 0.5 * h;
   const Step sixth = h / 6.0;
-  const State k1 = f(y);               // k1 = f(y_n)
   const State k2 = f(y + half * k1);   // k2 = f(y_n + h/2 k1)
   const State k3 = f(y + half * k2);   // k3 = f(y_n + h/2 k2)
   const State k4 = f(y + h * k3);      // k4 = f(y_n + h k3)
   // y_{n+1} = y_n + h/6 (k1 + 2 k2 + 2 k3 + k4)
   return y + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+}
+
+/// One RK4 step of length h for dy/dt = f(y) (autonomous).
+template <class State, class Rhs, class Step = double>
+SLIPSWEEP_INLINE State rk4_step(const Rhs& f, const State& y, const Step& h) {
+  return rk4_step_from_k1(f, y, f(y), h);  // k1 = f(y_n)
 }
 
 }  // namespace slipsweep

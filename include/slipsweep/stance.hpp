@@ -94,6 +94,28 @@ SLIPSWEEP_INLINE StanceState<T> stance_rhs(const StanceCoeffs<T>& p, const Stanc
   return {s.vx, s.vy, ax, ay};
 }
 
+/// stance_rhs and liftoff_indicator of one state, sharing l: the same values, bit for bit,
+/// as the two calls (the batch engine evaluates both at every step end).
+template <class T>
+struct RhsAndIndicator {
+  StanceState<T> rhs;
+  T indicator;
+};
+
+template <class T>
+SLIPSWEEP_INLINE RhsAndIndicator<T> stance_rhs_and_indicator(const StanceCoeffs<T>& p, const StanceState<T>& s) {
+  using std::sqrt;
+  const T l2 = s.x * s.x + s.y * s.y;
+  const T l = sqrt(l2);
+  const T inv_l = 1.0 / l;
+  const T inv_l2 = inv_l * inv_l;
+  const T dot = s.x * s.vx + s.y * s.vy;  // x' vx + y vy = l ldot
+  const T F = p.k * (p.l0 - l) - p.c * (dot * inv_l);
+  const T ax = p.inv_m * (F * s.x * inv_l + p.tau * s.y * inv_l2);
+  const T ay = p.inv_m * (F * s.y * inv_l - p.tau * s.x * inv_l2) - p.g;
+  return {{s.vx, s.vy, ax, ay}, (p.k * (p.l0 - l) * l - p.c * dot) * s.y - p.tau * s.x};
+}
+
 /// Mechanical energy m |v|^2/2 + m g y + k (l - l0)^2/2 [J] (scalar only).
 inline double mechanical_energy(const ModelParams& p, const StanceState<double>& s) {
   const double l = std::sqrt(s.x * s.x + s.y * s.y);
