@@ -4,17 +4,12 @@
 
 namespace slipsweep {
 
-bool next_apex(const ModelParams& p, const IntegratorOptions& o, const Apex& from, Apex& to, std::uint64_t& steps) {
-  const double y_td = p.l0 * std::cos(p.gamma_td);
-  if (!(from.height > y_td)) return false;
-  const StanceState<double> td{-p.l0 * std::sin(p.gamma_td), y_td, from.speed,
-                               -std::sqrt(2.0 * p.g * (from.height - y_td))};
-  const StanceCoeffs<double> c = stance_coeffs(p);
-  const double half_period = std::numbers::pi * std::sqrt(p.m / p.k);
-  const auto timeout = static_cast<std::uint64_t>(std::ceil(o.stance_timeout_periods * half_period / o.dt));
+bool first_stride(const ModelParams& p, const RunOptions& o, Apex& to, std::uint64_t& steps) {
+  RunTracker run;
+  if (!run.start(p, o)) return false;
   StanceState<double> lo{};
-  const StanceEndKind kind = integrate_stance(c, td, liftoff_indicator(c, td) > 0.0, o, timeout, steps, lo,
-                                              [](double, const StanceState<double>&) {});
+  const StanceEndKind kind = integrate_stance(run.coeffs(), run.touchdown(), run.loaded_at_touchdown(), o.integrator,
+                                              run.timeout_steps(), steps, lo, [](double, const StanceState<double>&) {});
   if (kind != StanceEndKind::liftoff) return false;
   to = apex_after_liftoff(lo, p.g);
   return true;
@@ -102,7 +97,7 @@ ReturnMap sample_return_map(const ModelParams& p, const RunOptions& o, std::size
     q.apex_height = map.y_touchdown + (map.y_max - map.y_touchdown) * (double(i) + 0.5) / double(samples);
     Apex to{std::nan(""), std::nan("")};
     std::uint64_t steps = 0;
-    if (!next_apex(q, o.integrator, {q.apex_height, start_speed(q)}, to, steps)) to = {std::nan(""), std::nan("")};
+    if (!first_stride(q, o, to, steps)) to = {std::nan(""), std::nan("")};
     map.apex_height_in.push_back(q.apex_height);
     map.apex_height_out.push_back(to.height);
     map.apex_speed_out.push_back(to.speed);

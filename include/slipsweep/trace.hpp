@@ -47,9 +47,10 @@ struct ReturnMap {
 /// Sample the map at `samples` heights strictly between y_touchdown and y_max.
 ReturnMap sample_return_map(const ModelParams& p, const RunOptions& o, std::size_t samples);
 
-/// The next apex after one stride from `from`, or false when the stance ends otherwise
-/// than by liftoff. Adds the RK4 steps to `steps`.
-bool next_apex(const ModelParams& p, const IntegratorOptions& o, const Apex& from, Apex& to, std::uint64_t& steps);
+/// The apex after the first stride of a run from the start apex of `p` (height apex_height,
+/// speed from energy), or false when the run ends before (at its start, or by a stance that
+/// does not lift off). Adds the RK4 steps to `steps`.
+bool first_stride(const ModelParams& p, const RunOptions& o, Apex& to, std::uint64_t& steps);
 
 /// A named column for the series writers.
 struct Column {
