@@ -78,13 +78,7 @@ EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const Stance
 class Batch {
  public:
   Batch(const RunOptions& options, RunQueue& queue) : options_(options), queue_(queue) {
-    // Idle lanes integrate a harmless, finite dummy stance (a standing unit spring).
-    const StanceCoeffs<double> idle{1.0, 1.0, 0.0, 0.0, 1.0, 0.0};
-    for (int l = 0; l < kLanes; ++l) {
-      set_lane(coeffs_, l, idle);
-      set_lane(state_, l, {0.0, 1.0, 0.0, 0.0});
-      active_[l] = refill(l);
-    }
+    for (int l = 0; l < kLanes; ++l) active_[l] = refill(l);
   }
 
   void run() {
@@ -170,7 +164,11 @@ class Batch {
       return true;
     }
     if (was_active) --active_count_;
-    timeout_steps_[l] = std::numeric_limits<double>::infinity();  // an idle lane never times out
+    // An idle lane integrates a resting unit spring without gravity: its state stays
+    // finite and constant, and it never raises an event or a timeout.
+    set_lane(coeffs_, l, StanceCoeffs<double>{1.0, 1.0, 0.0, 0.0, 1.0, 0.0});
+    set_lane(state_, l, {0.0, 1.0, 0.0, 0.0});
+    timeout_steps_[l] = std::numeric_limits<double>::infinity();
     loaded_[l] = 0.0;
     return false;
   }

@@ -89,7 +89,23 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
   options.engine = engine == "scalar" ? EngineKind::scalar : EngineKind::batch;
   options.stop = &g_signal;
   options.checkpoint_seconds = checkpoint_seconds;
-  const SweepSummary summary = run_sweep(sweep, file, options);
+  SweepSummary summary;
+  try {
+    summary = run_sweep(sweep, file, options);
+  } catch (const RuntimeError& e) {  // e.g. a full disk: the file keeps the finished chunks
+    throw RuntimeError(std::string(e.what()) + "; the chunks of earlier checkpoints stay in " + out +
+                       ".partial unless the failed write damaged it: resume with slipsweep run " + sweep_path +
+                       " -o " + out + " --resume");
+  }
+  if (summary.low_disk) {
+    const FileStatus status = read_status(out + ".partial");
+    std::fprintf(stderr,
+                 "slipsweep: failed: the disk holding %s is nearly full (%llu MiB free): stopped at a checkpoint with "
+                 "%zu of %zu cells in %s.partial; free space, then resume with: slipsweep run %s -o %s --resume\n",
+                 out.c_str(), static_cast<unsigned long long>(file.free_bytes() >> 20), status.cells_done,
+                 status.cells_total, out.c_str(), sweep_path.c_str(), out.c_str());
+    return 1;
+  }
   if (summary.interrupted) {
     const FileStatus status = read_status(out + ".partial");
     std::fprintf(stderr,
@@ -266,7 +282,11 @@ int main(int argc, char** argv) {
     return 2;
   } catch (const std::exception& e) {
     std::cerr << "slipsweep: failed: " << e.what() << "\n";
-    return 1;
+    // After a failed write (a full disk) HDF5's own exit handler can crash closing the file
+    // again; every file of ours is closed by now, so leave without it.
+    std::fflush(stdout);
+    std::fflush(stderr);
+    std::_Exit(1);
   }
   return 0;
 }

@@ -652,6 +652,11 @@ ResultFile::~ResultFile() = default;
 const ChunkLayout& ResultFile::layout() const { return impl_->layout; }
 const std::vector<std::uint8_t>& ResultFile::done() const { return impl_->done; }
 std::size_t ResultFile::units_rejected() const { return impl_->rejected; }
+std::uint64_t ResultFile::free_bytes() const {
+  std::error_code ec;
+  const fs::space_info info = fs::space(impl_->partial, ec);
+  return ec ? std::numeric_limits<std::uint64_t>::max() : info.available;
+}
 
 ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool force,
                               std::size_t chunk_target) {

@@ -17,6 +17,9 @@
 
 namespace slipsweep {
 
+/// Free space below which a sweep stops at its next checkpoint [bytes].
+constexpr std::uint64_t kDiskReserveBytes = 16ull << 20;
+
 namespace {
 
 /// One thread's queue over the shared list of work units: it opens the next unit when its
@@ -151,7 +154,13 @@ SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions
   summary.cells_total = sweep.cell_count();
   Progress progress(summary.cells_total, done_cells, options.quiet);
   auto last_flush = Clock::now();
-  const auto stop = [&] { return options.stop != nullptr && options.stop->load(std::memory_order_relaxed) != 0; };
+  // A disk about to fill up stops the sweep at a checkpoint, like a signal, so that the file
+  // stays consistent (HDF5 cannot recover from a failed metadata write).
+  std::atomic<bool> low_disk{file.free_bytes() < kDiskReserveBytes};
+  const auto stop = [&] {
+    return low_disk.load(std::memory_order_relaxed) ||
+           (options.stop != nullptr && options.stop->load(std::memory_order_relaxed) != 0);
+  };
   run_units(sweep, options.engine, options.threads, layout, todo, stop,
             [&](std::size_t unit, std::span<const RunResult> results) {
               file.write_unit(unit, results);
@@ -165,11 +174,13 @@ SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions
               if (std::chrono::duration<double>(now - last_flush).count() >= options.checkpoint_seconds) {
                 file.flush();
                 last_flush = now;
+                if (file.free_bytes() < kDiskReserveBytes) low_disk = true;
               }
             });
   file.flush();
   progress.finish();
   summary.interrupted = summary.cells + done_cells < summary.cells_total;
+  summary.low_disk = low_disk && summary.interrupted;
   summary.wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return summary;
 }

@@ -55,3 +55,10 @@ if(SLIPSWEEP_PYTHON)
   add_test(NAME resume COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_resume.py $<TARGET_FILE:slipsweep>)
   set_tests_properties(resume PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS python)
 endif()
+
+# A disk that fills up during a sweep (needs root to mount a tmpfs; skipped otherwise).
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME disk_full COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_disk_full.py
+           $<TARGET_FILE:slipsweep> ${PROJECT_SOURCE_DIR}/sweeps/quickstart.json)
+  set_tests_properties(disk_full PROPERTIES SKIP_RETURN_CODE 77 LABELS python RUN_SERIAL TRUE)
+endif()

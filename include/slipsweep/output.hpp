@@ -51,6 +51,8 @@ class ResultFile {
   /// Units that resume() found flagged done but whose data failed verification (checksum
   /// mismatch or read error); they are not done and get recomputed. 0 for a created file.
   std::size_t units_rejected() const;
+  /// Free bytes on the file system that holds the file (checked at checkpoints).
+  std::uint64_t free_bytes() const;
   /// Write the results of work unit `unit` (results.size() == unit's cell count) and mark it done
   /// in done(); its flag and checksum (64-bit FNV-1a of the stored little-endian bytes of each
   /// field's part of the unit, in kFields order) go to disk at the next flush().

@@ -31,7 +31,8 @@ struct SweepSummary {
   std::uint64_t cells_total = 0;
   std::uint64_t rk4_steps = 0;
   double wall_seconds = 0.0;
-  bool interrupted = false;
+  bool interrupted = false;  ///< stopped before every cell was done (signal or low disk)
+  bool low_disk = false;     ///< stopped because the disk was nearly full (16 MiB reserve)
   /// Human-readable multi-line report.
   std::string report() const;
   /// JSON object for the file's attributes and `bench`.
