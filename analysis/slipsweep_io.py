@@ -252,36 +252,37 @@ def open_hdf5(path, expected):
         raise InputError(f"{path}: cannot open HDF5 file: {one_line(exc)}") from None
 
 
-def attr_str(obj, name, default=None):
-    """A string attribute (variable- or fixed-length, scalar or 1-element), or default."""
+_MISSING = object()
+
+
+def _attr_scalar(obj, name):
+    """The value of a scalar (or 1-element) attribute, bytes decoded; _MISSING if absent."""
     try:
         if name not in obj.attrs:
-            return default
+            return _MISSING
         v = obj.attrs[name]
     except (OSError, KeyError, TypeError):
-        return default
+        return _MISSING
     if isinstance(v, np.ndarray):
         if v.size != 1:
-            return default
+            return _MISSING
         v = v.reshape(-1)[0]
     if isinstance(v, (bytes, np.bytes_)):
-        return bytes(v).decode("utf-8", "replace").rstrip("\0")
-    return str(v)
+        v = bytes(v).decode("utf-8", "replace").rstrip("\0")
+    return v
+
+
+def attr_str(obj, name, default=None):
+    """A string attribute (variable- or fixed-length, scalar or 1-element), or default."""
+    v = _attr_scalar(obj, name)
+    return default if v is _MISSING else str(v)
 
 
 def attr_float(obj, name, default=None):
-    try:
-        if name not in obj.attrs:
-            return default
-        v = obj.attrs[name]
-    except (OSError, KeyError, TypeError):
+    """A numeric attribute (or a string holding a number), or default."""
+    v = _attr_scalar(obj, name)
+    if v is _MISSING:
         return default
-    if isinstance(v, np.ndarray):
-        if v.size != 1:
-            return default
-        v = v.reshape(-1)[0]
-    if isinstance(v, (bytes, np.bytes_)):
-        v = bytes(v).decode("utf-8", "replace")
     try:
         return float(v)
     except (TypeError, ValueError):
