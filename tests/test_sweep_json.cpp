@@ -656,10 +656,10 @@ TEST_CASE("sweep json: every shipped sweep parses", "[sweep_json]") {
   REQUIRE(dt.axes.size() == 3);
   CHECK(dt.axes[0].param == Param::c);
   CHECK(dt.axes[0].values.front() == 0.0);
-  CHECK(dt.axes[0].values.back() == 100.0);
+  CHECK(dt.axes[0].values.back() == 40.0);
   CHECK(dt.axes[1].param == Param::tau);
-  CHECK(dt.axes[1].values.front() == -30.0);
-  CHECK(dt.axes[1].values.back() == 30.0);
+  CHECK(dt.axes[1].values.front() == 0.0);
+  CHECK(dt.axes[1].values.back() == 20.0);
   CHECK(dt.base.k == 20000.0);
 
   const Sweep bench = load("bench.json");
