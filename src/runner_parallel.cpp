@@ -119,14 +119,6 @@ void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLa
 
 }  // namespace
 
-void run_cells(const Sweep& sweep, EngineKind engine, std::size_t begin, std::size_t end, RunResult* out) {
-  if (engine == EngineKind::batch) {
-    run_cells_batch(sweep, begin, end, out);
-    return;
-  }
-  for (std::size_t cell = begin; cell < end; ++cell) out[cell - begin] = simulate(sweep.cell_params(cell), sweep.options);
-}
-
 int default_threads() { return omp_get_max_threads(); }
 
 void run_cells_parallel(const Sweep& sweep, EngineKind engine, int threads, RunResult* out) {

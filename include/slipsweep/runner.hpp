@@ -50,8 +50,4 @@ void run_cells_parallel(const Sweep& sweep, EngineKind engine, int threads, RunR
 /// Threads used when 0 is asked for.
 int default_threads();
 
-/// Run cells [begin, end) of the sweep into `out` on one thread.
-void run_cells(const Sweep& sweep, EngineKind engine, std::size_t begin, std::size_t end,
-               RunResult* out);
-
 }  // namespace slipsweep
