@@ -4,8 +4,10 @@
 /// fixed-size array, through the same RK4 template and stance equations as the scalar
 /// engine. Flight is closed form, so every lane is always in stance: a lane that lifts off
 /// lands again at once, and a lane whose run ended takes the next cell of its queue.
-/// Events are detected for all lanes together; the lanes that crossed are bisected with the
-/// scalar code, so every cell's result is bit-identical to the scalar engine's.
+/// Events are detected for all lanes together. A lane that crossed is bisected on its own,
+/// with the other lanes evaluating four levels of its bisection tree per RK4 step (the same
+/// midpoints and decisions as the scalar bisection), so every cell's result is bit-identical
+/// to the scalar engine's.
 
 #include <Eigen/Core>
 #include <cstddef>
