@@ -1,6 +1,9 @@
 #include "bench.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <numbers>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -151,16 +154,36 @@ int run_bench(const BenchOptions& options) {
 }
 
 RunTimeEstimate estimate_run_time(const Sweep& sweep) {
+  // Keep the sample to about kBudgetSteps RK4 steps even for pathological sweeps (a tiny dt,
+  // a huge max_strides): fewer cells, then fewer strides per cell, scaled back up (an upper
+  // bound then, since runs that end early would have ended early anyway).
+  constexpr double kBudgetSteps = 2e7;
   const std::size_t cells = sweep.cell_count();
-  const std::size_t sample = std::min<std::size_t>(cells, 64);
+  const ModelParams mid = sweep.cell_params(cells / 2);
+  const double stance_steps = std::numbers::pi * std::sqrt(mid.m / mid.k) / sweep.options.integrator.dt;
+  const double strides = sweep.options.classify.max_strides;
+  std::size_t sample = std::min<std::size_t>(cells, 64);
+  sample = std::max<std::size_t>(1, std::min<std::size_t>(sample, kBudgetSteps / (strides * stance_steps)));
+  RunOptions options = sweep.options;
+  options.classify.max_strides =
+      static_cast<std::uint32_t>(std::clamp(kBudgetSteps / (double(sample) * stance_steps), 1.0, strides));
+  const double stride_scale = strides / options.classify.max_strides;
+
   std::vector<RunResult> out(sample);
   const auto t0 = Clock::now();
-  run_batch(sweep.options, sample, [&](std::size_t i) { return sweep.cell_params(i * cells / sample); }, out.data());
+  // Cells spread over the grid by the golden-ratio sequence (an even stride would alias with
+  // the grid's rows and sample one column only).
+  const auto cell = [&](std::size_t i) {
+    const double u = std::fmod(0.5 + double(i) * 0.6180339887498949, 1.0);
+    return std::min(cells - 1, static_cast<std::size_t>(u * double(cells)));
+  };
+  run_batch(options, sample, [&](std::size_t i) { return sweep.cell_params(cell(i)); }, out.data());
   RunTimeEstimate est;
   est.threads = default_threads();
   est.sampled_cells = sample;
-  est.seconds = seconds_since(t0) / double(sample) * double(cells) / est.threads;
+  est.seconds = seconds_since(t0) * stride_scale / double(sample) * double(cells) / est.threads;
   est.run_class = est.seconds < 60 ? "seconds" : est.seconds < 3600 ? "minutes" : est.seconds < 86400 ? "hours" : "days";
+  if (stride_scale > 1.0) est.run_class += " (upper bound)";
   return est;
 }
 

@@ -89,6 +89,30 @@ class Cli(unittest.TestCase):
             self.assertFalse(os.path.exists(out + ".partial"))
         self.assert_input_error(run("run", os.path.join(self.dir, "missing.json")), "missing.json")
 
+    def test_mutated_sweeps_never_crash(self):
+        """Seeded random edits of a valid sweep: each is accepted (0) or refused with one line (2)."""
+        import random
+        rng = random.Random(1214)
+        base = json.dumps(sweep_doc())
+        junk = ['"', "{", "}", "[", "]", ",", ":", "-", "1e999", "null", "true", '"k"', "0", "-1", "nan", "\\u0000"]
+        for trial in range(60):
+            text = list(base)
+            for _ in range(rng.randint(1, 4)):
+                i = rng.randrange(len(text))
+                op = rng.randrange(3)
+                if op == 0:
+                    del text[i]
+                elif op == 1:
+                    text.insert(i, rng.choice(junk))
+                else:
+                    text[i] = rng.choice(junk)
+            path = self.write_sweep("".join(text), f"m{trial}.json")
+            r = run("validate", path)
+            self.assertIn(r.returncode, (0, 2), (r.returncode, r.stderr, "".join(text)))
+            if r.returncode == 2:
+                self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
+                self.assertIn(path, r.stderr)
+
     def test_existing_output_needs_force(self):
         path = self.write_sweep(sweep_doc())
         out = os.path.join(self.dir, "out.h5")
