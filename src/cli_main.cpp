@@ -115,7 +115,7 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
                  out.c_str());
     return 128 + g_signal.load();
   }
-  file.finish(summary.json());
+  file.finish();
   std::printf("%s: wrote %s\n%s", sweep.name.c_str(), out.c_str(), summary.report().c_str());
   return 0;
 }

@@ -577,6 +577,8 @@ H5Obj open_field(hid_t f, const std::string& file, const FieldInfo& info, const 
 struct ResultFile::Impl {
   std::string path;
   std::string partial;
+  Sweep sweep;                    ///< what the file is for (finish writes the canonical file)
+  std::size_t chunk_target = 0;
   bool replace_existing = false;  ///< finish() may replace an existing `path`
   std::vector<hsize_t> shape;
   ChunkLayout layout;
@@ -589,6 +591,8 @@ struct ResultFile::Impl {
   std::array<H5Obj, kFields.size()> fields;
   H5Obj done_ds;
   H5Obj checksum_ds;
+
+  void build(const std::string& name);
 
   /// An unfinished file keeps the units written since the last checkpoint.
   ~Impl() {
@@ -644,6 +648,136 @@ std::string coordinate_name(const Axis& axis) {
   return is_field_name(axis.name) ? "start_" + axis.name : axis.name;
 }
 
+/// Create the file `name` with the whole layout of the sweep (attributes, coordinates,
+/// fields, progress; no object times, so that the same calls give the same bytes) and keep
+/// its handles.
+void ResultFile::Impl::build(const std::string& name) {
+  if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) <= 0 || H5Zfilter_avail(H5Z_FILTER_SHUFFLE) <= 0)
+    throw RuntimeError("the HDF5 library has no deflate/shuffle filter");
+  H5Obj fcpl = plist(H5P_FILE_CREATE, "creating a file creation property list");
+  check(H5Pset_obj_track_times(fcpl.get(), false), "turning off object times");
+  check(H5Pset_link_creation_order(fcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED),
+        "setting link creation order");
+  check(H5Pset_attr_creation_order(fcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED),
+        "setting attribute creation order");
+  H5Obj fapl = file_access(true);
+  const hid_t fid = H5Fcreate(name.c_str(), H5F_ACC_TRUNC, fcpl.get(), fapl.get());
+  if (fid < 0) throw RuntimeError("cannot create the file: " + h5_reason());
+  file = H5Obj(fid, H5Fclose);
+  const hid_t f = file.get();
+
+  // Root attributes.
+  write_attr_string(f, "title", sweep.name);
+  write_attr_string(f, "sweep", sweep.normalized_json);
+  write_attr_string(f, "slipsweep_version", SLIPSWEEP_VERSION);
+  write_attr_string(f, "model_conventions", kModelConventions);
+  write_attr_string(f, "Conventions", "CF-1.8");
+  write_attr_u8(f, "complete", 0);
+
+  H5Obj attr_order = plist(H5P_DATASET_CREATE, "creating a dataset creation property list");
+  check(H5Pset_attr_creation_order(attr_order.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED),
+        "setting attribute creation order");
+  check(H5Pset_obj_track_times(attr_order.get(), false), "turning off object times");
+
+  // Coordinates: one float64 dimension scale per axis.
+  std::vector<H5Obj> coords;
+  for (const Axis& axis : sweep.axes) {
+    const std::string coord = coordinate_name(axis);
+    const std::string what = "creating coordinate '" + coord + "'";
+    H5Obj space = simple_space({static_cast<hsize_t>(axis.values.size())});
+    H5Obj ds{check_id(H5Dcreate2(f, coord.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT,
+                                 attr_order.get(), H5P_DEFAULT),
+                      what),
+             H5Dclose};
+    check(H5Dwrite(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, axis.values.data()),
+          "writing coordinate '" + coord + "'");
+    check(H5DSset_scale(ds.get(), coord.c_str()), "making '" + coord + "' a dimension scale");
+    std::string long_name(param_info(axis.param).long_name);
+    if (axis.name == "gamma_td_deg") long_name += " (degrees)";
+    write_attr_string(ds.get(), "units", axis.units);
+    write_attr_string(ds.get(), "long_name", long_name);
+    coords.push_back(std::move(ds));
+  }
+
+  // Fields.
+  const bool scalar = shape.empty();
+  const std::vector<hsize_t> chunk = to_hsize(layout.chunk_dims);
+  for (std::size_t i = 0; i < kFields.size(); ++i) {
+    const FieldInfo& info = kFields[i];
+    const std::string name(info.name);
+    const std::string what = "creating dataset '" + name + "'";
+    const TypeSpec spec = type_spec(info.type);
+    const std::array<unsigned char, 8> fill = fill_bytes(info.type);
+    H5Obj dcpl = plist(H5P_DATASET_CREATE, "creating a dataset creation property list");
+    check(H5Pset_attr_creation_order(dcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED), what);
+    check(H5Pset_obj_track_times(dcpl.get(), false), what);
+    if (!scalar) {
+      check(H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()), what);
+      check(H5Pset_shuffle(dcpl.get()), what);
+      check(H5Pset_deflate(dcpl.get(), kDeflateLevel), what);
+    }
+    check(H5Pset_fill_value(dcpl.get(), spec.mem_type, fill.data()), what);
+    H5Obj space = simple_space(shape);
+    H5Obj ds{check_id(H5Dcreate2(f, name.c_str(), spec.file_type, space.get(), H5P_DEFAULT, dcpl.get(),
+                                 H5P_DEFAULT),
+                      what),
+             H5Dclose};
+    write_attr_string(ds.get(), "units", info.units);
+    write_attr_string(ds.get(), "long_name", info.long_name);
+    write_attr(ds.get(), "_FillValue", spec.file_type, spec.mem_type, fill.data());
+    if (!info.flag_meanings.empty()) {
+      std::vector<std::uint8_t> flags(word_count(info.flag_meanings));
+      for (std::size_t k = 0; k < flags.size(); ++k) flags[k] = static_cast<std::uint8_t>(k);
+      write_attr(ds.get(), "flag_values", H5T_STD_U8LE, H5T_NATIVE_UINT8, flags.data(), flags.size());
+      write_attr_string(ds.get(), "flag_meanings", info.flag_meanings);
+    }
+    for (std::size_t a = 0; a < coords.size(); ++a)
+      check(H5DSattach_scale(ds.get(), coords[a].get(), static_cast<unsigned>(a)),
+            "attaching scale '" + coordinate_name(sweep.axes[a]) + "' to '" + name + "'");
+    fields[i] = std::move(ds);
+  }
+  coords.clear();
+
+  // Progress.
+  H5Obj gcpl = plist(H5P_GROUP_CREATE, "creating a group creation property list");
+  check(H5Pset_link_creation_order(gcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED),
+        "setting link creation order");
+  check(H5Pset_obj_track_times(gcpl.get(), false), "turning off object times");
+  H5Obj group{check_id(H5Gcreate2(f, kProgressGroup, H5P_DEFAULT, gcpl.get(), H5P_DEFAULT),
+                       "creating group '/progress'"),
+              H5Gclose};
+  const std::uint64_t target = chunk_target;
+  write_attr(group.get(), "chunk_target", H5T_STD_U64LE, H5T_NATIVE_UINT64, &target);
+  H5Obj dcpl = plist(H5P_DATASET_CREATE, "creating a dataset creation property list");
+  const std::uint8_t zero = 0;
+  check(H5Pset_fill_value(dcpl.get(), H5T_NATIVE_UINT8, &zero), "creating '/progress/done'");
+  check(H5Pset_obj_track_times(dcpl.get(), false), "creating '/progress/done'");
+  H5Obj space = simple_space({static_cast<hsize_t>(layout.units.size())});
+  done_ds = H5Obj(check_id(H5Dcreate2(group.get(), kDoneName, H5T_STD_U8LE, space.get(),
+                                            H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+                                 "creating '/progress/done'"),
+                        H5Dclose);
+  check(H5Dwrite(done_ds.get(), H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, done.data()),
+        "writing '/progress/done'");
+  write_attr_string(done_ds.get(), "long_name",
+                    "1 when the results of the work unit (one chunk) are on disk");
+  H5Obj sum_dcpl = plist(H5P_DATASET_CREATE, "creating a dataset creation property list");
+  const std::uint64_t no_sum = 0;
+  check(H5Pset_fill_value(sum_dcpl.get(), H5T_NATIVE_UINT64, &no_sum), "creating '/progress/checksum'");
+  check(H5Pset_obj_track_times(sum_dcpl.get(), false), "creating '/progress/checksum'");
+  checksum_ds = H5Obj(check_id(H5Dcreate2(group.get(), kChecksumName, H5T_STD_U64LE, space.get(),
+                                                H5P_DEFAULT, sum_dcpl.get(), H5P_DEFAULT),
+                                     "creating '/progress/checksum'"),
+                            H5Dclose);
+  const std::vector<std::uint64_t> no_sums(layout.units.size(), 0);
+  check(H5Dwrite(checksum_ds.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                 no_sums.data()),
+        "writing '/progress/checksum'");
+  write_attr_string(checksum_ds.get(), "long_name",
+                    "64-bit FNV-1a of the work unit's stored bytes of every field in order (0: none)");
+  check(H5Fflush(f, H5F_SCOPE_GLOBAL), "flushing the new file");
+}
+
 ResultFile::ResultFile(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 ResultFile::ResultFile(ResultFile&&) noexcept = default;
 ResultFile& ResultFile::operator=(ResultFile&&) noexcept = default;
@@ -685,132 +819,14 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
   impl->layout = chunk_layout(sweep.shape(), chunk_target);
   impl->done.assign(impl->layout.units.size(), 0);
 
-  bool created = false;  // a failure after H5Fcreate removes the half-made file
+  impl->sweep = sweep;
+  impl->chunk_target = chunk_target;
+
   try {
-    with_path(partial, [&] {
-      if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) <= 0 || H5Zfilter_avail(H5Z_FILTER_SHUFFLE) <= 0)
-        throw RuntimeError("the HDF5 library has no deflate/shuffle filter");
-      H5Obj fcpl = plist(H5P_FILE_CREATE, "creating a file creation property list");
-      check(H5Pset_link_creation_order(fcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED),
-            "setting link creation order");
-      check(H5Pset_attr_creation_order(fcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED),
-            "setting attribute creation order");
-      H5Obj fapl = file_access(true);
-      const hid_t fid = H5Fcreate(partial.c_str(), H5F_ACC_TRUNC, fcpl.get(), fapl.get());
-      if (fid < 0) throw RuntimeError("cannot create the file: " + h5_reason());
-      impl->file = H5Obj(fid, H5Fclose);
-      created = true;
-      const hid_t f = impl->file.get();
-
-      // Root attributes.
-      write_attr_string(f, "title", sweep.name);
-      write_attr_string(f, "sweep", sweep.normalized_json);
-      write_attr_string(f, "slipsweep_version", SLIPSWEEP_VERSION);
-      write_attr_string(f, "model_conventions", kModelConventions);
-      write_attr_string(f, "Conventions", "CF-1.8");
-      write_attr_u8(f, "complete", 0);
-
-      H5Obj attr_order = plist(H5P_DATASET_CREATE, "creating a dataset creation property list");
-      check(H5Pset_attr_creation_order(attr_order.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED),
-            "setting attribute creation order");
-
-      // Coordinates: one float64 dimension scale per axis.
-      std::vector<H5Obj> coords;
-      for (const Axis& axis : sweep.axes) {
-        const std::string coord = coordinate_name(axis);
-        const std::string what = "creating coordinate '" + coord + "'";
-        H5Obj space = simple_space({static_cast<hsize_t>(axis.values.size())});
-        H5Obj ds{check_id(H5Dcreate2(f, coord.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT,
-                                     attr_order.get(), H5P_DEFAULT),
-                          what),
-                 H5Dclose};
-        check(H5Dwrite(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, axis.values.data()),
-              "writing coordinate '" + coord + "'");
-        check(H5DSset_scale(ds.get(), coord.c_str()), "making '" + coord + "' a dimension scale");
-        std::string long_name(param_info(axis.param).long_name);
-        if (axis.name == "gamma_td_deg") long_name += " (degrees)";
-        write_attr_string(ds.get(), "units", axis.units);
-        write_attr_string(ds.get(), "long_name", long_name);
-        coords.push_back(std::move(ds));
-      }
-
-      // Fields.
-      const bool scalar = impl->shape.empty();
-      const std::vector<hsize_t> chunk = to_hsize(impl->layout.chunk_dims);
-      for (std::size_t i = 0; i < kFields.size(); ++i) {
-        const FieldInfo& info = kFields[i];
-        const std::string name(info.name);
-        const std::string what = "creating dataset '" + name + "'";
-        const TypeSpec spec = type_spec(info.type);
-        const std::array<unsigned char, 8> fill = fill_bytes(info.type);
-        H5Obj dcpl = plist(H5P_DATASET_CREATE, "creating a dataset creation property list");
-        check(H5Pset_attr_creation_order(dcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED), what);
-        if (!scalar) {
-          check(H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()), what);
-          check(H5Pset_shuffle(dcpl.get()), what);
-          check(H5Pset_deflate(dcpl.get(), kDeflateLevel), what);
-        }
-        check(H5Pset_fill_value(dcpl.get(), spec.mem_type, fill.data()), what);
-        H5Obj space = simple_space(impl->shape);
-        H5Obj ds{check_id(H5Dcreate2(f, name.c_str(), spec.file_type, space.get(), H5P_DEFAULT, dcpl.get(),
-                                     H5P_DEFAULT),
-                          what),
-                 H5Dclose};
-        write_attr_string(ds.get(), "units", info.units);
-        write_attr_string(ds.get(), "long_name", info.long_name);
-        write_attr(ds.get(), "_FillValue", spec.file_type, spec.mem_type, fill.data());
-        if (!info.flag_meanings.empty()) {
-          std::vector<std::uint8_t> flags(word_count(info.flag_meanings));
-          for (std::size_t k = 0; k < flags.size(); ++k) flags[k] = static_cast<std::uint8_t>(k);
-          write_attr(ds.get(), "flag_values", H5T_STD_U8LE, H5T_NATIVE_UINT8, flags.data(), flags.size());
-          write_attr_string(ds.get(), "flag_meanings", info.flag_meanings);
-        }
-        for (std::size_t a = 0; a < coords.size(); ++a)
-          check(H5DSattach_scale(ds.get(), coords[a].get(), static_cast<unsigned>(a)),
-                "attaching scale '" + coordinate_name(sweep.axes[a]) + "' to '" + name + "'");
-        impl->fields[i] = std::move(ds);
-      }
-      coords.clear();
-
-      // Progress.
-      H5Obj gcpl = plist(H5P_GROUP_CREATE, "creating a group creation property list");
-      check(H5Pset_link_creation_order(gcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED),
-            "setting link creation order");
-      H5Obj group{check_id(H5Gcreate2(f, kProgressGroup, H5P_DEFAULT, gcpl.get(), H5P_DEFAULT),
-                           "creating group '/progress'"),
-                  H5Gclose};
-      const std::uint64_t target = chunk_target;
-      write_attr(group.get(), "chunk_target", H5T_STD_U64LE, H5T_NATIVE_UINT64, &target);
-      H5Obj dcpl = plist(H5P_DATASET_CREATE, "creating a dataset creation property list");
-      const std::uint8_t zero = 0;
-      check(H5Pset_fill_value(dcpl.get(), H5T_NATIVE_UINT8, &zero), "creating '/progress/done'");
-      H5Obj space = simple_space({static_cast<hsize_t>(impl->layout.units.size())});
-      impl->done_ds = H5Obj(check_id(H5Dcreate2(group.get(), kDoneName, H5T_STD_U8LE, space.get(),
-                                                H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
-                                     "creating '/progress/done'"),
-                            H5Dclose);
-      check(H5Dwrite(impl->done_ds.get(), H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, impl->done.data()),
-            "writing '/progress/done'");
-      write_attr_string(impl->done_ds.get(), "long_name",
-                        "1 when the results of the work unit (one chunk) are on disk");
-      H5Obj sum_dcpl = plist(H5P_DATASET_CREATE, "creating a dataset creation property list");
-      const std::uint64_t no_sum = 0;
-      check(H5Pset_fill_value(sum_dcpl.get(), H5T_NATIVE_UINT64, &no_sum), "creating '/progress/checksum'");
-      impl->checksum_ds = H5Obj(check_id(H5Dcreate2(group.get(), kChecksumName, H5T_STD_U64LE, space.get(),
-                                                    H5P_DEFAULT, sum_dcpl.get(), H5P_DEFAULT),
-                                         "creating '/progress/checksum'"),
-                                H5Dclose);
-      const std::vector<std::uint64_t> no_sums(impl->layout.units.size(), 0);
-      check(H5Dwrite(impl->checksum_ds.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT,
-                     no_sums.data()),
-            "writing '/progress/checksum'");
-      write_attr_string(impl->checksum_ds.get(), "long_name",
-                        "64-bit FNV-1a of the work unit's stored bytes of every field in order (0: none)");
-      check(H5Fflush(f, H5F_SCOPE_GLOBAL), "flushing the new file");
-    });
+    with_path(partial, [&] { impl->build(partial); });
   } catch (...) {
     impl.reset();  // close every handle first
-    if (created) fs::remove(partial, ec);
+    fs::remove(partial, ec);
     throw;
   }
   return ResultFile(std::move(impl));
@@ -860,6 +876,8 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep) {
     DoneInfo progress = read_progress(f, partial, impl->shape, &impl->done_ds, &impl->checksum_ds);
     impl->layout = std::move(progress.layout);
     impl->done = std::move(progress.done);
+    impl->sweep = sweep;
+    impl->chunk_target = static_cast<std::size_t>(progress.chunk_target);
     // Every done unit must read back with its checksum; the others are recomputed and their
     // flags cleared on disk (so `status` does not count them).
     std::array<hid_t, kFields.size()> fields{};
@@ -926,26 +944,81 @@ void ResultFile::flush() {
   with_path(m.partial, [&] { m.commit(); });
 }
 
-void ResultFile::finish(const std::string& summary_json) {
+void ResultFile::finish() {
   Impl& m = *impl_;
   m.open_check();
-  with_path(m.partial, [&] {
-    m.commit();
-    write_attr_string(m.file.get(), "summary", summary_json);
-    write_attr_u8(m.file.get(), "complete", 1);
-    m.close_objects();
-    if (m.file.close() < 0) fail("closing the file");
-  });
-  m.finished = true;
+  const std::string tmp = m.path + ".tmp";
   std::error_code ec;
+  try {
+    with_path(m.partial, [&] {
+      m.commit();
+      Impl out;
+      out.sweep = m.sweep;
+      out.chunk_target = m.chunk_target;
+      out.shape = m.shape;
+      out.layout = m.layout;
+      out.done.assign(m.layout.units.size(), 0);
+      out.build(tmp);
+      // Copy every done unit in order, field by field; count outcomes and steps on the way.
+      std::array<std::uint64_t, kOutcomeNames.size()> counts{};
+      std::uint64_t cells = 0, steps = 0;
+      std::vector<std::uint64_t> sums(m.layout.units.size(), 0);
+      std::vector<unsigned char> buf;
+      for (std::size_t u = 0; u < m.layout.units.size(); ++u) {
+        if (!m.done[u]) continue;
+        const Slab slab = unit_slab(m.shape, m.layout, u);
+        std::uint64_t h = kFnvOffset;
+        for (std::size_t i = 0; i < kFields.size(); ++i) {
+          const FieldInfo& info = kFields[i];
+          const std::string name(info.name);
+          const TypeSpec spec = type_spec(info.type);
+          buf.resize(slab.cells * spec.size);
+          transfer_slab(false, m.fields[i].get(), name, spec.mem_type, slab, buf.data(), "reading '" + name + "'");
+          transfer_slab(true, out.fields[i].get(), name, spec.mem_type, slab, buf.data(),
+                        "writing '" + name + "' of the result");
+          h = fnv1a_stored(h, buf.data(), slab.cells, spec.size);
+          for (std::size_t j = 0; j < slab.cells; ++j) {
+            if (info.name == "outcome" && buf[j] < counts.size()) ++counts[buf[j]];
+            if (info.name == "steps") {
+              std::uint64_t v;
+              std::memcpy(&v, &buf[j * 8], 8);
+              steps += v;
+            }
+          }
+        }
+        sums[u] = h;
+        out.done[u] = 1;
+        cells += slab.cells;
+      }
+      check(H5Dwrite(out.done_ds.get(), H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.done.data()),
+            "writing '/progress/done'");
+      check(H5Dwrite(out.checksum_ds.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, sums.data()),
+            "writing '/progress/checksum'");
+      std::string summary = "{\"cells\": " + std::to_string(cells) + ", \"outcome_counts\": {";
+      for (std::size_t k = 0; k < counts.size(); ++k)
+        summary += (k ? ", \"" : "\"") + std::string(kOutcomeNames[k]) + "\": " + std::to_string(counts[k]);
+      summary += "}, \"rk4_steps\": " + std::to_string(steps) + "}";
+      write_attr_string(out.file.get(), "summary", summary);
+      write_attr_u8(out.file.get(), "complete", 1);
+      out.close_objects();
+      if (out.file.close() < 0) fail("closing " + tmp);
+      m.close_objects();
+      if (m.file.close() < 0) fail("closing the file");
+    });
+  } catch (...) {
+    fs::remove(tmp, ec);
+    throw;
+  }
+  m.finished = true;
   if (fs::exists(m.path, ec)) {
     if (!m.replace_existing)
       throw RuntimeError(m.path + ": appeared while the sweep ran; the result stays in " + m.partial);
     fs::remove(m.path, ec);
     if (ec) throw RuntimeError(m.path + ": cannot remove the old result: " + ec.message());
   }
-  fs::rename(m.partial, m.path, ec);
-  if (ec) throw RuntimeError(m.partial + ": cannot rename to " + m.path + ": " + ec.message());
+  fs::rename(tmp, m.path, ec);
+  if (ec) throw RuntimeError(tmp + ": cannot rename to " + m.path + ": " + ec.message());
+  fs::remove(m.partial, ec);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -189,16 +189,4 @@ std::string SweepSummary::report() const {
   return s.str();
 }
 
-std::string SweepSummary::json() const {
-  std::ostringstream s;
-  s.precision(10);
-  s << "{\"cells\": " << cells << ", \"cells_total\": " << cells_total << ", \"rk4_steps\": " << rk4_steps
-    << ", \"wall_seconds\": " << wall_seconds << ", \"interrupted\": " << (interrupted ? "true" : "false")
-    << ", \"outcome_counts\": {";
-  for (std::size_t i = 0; i < outcome_counts.size(); ++i)
-    s << (i ? ", " : "") << "\"" << kOutcomeNames[i] << "\": " << outcome_counts[i];
-  s << "}}";
-  return s.str();
-}
-
 }  // namespace slipsweep

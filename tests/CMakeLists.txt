@@ -59,6 +59,6 @@ endif()
 # A disk that fills up during a sweep (needs root to mount a tmpfs; skipped otherwise).
 if(SLIPSWEEP_PYTHON)
   add_test(NAME disk_full COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_disk_full.py
-           $<TARGET_FILE:slipsweep> ${PROJECT_SOURCE_DIR}/sweeps/quickstart.json)
+           $<TARGET_FILE:slipsweep> ${PROJECT_SOURCE_DIR}/sweeps/seyfarth2002.json)
   set_tests_properties(disk_full PROPERTIES SKIP_RETURN_CODE 77 LABELS python RUN_SERIAL TRUE)
 endif()

@@ -137,6 +137,10 @@ class Cli(unittest.TestCase):
             r = run("run", path, "-o", files[tag], "--quiet", *args)
             self.assertEqual(r.returncode, 0, r.stderr)
             self.assertIn("periodic:", r.stdout)
+        # The whole file, not only its datasets, is the same bit for bit.
+        for tag in ("t2", "scalar"):
+            with open(files["t1"], "rb") as a, open(files[tag], "rb") as b:
+                self.assertEqual(a.read(), b.read(), f"{tag} file differs from t1")
         ref = h5py.File(files["t1"], "r")
         for tag in ("t2", "scalar"):
             other = h5py.File(files[tag], "r")

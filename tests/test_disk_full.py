@@ -36,7 +36,7 @@ def main(binary, sweep):
                 f.write(os.urandom(30 << 20))  # leaves ~34 MiB: above the 16 MiB reserve
             p = subprocess.Popen([binary, "run", sweep, "-o", out, "--quiet", "--checkpoint-seconds", "0.02"],
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-            time.sleep(0.1)
+            time.sleep(0.5)
             with open(os.path.join(fs, "filler2"), "wb") as f:  # the disk fills up
                 f.write(os.urandom(20 << 20))
             _, err = p.communicate(timeout=300)
@@ -52,9 +52,8 @@ def main(binary, sweep):
             r = subprocess.run([binary, "run", sweep, "-o", out, "--quiet", "--resume"], capture_output=True,
                                text=True)
             assert r.returncode == 0, r.stderr
-            with h5py.File(ref, "r") as a, h5py.File(out, "r") as b:
-                for k in FIELDS:
-                    assert a[k][()].tobytes() == b[k][()].tobytes(), k
+            with open(ref, "rb") as a, open(out, "rb") as b:
+                assert a.read() == b.read(), "the resumed file differs from the uninterrupted run"
             print("disk full: stopped at a checkpoint; resumed to the uninterrupted result")
             return 0
         finally:

@@ -274,7 +274,7 @@ TEST_CASE("h5: a finished 3 x 5 sweep has the documented layout and every value"
     for (std::size_t u : {3, 0, 5, 1, 4, 2}) write_unit(file, u);  // any order
     CHECK(file.done() == std::vector<std::uint8_t>(6, 1));
     file.flush();
-    file.finish(R"({"cells":15,"outcome_counts":[2,6,5,2]})");
+    file.finish();
   }
   CHECK_FALSE(fs::exists(path + ".partial"));
   REQUIRE(fs::exists(path));
@@ -299,7 +299,16 @@ TEST_CASE("h5: a finished 3 x 5 sweep has the documented layout and every value"
         "SLIP point mass on a massless spring leg (MODEL.md): gamma_td from vertical with the foot ahead "
         "(+x); stance state relative to the foot; apex = vertex of the flight parabola; energy = m v^2/2 + "
         "m g y + k (l-l0)^2/2; outcome/reason as CF flags");
-  CHECK(str_attr(f, "summary") == R"({"cells":15,"outcome_counts":[2,6,5,2]})");
+  {  // The summary is computed from the data: count the synthetic values independently.
+    std::array<std::uint64_t, 4> counts{};
+    std::uint64_t steps = 0;
+    for (std::size_t c = 0; c < 15; ++c) ++counts[outcome_at(c)], steps += steps_at(c);
+    const std::string expected = "{\"cells\": 15, \"outcome_counts\": {\"periodic\": " + std::to_string(counts[0]) +
+                                 ", \"fall\": " + std::to_string(counts[1]) + ", \"diverging\": " +
+                                 std::to_string(counts[2]) + ", \"invalid\": " + std::to_string(counts[3]) +
+                                 "}, \"rk4_steps\": " + std::to_string(steps) + "}";
+    CHECK(str_attr(f, "summary") == expected);
+  }
   CHECK(num_attr<std::uint8_t>(f, "complete", H5T_NATIVE_UINT8, H5T_STD_U8LE) ==
         std::vector<std::uint8_t>{1});
 
@@ -460,7 +469,7 @@ TEST_CASE("h5: an interrupted 3-D sweep resumes with its done flags and missing 
   CHECK(file.done() == std::vector<std::uint8_t>{0, 1, 1, 0});
   write_unit(file, 3);
   CHECK(file.done() == std::vector<std::uint8_t>{0, 1, 1, 1});
-  file.finish("{}");
+  file.finish();
   const FileStatus st = read_status(path);
   CHECK(st.units_done == 3);
   CHECK(st.cells_done == 20);
@@ -515,7 +524,7 @@ TEST_CASE("h5: done flags and checksums reach the disk only at a checkpoint, aft
   // A unit written twice keeps the checksum of its last write.
   write_unit(file, 0);
   write_unit(file, 0);
-  file.finish("{}");
+  file.finish();
   Id f = open_ro(path);
   CHECK(checksums(f) ==
         std::vector<std::uint64_t>{expected_checksum(0, 4), 0, expected_checksum(5, 9), 0, expected_checksum(10, 14), 0});
@@ -572,7 +581,7 @@ TEST_CASE("h5: resume recomputes done units whose data fails verification", "[h5
     // The rejected flag is cleared on disk too: `status` no longer counts it.
     CHECK(read_status(path).units_done == 3);
     write_unit(file, bad);
-    file.finish("{}");
+    file.finish();
   }
   Id f = open_ro(path);
   CHECK(done_flags(f) == std::vector<std::uint8_t>(4, 1));
@@ -604,7 +613,7 @@ TEST_CASE("h5: an apex_height axis is stored as coordinate start_apex_height", "
     ResultFile file = ResultFile::resume(path, sweep);  // finds the renamed coordinate
     CHECK(file.done() == std::vector<std::uint8_t>{1});
     CHECK(file.units_rejected() == 0);
-    file.finish("{}");
+    file.finish();
   }
   Id f = open_ro(path);
   {
@@ -714,7 +723,7 @@ TEST_CASE("h5: create refuses existing results unless forced", "[h5]") {
   {
     ResultFile file = ResultFile::create(path, first, false, 4);
     for (std::size_t u = 0; u < file.layout().units.size(); ++u) write_unit(file, u);
-    file.finish("{}");
+    file.finish();
   }
   Sweep second = plane_sweep();
   second.name = "second";
@@ -726,7 +735,7 @@ TEST_CASE("h5: create refuses existing results unless forced", "[h5]") {
     // The old result stays until the new one is finished.
     CHECK(read_status(path).sweep_name == "first");
     write_unit(file, 0);
-    file.finish("{}");
+    file.finish();
   }
   CHECK_FALSE(fs::exists(path + ".partial"));
   {
@@ -784,7 +793,7 @@ TEST_CASE("h5: a 0-axis sweep is one scalar cell", "[h5]") {
     REQUIRE(file.layout().units.size() == 1);
     const RunResult r = synthetic(13);
     file.write_unit(0, std::span<const RunResult>(&r, 1));
-    file.finish("{}");
+    file.finish();
   }
   const FileStatus st = read_status(path);
   CHECK(st.cells_total == 1);
@@ -829,11 +838,10 @@ TEST_CASE("h5: a sweep JSON longer than 64 KiB is stored whole", "[h5]") {
   sweep.normalized_json = json;
   {
     ResultFile file = ResultFile::create(path, sweep, false, 4);
-    file.finish(json);
+    file.finish();
   }
   Id f = open_ro(path);
   CHECK(str_attr(f, "sweep") == json);
-  CHECK(str_attr(f, "summary") == json);
 }
 
 TEST_CASE("h5: a full disk is a RuntimeError, not a crash", "[h5]") {
@@ -874,7 +882,7 @@ TEST_CASE("h5: a full disk is a RuntimeError, not a crash", "[h5]") {
         file.write_unit(u, rs);
       }
       file.flush();
-      file.finish("{}");
+      file.finish();
     } catch (const RuntimeError& e) {
       msg = e.what();
       code = 0;
@@ -912,7 +920,7 @@ TEST_CASE("h5: file for the xarray check (tests/xarray_open.py)", "[h5][xarray-f
     REQUIRE(file.layout().units[3].begin == 9);
     REQUIRE(file.layout().units[3].end == 10);
     for (std::size_t u : {0, 1, 2, 4, 5}) write_unit(file, u);
-    file.finish(R"({"fixture":true})");
+    file.finish();
   }
   fs::create_directories(fixture.parent_path());
   fs::rename(tmp_path, fixture);

@@ -56,6 +56,8 @@ class Resume(unittest.TestCase):
         cls.tmp.cleanup()
 
     def assert_same_as_reference(self, path):
+        with open(path, "rb") as a, open(self.ref, "rb") as b:  # the whole file, bit for bit
+            self.assertEqual(a.read(), b.read(), f"{path} differs from the uninterrupted run")
         with h5py.File(path, "r") as f:
             for k in FIELDS:
                 self.assertEqual(f[k][()].tobytes(), self.expected[k].tobytes(), k)

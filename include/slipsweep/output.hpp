@@ -61,8 +61,12 @@ class ResultFile {
   /// Checkpoint: flush the data written so far, then write the done flags and checksums of the
   /// units written since the last flush and flush again, so a flag on disk always follows its data.
   void flush();
-  /// flush(), store the summary attributes, close and rename "<path>.partial" to `path`.
-  void finish(const std::string& summary_json);
+  /// Write the canonical result: a fresh file with the same layout, filled chunk by chunk in
+  /// order from "<path>.partial", with the `summary` attribute (cells, outcome counts, RK4
+  /// steps) computed from the data and no object times; then remove the partial file and put
+  /// the result at `path`. Its bytes depend only on the sweep and its results, never on the
+  /// thread count, the schedule or interruptions and resumes.
+  void finish();
 
  private:
   struct Impl;

@@ -35,8 +35,6 @@ struct SweepSummary {
   bool low_disk = false;     ///< stopped because the disk was nearly full (16 MiB reserve)
   /// Human-readable multi-line report.
   std::string report() const;
-  /// JSON object for the file's attributes and `bench`.
-  std::string json() const;
 };
 
 /// Compute every work unit of `file` not yet done and write it. Thread count never changes a
