@@ -14,6 +14,7 @@ flat C-order index f (the same table as the C++ test):
 Exit codes: 0 pass, 1 a check failed, 77 xarray or netCDF4 missing (ctest reports "skipped").
 """
 
+import json
 import sys
 
 try:
@@ -77,7 +78,13 @@ def main(path):
     check(ds.attrs.get("Conventions") == "CF-1.8", f"Conventions {ds.attrs.get('Conventions')}")
     check(ds.attrs.get("title") == "h5_plane", f"title {ds.attrs.get('title')}")
     check(int(ds.attrs.get("complete", -1)) == 1, f"complete {ds.attrs.get('complete')}")
-    check(ds.attrs.get("summary") == '{"fixture":true}', f"summary {ds.attrs.get('summary')}")
+    # The summary is computed by the writer from the stored cells (all but the missing one).
+    summary = json.loads(ds.attrs.get("summary", "{}"))
+    cells = [f for f in range(15) if f != MISSING_FLAT]
+    counts = {n: sum(1 for f in cells if expected("outcome", f) == i)
+              for i, n in enumerate(["periodic", "fall", "diverging", "invalid"])}
+    check(summary == {"cells": 14, "outcome_counts": counts, "rk4_steps": sum(expected("steps", f) for f in cells)},
+          f"summary {summary}")
 
     check(set(ds.data_vars) == set(FIELDS), f"data variables {sorted(ds.data_vars)}")
     check(ds["outcome"].attrs.get("flag_meanings") == "periodic fall diverging invalid",
