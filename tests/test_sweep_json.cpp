@@ -663,7 +663,7 @@ TEST_CASE("sweep json: every shipped sweep parses", "[sweep_json]") {
   CHECK(dt.base.k == 20000.0);
 
   const Sweep bench = load("bench.json");
-  CHECK(bench.shape() == std::vector<std::size_t>{48, 48});
+  CHECK(bench.shape() == std::vector<std::size_t>{64, 64});
   CHECK(bench.options.integrator.dt == 1e-4);
   CHECK(bench.output == "results/bench.h5");
 }
