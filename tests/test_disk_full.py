@@ -41,8 +41,8 @@ def main(binary, sweep):
                 f.write(os.urandom(20 << 20))
             _, err = p.communicate(timeout=300)
             if p.returncode == 0:
-                print("the sweep finished before the disk filled; nothing to check")
-                return 1
+                print("SKIPPED: the sweep finished before the disk filled; nothing was checked")
+                return 77
             assert p.returncode == 1, (p.returncode, err)
             assert len(err.strip().splitlines()) == 1, err
             assert "nearly full" in err and "--resume" in err, err
