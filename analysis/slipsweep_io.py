@@ -532,6 +532,15 @@ def _convert_attr(text):
         return text
 
 
+def read_attrs(f, text_keys=()):
+    """All root attributes: numbers as float, `text_keys` and non-numbers as str."""
+    attrs = {}
+    for key in f.attrs:
+        v = None if key in text_keys else attr_float(f, key)
+        attrs[key] = v if v is not None else attr_str(f, key)
+    return attrs
+
+
 def load_trace(path):
     """A trace (HDF5 or CSV) as (columns: dict name -> float array, attrs: dict)."""
     check_input_file(path)
@@ -543,11 +552,7 @@ def load_trace(path):
 def _load_trace_h5(path):
     with open_hdf5(path, KIND_TRACE) as f:
         require_kind(f, path, KIND_TRACE)
-        attrs = {}
-        for key in f.attrs:
-            v = attr_float(f, key)
-            attrs[key] = v if v is not None and key not in ("kind", "outcome", "reason") \
-                else attr_str(f, key)
+        attrs = read_attrs(f, text_keys=("kind", "outcome", "reason"))
         cols = {}
         for name in TRACE_COLUMNS:
             if name in f and isinstance(f[name], h5py.Dataset):
@@ -623,10 +628,7 @@ def load_returnmap(path):
     """A return map as (columns: dict, attrs: dict)."""
     with open_hdf5(path, KIND_RETURNMAP) as f:
         require_kind(f, path, KIND_RETURNMAP)
-        attrs = {}
-        for key in f.attrs:
-            v = attr_float(f, key)
-            attrs[key] = v if v is not None and key != "kind" else attr_str(f, key)
+        attrs = read_attrs(f, text_keys=("kind",))
         cols = {}
         for name in ("apex_height_in", "apex_height_out", "apex_speed_out"):
             if name in f and isinstance(f[name], h5py.Dataset):
