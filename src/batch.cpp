@@ -11,10 +11,12 @@
 namespace slipsweep {
 namespace {
 
-StanceState<double> lane_state(const StanceState<Lanes>& s, int l) { return {s.x[l], s.y[l], s.vx[l], s.vy[l]}; }
+StanceState<double> lane_state(const StanceState<Lanes>& s, int l) {
+  return {s.x[l], s.y[l], s.vx[l], s.vy[l], s.u[l]};
+}
 
 void set_lane(StanceState<Lanes>& s, int l, const StanceState<double>& v) {
-  s.x[l] = v.x, s.y[l] = v.y, s.vx[l] = v.vx, s.vy[l] = v.vy;
+  s.x[l] = v.x, s.y[l] = v.y, s.vx[l] = v.vx, s.vy[l] = v.vy, s.u[l] = v.u;
 }
 
 void set_lane(StanceCoeffs<Lanes>& c, int l, const StanceCoeffs<double>& v) {
@@ -36,7 +38,7 @@ EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const Stance
   const StanceCoeffs<Lanes> c{Lanes::Constant(p.inv_m), Lanes::Constant(p.k),  Lanes::Constant(p.c),
                               Lanes::Constant(p.tau),   Lanes::Constant(p.l0), Lanes::Constant(p.g)};
   const StanceState<Lanes> y{Lanes::Constant(start.x), Lanes::Constant(start.y), Lanes::Constant(start.vx),
-                             Lanes::Constant(start.vy)};
+                             Lanes::Constant(start.vy), Lanes::Constant(start.u)};
   const auto f = [&c](const StanceState<Lanes>& z) { return stance_rhs(c, z); };
   constexpr int nodes = (1 << kTreeLevels) - 1;
   EventLocation ev{end, dt, 0, false};
@@ -56,7 +58,7 @@ EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const Stance
       }
     }
     const StanceState<Lanes> trial = rk4_step(f, y, h);
-    const Lanes indicator = liftoff_indicator(c, trial);
+    const Lanes indicator = ground_reaction_y(c, trial);
     // Walk down: the same test as locate_event at every level.
     for (int n = 1; n <= nodes && ev.s - lo > event_tol;) {
       ++ev.steps;
@@ -91,12 +93,12 @@ class Batch {
       state_ = rk4_step_from_k1(f, start, k1, dt);
       steps_ += 1.0;
       stance_steps_ += 1.0;
-      // The next step's k1 and the liftoff indicators of the new state, from one evaluation.
-      const RhsAndIndicator<Lanes> next = stance_rhs_and_indicator(coeffs_, state_);
+      // The next step's k1 and the vertical ground reactions of the new state, from one evaluation.
+      const RhsAndReaction<Lanes> next = stance_rhs_and_reaction(coeffs_, state_);
       k1 = next.rhs;
-      const Lanes& indicator = next.indicator;
+      const Lanes& indicator = next.ground_reaction_y;
       // Event predicates of all lanes at once; the common step needs no lane attention.
-      const Lanes sum = state_.x + state_.y + state_.vx + state_.vy;
+      const Lanes sum = state_.x + state_.y + state_.vx + state_.vy + state_.u;
       const bool attention = ((state_.y <= 0.0) || (loaded_ > 0.0 && indicator <= 0.0) || !sum.isFinite() ||
                               (stance_steps_ >= timeout_steps_))
                                  .any();
@@ -167,7 +169,7 @@ class Batch {
     // An idle lane integrates a resting unit spring without gravity: its state stays
     // finite and constant, and it never raises an event or a timeout.
     set_lane(coeffs_, l, StanceCoeffs<double>{1.0, 1.0, 0.0, 0.0, 1.0, 0.0});
-    set_lane(state_, l, {0.0, 1.0, 0.0, 0.0});
+    set_lane(state_, l, {0.0, 1.0, 0.0, 0.0, 1.0});
     timeout_steps_[l] = std::numeric_limits<double>::infinity();
     loaded_[l] = 0.0;
     return false;
@@ -234,7 +236,7 @@ void run_cells_batch(const Sweep& sweep, std::size_t begin, std::size_t end, Run
 double stance_kernel(const StanceCoeffs<Lanes>& coeffs, StanceState<Lanes> state, double dt, std::uint64_t steps) {
   const auto f = [&coeffs](const StanceState<Lanes>& y) { return stance_rhs(coeffs, y); };
   for (std::uint64_t n = 0; n < steps; ++n) state = rk4_step(f, state, dt);
-  return (state.x + state.y + state.vx + state.vy).sum();
+  return (state.x + state.y + state.vx + state.vy + state.u).sum();
 }
 
 }  // namespace slipsweep

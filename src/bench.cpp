@@ -56,16 +56,21 @@ Measurement measure_kernel(const Sweep& sweep) {
   StanceCoeffs<Lanes> lanes{Lanes::Constant(c.inv_m), Lanes::Constant(c.k), Lanes::Constant(c.c),
                             Lanes::Constant(c.tau), Lanes::Constant(c.l0), Lanes::Constant(c.g)};
   StanceState<Lanes> s{Lanes::Constant(-p.l0 * std::sin(p.gamma_td)), Lanes::Constant(p.l0 * std::cos(p.gamma_td)),
-                       Lanes::Constant(5.0), Lanes::Constant(-1.0)};
+                       Lanes::Constant(5.0), Lanes::Constant(-1.0), Lanes::Constant(1.0 / p.l0)};
   for (int l = 0; l < kLanes; ++l) s.vx[l] += 1e-3 * l;  // distinct lanes
   std::uint64_t steps = 1 << 16;
   double t = 0, checksum = 0;
-  for (;;) {  // grow until the measurement lasts at least 0.5 s
+  for (;;) {  // grow until one measurement lasts at least 0.3 s
     const auto t0 = Clock::now();
     checksum += stance_kernel(lanes, s, sweep.options.integrator.dt, steps);
     t = seconds_since(t0);
-    if (t >= 0.5) break;
+    if (t >= 0.3) break;
     steps *= 2;
+  }
+  for (int r = 1; r < kRepeats; ++r) {  // then the best of kRepeats, as for the engines
+    const auto t0 = Clock::now();
+    checksum += stance_kernel(lanes, s, sweep.options.integrator.dt, steps);
+    t = std::min(t, seconds_since(t0));
   }
   if (checksum == 0.125) std::printf(" ");  // keep the result alive
   return {"bare stance kernel", 1, t, 0, steps * kLanes};
@@ -120,7 +125,7 @@ int run_bench(const BenchOptions& options) {
   rows.push_back(measure_engine(sweep, EngineKind::batch, all, other));
   identical = identical && same_results(reference, other);
 
-  std::printf("\n%-20s %7s %10s %12s %14s   (engines: best of %d)\n", "", "threads", "seconds", "runs/s",
+  std::printf("\n%-20s %7s %10s %12s %14s   (best of %d)\n", "", "threads", "seconds", "runs/s",
               "RK4 steps/s", kRepeats);
   for (const Measurement& m : rows)
     std::printf("%-20s %7d %10.3f %12.1f %14.4g\n", m.name.c_str(), m.threads, m.seconds,

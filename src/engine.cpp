@@ -38,7 +38,7 @@ bool RunTracker::start(const ModelParams& p, const RunOptions& o) {
   const double half_period = std::numbers::pi * std::sqrt(p.m / p.k);
   timeout_steps_ = static_cast<std::uint64_t>(std::ceil(o.integrator.stance_timeout_periods * half_period /
                                                         o.integrator.dt));
-  loaded_td_ = liftoff_indicator(coeffs_, StanceState<double>{x_td_, y_td_, 0.0, 0.0}) > 0.0;
+  loaded_td_ = ground_reaction_y(coeffs_, stance_state(x_td_, y_td_, 0.0, 0.0)) > 0.0;
   apex_index_ = 0;
   result_ = RunResult{};
 
@@ -63,7 +63,7 @@ bool RunTracker::start(const ModelParams& p, const RunOptions& o) {
 }
 
 StanceState<double> RunTracker::touchdown() const {
-  return {x_td_, y_td_, current_.speed, -std::sqrt(2.0 * g_ * (current_.height - y_td_))};
+  return stance_state(x_td_, y_td_, current_.speed, -std::sqrt(2.0 * g_ * (current_.height - y_td_)));
 }
 
 void RunTracker::finish(Reason r, std::uint32_t strides, const Apex& a) {

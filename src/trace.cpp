@@ -23,11 +23,8 @@ TraceSample flight_sample(double t, double x, double y, double vx, double vy, do
 
 TraceSample stance_sample(const ModelParams& p, double t, double foot, const StanceState<double>& s) {
   const StanceCoeffs<double> c = stance_coeffs(p);
-  const LegForce<double> f = leg_force(c, s);
-  // Ground reaction on the body = leg force along the leg plus the torque's tangential part.
-  const double grf_x = f.F * s.x * f.inv_l + p.tau * s.y * f.inv_l2;
-  const double grf_y = f.F * s.y * f.inv_l - p.tau * s.x * f.inv_l2;
-  return {t, foot + s.x, s.y, s.vx, s.vy, 1, 1.0 / f.inv_l, grf_x, grf_y, foot};
+  const GroundReaction<double> grf = ground_reaction(c, s);
+  return {t, foot + s.x, s.y, s.vx, s.vy, 1, leg_length(s), grf.x, grf.y, foot};
 }
 
 }  // namespace

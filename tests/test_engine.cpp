@@ -31,7 +31,7 @@ TEST_CASE("vertical hopping matches the closed-form stance time and liftoff spee
   IntegratorOptions o;  // dt = 1e-4, event_tol = 1e-12
   StanceState<double> lo{};
   double t = 0;
-  REQUIRE(one_stance(p, o, {0.0, p.l0, 0.0, -v0}, lo, t) == StanceEndKind::liftoff);
+  REQUIRE(one_stance(p, o, stance_state(0.0, p.l0, 0.0, -v0), lo, t) == StanceEndKind::liftoff);
   CHECK(relative(t, hop.stance_time()) < 1e-9);
   CHECK(relative(lo.vy, v0) < 1e-9);
   CHECK(std::abs(lo.x) == 0.0);
@@ -61,6 +61,33 @@ TEST_CASE("the passive model conserves energy over 50 strides", "[engine]") {
   }
   INFO("worst relative energy error " << worst);
   CHECK(worst < 1e-10);
+}
+
+TEST_CASE("the inverse leg length state stays 1/l to fourth order in dt", "[engine]") {
+  // u is integrated (u' = -l ldot u^3), not computed from the position: its drift from
+  // 1/sqrt(x'^2 + y^2) over a stance is truncation error, O(dt^4).
+  ModelParams p = seyfarth();
+  const auto [c, tau] = GENERATE(std::pair{0.0, 0.0}, std::pair{150.0, 0.0}, std::pair{300.0, -25.0});
+  p.c = c;
+  p.tau = tau;
+  const auto worst_drift = [&](double dt) {
+    IntegratorOptions o;
+    o.dt = dt;
+    double worst = 0.0;
+    std::uint64_t steps = 0;
+    StanceState<double> lo{};
+    const auto kind = integrate_stance(stance_coeffs(p), touchdown_from_apex(p, 1.0, start_speed(p)), false, o,
+                                       1u << 30, steps, lo, [&](double, const StanceState<double>& s) {
+                                         worst = std::max(worst, std::abs(s.u * leg_length(s) - 1.0));
+                                       });
+    REQUIRE(kind == StanceEndKind::liftoff);
+    return worst;
+  };
+  const double coarse = worst_drift(2e-3), fine = worst_drift(1e-3), standard = worst_drift(1e-4);
+  INFO("c " << c << " tau " << tau << ": max |u l - 1| " << coarse << " (dt 2e-3), " << fine << " (1e-3), "
+            << standard << " (1e-4)");
+  CHECK(std::log2(coarse / fine) == Approx(4.0).margin(0.3));
+  CHECK(standard < 1e-13);
 }
 
 TEST_CASE("the apex map converges at fourth order with event bisection", "[engine]") {

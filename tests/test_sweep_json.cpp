@@ -663,7 +663,13 @@ TEST_CASE("sweep json: every shipped sweep parses", "[sweep_json]") {
   CHECK(dt.base.k == 20000.0);
 
   const Sweep bench = load("bench.json");
-  CHECK(bench.shape() == std::vector<std::size_t>{64, 64});
+  // The workload: k 5-50 kN/m x angle of attack 50-80 deg (gamma_td 10-40 deg).
+  CHECK(bench.shape() == std::vector<std::size_t>{128, 128});
+  CHECK(bench.axes[0].param == Param::k);
+  CHECK(bench.axes[0].values.front() == 5000.0);
+  CHECK(bench.axes[0].values.back() == 50000.0);
+  CHECK(bench.cell_params(0).gamma_td == Approx(10.0 * std::numbers::pi / 180.0));
+  CHECK(bench.cell_params(bench.cell_count() - 1).gamma_td == Approx(40.0 * std::numbers::pi / 180.0));
   CHECK(bench.options.integrator.dt == 1e-4);
   CHECK(bench.output == "results/bench.h5");
 }

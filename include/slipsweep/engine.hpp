@@ -8,8 +8,8 @@
 ///  - ground contact: y <= 0;
 ///  - liftoff: ground_reaction_y <= 0 after the leg has loaded, i.e. ground_reaction_y > 0
 ///    held at touchdown or at an earlier step end (for c = tau = 0 the force is exactly 0
-///    at touchdown: that is not a liftoff). The sign is read from liftoff_indicator
-///    (= ground_reaction_y l^2, no division), in both engines.
+///    at touchdown: that is not a liftoff). ground_reaction_y is computed from the state's
+///    inverse leg length u (stance.hpp), in both engines.
 /// When either predicate holds at a step end, the step is re-taken from its start with
 /// length s, bisecting the bracket [0, dt] on s until it is no wider than event_tol [s];
 /// the event state is the one at the bracket's upper end (the predicate holds there).
@@ -43,7 +43,7 @@ struct EventLocation {
 
 /// True when an event predicate holds in `s` (see the file comment).
 inline bool event_predicate(const StanceCoeffs<double>& p, const StanceState<double>& s, bool loaded) {
-  return s.y <= 0.0 || (loaded && liftoff_indicator(p, s) <= 0.0);
+  return s.y <= 0.0 || (loaded && ground_reaction_y(p, s) <= 0.0);
 }
 
 /// Bisection of an event inside the step [0, dt] that starts at `start`; `end` is the full
@@ -69,9 +69,9 @@ class RunTracker {
   /// Begin a run. Returns false when it ended at the start apex (invalid, or a fall check).
   bool start(const ModelParams& p, const RunOptions& o);
   /// Stance start from the current apex: x' = -l0 sin gamma_td, y = l0 cos gamma_td,
-  /// vx = apex speed, vy = -sqrt(2 g (apex height - y)).
+  /// vx = apex speed, vy = -sqrt(2 g (apex height - y)), u = 1/sqrt(x'^2 + y^2).
   StanceState<double> touchdown() const;
-  /// Whether the leg is loaded at touchdown (liftoff_indicator > 0 there).
+  /// Whether the leg is loaded at touchdown (ground_reaction_y > 0 at the touchdown position).
   bool loaded_at_touchdown() const { return loaded_td_; }
   /// Feed a liftoff state; returns false when the run ended at the apex it gives.
   bool on_liftoff(const StanceState<double>& lo);
@@ -115,11 +115,11 @@ StanceEndKind integrate_stance(const StanceCoeffs<double>& p, StanceState<double
   for (std::uint64_t n = 0; n < timeout_steps; ++n) {
     const StanceState<double> next = rk4_step(f, s, o.dt);
     ++steps;
-    if (!std::isfinite(next.x + next.y + next.vx + next.vy)) {
+    if (!std::isfinite(next.x + next.y + next.vx + next.vy + next.u)) {
       end = next;
       return StanceEndKind::nonfinite;
     }
-    const double grf = liftoff_indicator(p, next);
+    const double grf = ground_reaction_y(p, next);
     if (next.y <= 0.0 || (loaded && grf <= 0.0)) {  // event_predicate, reusing grf
       const EventLocation ev = locate_event(p, s, next, loaded, o.dt, o.event_tol);
       steps += ev.steps;

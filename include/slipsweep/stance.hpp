@@ -11,27 +11,41 @@
 
 namespace slipsweep {
 
-/// Body state in stance, horizontal position measured from the foot.
+/// Body state in stance, horizontal position measured from the foot, augmented with the
+/// inverse leg length u = 1/l. Carrying u as a state (u' = -(x' vx + y vy) u^3, exact for
+/// u = 1/sqrt(x'^2 + y^2)) makes the stance equations polynomial: no square root and no
+/// division per evaluation, which on SIMD lanes is the difference between a divider-bound and
+/// a multiplier-bound step. u is set from the position at touchdown; its drift from 1/l is
+/// the RK4 truncation error of one stance (measured in tests/test_engine.cpp).
 template <class T>
 struct StanceState {
   T x;   ///< x' = x - x_foot [m]
   T y;   ///< height [m]
   T vx;  ///< forward velocity [m/s]
   T vy;  ///< vertical velocity [m/s]
+  T u;   ///< inverse leg length 1/l [1/m]
 
   SLIPSWEEP_INLINE friend StanceState operator+(const StanceState& a, const StanceState& b) {
-    return {a.x + b.x, a.y + b.y, a.vx + b.vx, a.vy + b.vy};
+    return {a.x + b.x, a.y + b.y, a.vx + b.vx, a.vy + b.vy, a.u + b.u};
   }
   SLIPSWEEP_INLINE friend StanceState operator*(double h, const StanceState& a) {
-    return {h * a.x, h * a.y, h * a.vx, h * a.vy};
+    return {h * a.x, h * a.y, h * a.vx, h * a.vy, h * a.u};
   }
   /// One step length per lane.
   SLIPSWEEP_INLINE friend StanceState operator*(const T& h, const StanceState& a)
     requires(!std::is_same_v<T, double>)
   {
-    return {h * a.x, h * a.y, h * a.vx, h * a.vy};
+    return {h * a.x, h * a.y, h * a.vx, h * a.vy, h * a.u};
   }
 };
+
+/// The stance state at a position and velocity, with u = 1/sqrt(x'^2 + y^2).
+inline StanceState<double> stance_state(double x, double y, double vx, double vy) {
+  return {x, y, vx, vy, 1.0 / std::sqrt(x * x + y * y)};
+}
+
+/// Leg length sqrt(x'^2 + y^2) [m] of a stance state (from the position, not from u).
+inline double leg_length(const StanceState<double>& s) { return std::sqrt(s.x * s.x + s.y * s.y); }
 
 /// Per-run constants of the stance equations (one value per lane for T = lane type).
 template <class T>
@@ -48,77 +62,58 @@ inline StanceCoeffs<double> stance_coeffs(const ModelParams& p) {
   return {1.0 / p.m, p.k, p.c, p.tau, p.l0, p.g};
 }
 
-/// Axial leg force F = k (l0 - l) - c ldot [N] (positive pushes the body away from the foot)
-/// and the pieces the equations of motion reuse.
+/// Ground reaction force on the body [N]: the axial leg force F = k (l0 - l) - c ldot along
+/// the leg plus the hip torque's tangential force tau/l, written with u = 1/l:
+///   F/l = k (l0 u - 1) - c (x' vx + y vy) u^2,   tau/l^2 = tau u^2,
+///   GRF_x = (F/l) x' + (tau/l^2) y,   GRF_y = (F/l) y - (tau/l^2) x'.
 template <class T>
-struct LegForce {
-  T inv_l;   ///< 1/l [1/m]
-  T inv_l2;  ///< 1/l^2 [1/m^2]
-  T F;       ///< axial force [N]
+struct GroundReaction {
+  T x;  ///< horizontal component [N]
+  T y;  ///< vertical component [N]; liftoff is its crossing to <= 0
 };
 
 template <class T>
-SLIPSWEEP_INLINE LegForce<T> leg_force(const StanceCoeffs<T>& p, const StanceState<T>& s) {
-  using std::sqrt;
-  const T l2 = s.x * s.x + s.y * s.y;           // l^2 = x'^2 + y^2
-  const T l = sqrt(l2);
-  const T inv_l = 1.0 / l;
-  const T ldot = (s.x * s.vx + s.y * s.vy) * inv_l;  // ldot = (x' vx + y vy)/l
-  return {inv_l, inv_l * inv_l, p.k * (p.l0 - l) - p.c * ldot};
+SLIPSWEEP_INLINE GroundReaction<T> ground_reaction(const StanceCoeffs<T>& p, const StanceState<T>& s) {
+  const T u2 = s.u * s.u;
+  const T dot = s.x * s.vx + s.y * s.vy;                      // x' vx + y vy = l ldot
+  const T axial_per_l = p.k * (p.l0 * s.u - 1.0) - p.c * dot * u2;  // F/l [N/m]
+  const T torque_per_l2 = p.tau * u2;                          // tau/l^2 [N/m]
+  return {axial_per_l * s.x + torque_per_l2 * s.y, axial_per_l * s.y - torque_per_l2 * s.x};
 }
 
-/// Vertical ground reaction force F y/l - tau x'/l^2 [N]. Liftoff is its crossing to <= 0.
+/// Vertical ground reaction force [N], the liftoff predicate's quantity.
 template <class T>
 SLIPSWEEP_INLINE T ground_reaction_y(const StanceCoeffs<T>& p, const StanceState<T>& s) {
-  const LegForce<T> f = leg_force(p, s);
-  return f.F * s.y * f.inv_l - p.tau * s.x * f.inv_l2;
+  return ground_reaction(p, s).y;
 }
 
-/// ground_reaction_y * l^2 [N m^2]: the sign of the vertical ground reaction force without
-/// its divisions, for the liftoff predicate:
-///   F l = k (l0 - l) l - c (x' vx + y vy),   GRF_y l^2 = (F l) y - tau x'.
+/// stance_rhs and ground_reaction_y of one state (the batch engine evaluates both at every
+/// step end): the same values, bit for bit, as the two separate calls.
 template <class T>
-SLIPSWEEP_INLINE T liftoff_indicator(const StanceCoeffs<T>& p, const StanceState<T>& s) {
-  using std::sqrt;
-  const T l = sqrt(s.x * s.x + s.y * s.y);
-  return (p.k * (p.l0 - l) * l - p.c * (s.x * s.vx + s.y * s.vy)) * s.y - p.tau * s.x;
-}
-
-/// Time derivative of the stance state:
-///   m x'' = F x'/l + tau y/l^2,   m y'' = F y/l - tau x'/l^2 - m g.
-template <class T>
-SLIPSWEEP_INLINE StanceState<T> stance_rhs(const StanceCoeffs<T>& p, const StanceState<T>& s) {
-  const LegForce<T> f = leg_force(p, s);
-  const T ax = p.inv_m * (f.F * s.x * f.inv_l + p.tau * s.y * f.inv_l2);
-  const T ay = p.inv_m * (f.F * s.y * f.inv_l - p.tau * s.x * f.inv_l2) - p.g;
-  return {s.vx, s.vy, ax, ay};
-}
-
-/// stance_rhs and liftoff_indicator of one state, sharing l: the same values, bit for bit,
-/// as the two calls (the batch engine evaluates both at every step end).
-template <class T>
-struct RhsAndIndicator {
+struct RhsAndReaction {
   StanceState<T> rhs;
-  T indicator;
+  T ground_reaction_y;  ///< [N]
 };
 
+/// Time derivative of the stance state and the vertical ground reaction:
+///   x'' = GRF_x/m,   y'' = GRF_y/m - g,   u' = -(x' vx + y vy) u^3.
 template <class T>
-SLIPSWEEP_INLINE RhsAndIndicator<T> stance_rhs_and_indicator(const StanceCoeffs<T>& p, const StanceState<T>& s) {
-  using std::sqrt;
-  const T l2 = s.x * s.x + s.y * s.y;
-  const T l = sqrt(l2);
-  const T inv_l = 1.0 / l;
-  const T inv_l2 = inv_l * inv_l;
-  const T dot = s.x * s.vx + s.y * s.vy;  // x' vx + y vy = l ldot
-  const T F = p.k * (p.l0 - l) - p.c * (dot * inv_l);
-  const T ax = p.inv_m * (F * s.x * inv_l + p.tau * s.y * inv_l2);
-  const T ay = p.inv_m * (F * s.y * inv_l - p.tau * s.x * inv_l2) - p.g;
-  return {{s.vx, s.vy, ax, ay}, (p.k * (p.l0 - l) * l - p.c * dot) * s.y - p.tau * s.x};
+SLIPSWEEP_INLINE RhsAndReaction<T> stance_rhs_and_reaction(const StanceCoeffs<T>& p, const StanceState<T>& s) {
+  const GroundReaction<T> grf = ground_reaction(p, s);
+  const T dot = s.x * s.vx + s.y * s.vy;  // the compiler shares dot and u^2 with ground_reaction
+  return {{s.vx, s.vy, p.inv_m * grf.x, p.inv_m * grf.y - p.g, -(dot * (s.u * s.u)) * s.u}, grf.y};
+}
+
+/// Time derivative of the stance state (MODEL.md, "Stance"):
+///   m x'' = F x'/l + tau y/l^2,   m y'' = F y/l - tau x'/l^2 - m g,   u' = -l ldot u^3.
+template <class T>
+SLIPSWEEP_INLINE StanceState<T> stance_rhs(const StanceCoeffs<T>& p, const StanceState<T>& s) {
+  return stance_rhs_and_reaction(p, s).rhs;
 }
 
 /// Mechanical energy m |v|^2/2 + m g y + k (l - l0)^2/2 [J] (scalar only).
 inline double mechanical_energy(const ModelParams& p, const StanceState<double>& s) {
-  const double l = std::sqrt(s.x * s.x + s.y * s.y);
+  const double l = leg_length(s);
   return 0.5 * p.m * (s.vx * s.vx + s.vy * s.vy) + p.m * p.g * s.y + 0.5 * p.k * (l - p.l0) * (l - p.l0);
 }
 
