@@ -58,11 +58,11 @@ EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const Stance
       }
     }
     const StanceState<Lanes> trial = rk4_step(f, y, h);
-    const Lanes indicator = ground_reaction_y(c, trial);
+    const Lanes grf_y = ground_reaction_y(c, trial);
     // Walk down: the same test as locate_event at every level.
     for (int n = 1; n <= nodes && ev.s - lo > event_tol;) {
       ++ev.steps;
-      if (trial.y[n - 1] <= 0.0 || (loaded && indicator[n - 1] <= 0.0)) {  // event_predicate
+      if (trial.y[n - 1] <= 0.0 || (loaded && grf_y[n - 1] <= 0.0)) {  // event_predicate
         ev.s = mid[n];
         ev.state = lane_state(trial, n - 1);
         n = 2 * n;
@@ -96,14 +96,14 @@ class Batch {
       // The next step's k1 and the vertical ground reactions of the new state, from one evaluation.
       const RhsAndReaction<Lanes> next = stance_rhs_and_reaction(coeffs_, state_);
       k1 = next.rhs;
-      const Lanes& indicator = next.ground_reaction_y;
+      const Lanes& grf_y = next.ground_reaction_y;
       // Event predicates of all lanes at once; the common step needs no lane attention.
       const Lanes sum = state_.x + state_.y + state_.vx + state_.vy + state_.u;
-      const bool attention = ((state_.y <= 0.0) || (loaded_ > 0.0 && indicator <= 0.0) || !sum.isFinite() ||
+      const bool attention = ((state_.y <= 0.0) || (loaded_ > 0.0 && grf_y <= 0.0) || !sum.isFinite() ||
                               (stance_steps_ >= timeout_steps_))
                                  .any();
       if (!attention) {
-        loaded_ = (indicator > 0.0).select(1.0, loaded_);
+        loaded_ = (grf_y > 0.0).select(1.0, loaded_);
         continue;
       }
       for (int l = 0; l < kLanes; ++l) {
@@ -111,13 +111,13 @@ class Batch {
         const bool loaded = loaded_[l] > 0.0;
         if (!std::isfinite(sum[l])) {
           end_stance(l, StanceEndKind::nonfinite, {});
-        } else if (state_.y[l] <= 0.0 || (loaded && indicator[l] <= 0.0)) {  // event_predicate
+        } else if (state_.y[l] <= 0.0 || (loaded && grf_y[l] <= 0.0)) {  // event_predicate
           const EventLocation ev = locate_event_lookahead(lane_coeffs(coeffs_, l), lane_state(start, l),
                                                 lane_state(state_, l), loaded, dt, options_.integrator.event_tol);
           steps_[l] += ev.steps;
           end_stance(l, ev.ground ? StanceEndKind::ground : StanceEndKind::liftoff, ev.state);
         } else {
-          if (indicator[l] > 0.0) loaded_[l] = 1.0;
+          if (grf_y[l] > 0.0) loaded_[l] = 1.0;
           if (stance_steps_[l] >= timeout_steps_[l]) end_stance(l, StanceEndKind::timeout, {});
         }
       }
