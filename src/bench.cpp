@@ -32,49 +32,43 @@ struct Measurement {
   double steps_per_s() const { return double(steps) / seconds; }
 };
 
-/// Best of `kRepeats` runs of the whole workload (the machines are shared and noisy).
-constexpr int kRepeats = 3;
+/// Every row is the best of `kRounds` measurements, taken in interleaved rounds (kernel,
+/// scalar 1 thread, scalar all, batch 1 thread, batch all; then again), so that a burst of
+/// load from other tenants of a shared machine does not hit all repeats of one row.
+constexpr int kRounds = 3;
 
-Measurement measure_engine(const Sweep& sweep, EngineKind engine, int threads, std::vector<RunResult>& out) {
+/// One run of the whole workload: seconds, with the results in `out`.
+double time_engine(const Sweep& sweep, EngineKind engine, int threads, std::vector<RunResult>& out) {
   out.assign(sweep.cell_count(), RunResult{});
-  double best = 0;
-  for (int r = 0; r < kRepeats; ++r) {
-    const auto t0 = Clock::now();
-    run_cells_parallel(sweep, engine, threads, out.data());
-    const double t = seconds_since(t0);
-    best = r == 0 ? t : std::min(best, t);
-  }
-  Measurement m{engine == EngineKind::batch ? "batch engine" : "scalar engine", threads, best, out.size(), 0};
-  for (const RunResult& r : out) m.steps += r.steps;
-  return m;
+  const auto t0 = Clock::now();
+  run_cells_parallel(sweep, engine, threads, out.data());
+  return seconds_since(t0);
 }
 
 /// The ceiling: W-lane RK4 stance steps with no events and no branches, on one thread.
-Measurement measure_kernel(const Sweep& sweep) {
-  const ModelParams p = sweep.cell_params(sweep.cell_count() / 2);
-  const StanceCoeffs<double> c = stance_coeffs(p);
-  StanceCoeffs<Lanes> lanes{Lanes::Constant(c.inv_m), Lanes::Constant(c.k), Lanes::Constant(c.c),
-                            Lanes::Constant(c.tau), Lanes::Constant(c.l0), Lanes::Constant(c.g)};
-  StanceState<Lanes> s{Lanes::Constant(-p.l0 * std::sin(p.gamma_td)), Lanes::Constant(p.l0 * std::cos(p.gamma_td)),
-                       Lanes::Constant(5.0), Lanes::Constant(-1.0), Lanes::Constant(1.0 / p.l0)};
-  for (int l = 0; l < kLanes; ++l) s.vx[l] += 1e-3 * l;  // distinct lanes
+struct Kernel {
+  StanceCoeffs<Lanes> coeffs;
+  StanceState<Lanes> state;
+  double dt;
   std::uint64_t steps = 1 << 16;
-  double t = 0, checksum = 0;
-  for (;;) {  // grow until one measurement lasts at least 0.3 s
-    const auto t0 = Clock::now();
-    checksum += stance_kernel(lanes, s, sweep.options.integrator.dt, steps);
-    t = seconds_since(t0);
-    if (t >= 0.3) break;
-    steps *= 2;
+  double checksum = 0;
+
+  explicit Kernel(const Sweep& sweep) : dt(sweep.options.integrator.dt) {
+    const ModelParams p = sweep.cell_params(sweep.cell_count() / 2);
+    const StanceCoeffs<double> c = stance_coeffs(p);
+    coeffs = {Lanes::Constant(c.inv_m), Lanes::Constant(c.k),  Lanes::Constant(c.c),
+              Lanes::Constant(c.tau),   Lanes::Constant(c.l0), Lanes::Constant(c.g)};
+    state = {Lanes::Constant(-p.l0 * std::sin(p.gamma_td)), Lanes::Constant(p.l0 * std::cos(p.gamma_td)),
+             Lanes::Constant(5.0), Lanes::Constant(-1.0), Lanes::Constant(1.0 / p.l0)};
+    for (int l = 0; l < kLanes; ++l) state.vx[l] += 1e-3 * l;  // distinct lanes
+    while (time() < 0.3) steps *= 2;  // one measurement lasts at least 0.3 s
   }
-  for (int r = 1; r < kRepeats; ++r) {  // then the best of kRepeats, as for the engines
+  double time() {
     const auto t0 = Clock::now();
-    checksum += stance_kernel(lanes, s, sweep.options.integrator.dt, steps);
-    t = std::min(t, seconds_since(t0));
+    checksum += stance_kernel(coeffs, state, dt, steps);
+    return seconds_since(t0);
   }
-  if (checksum == 0.125) std::printf(" ");  // keep the result alive
-  return {"bare stance kernel", 1, t, 0, steps * kLanes};
-}
+};
 
 bool same_results(const std::vector<RunResult>& a, const std::vector<RunResult>& b) {
   for (std::size_t i = 0; i < a.size(); ++i)
@@ -114,19 +108,31 @@ int run_bench(const BenchOptions& options) {
               compiler().c_str(), SLIPSWEEP_CXX_FLAGS);
   std::fflush(stdout);
 
-  std::vector<Measurement> rows;
-  rows.push_back(measure_kernel(sweep));
+  std::vector<Measurement> rows(5);
+  Kernel kernel(sweep);
+  const EngineKind engines[] = {EngineKind::scalar, EngineKind::scalar, EngineKind::batch, EngineKind::batch};
+  const int threads[] = {1, all, 1, all};
   std::vector<RunResult> reference, other;
-  rows.push_back(measure_engine(sweep, EngineKind::scalar, 1, reference));
-  rows.push_back(measure_engine(sweep, EngineKind::scalar, all, other));
-  bool identical = same_results(reference, other);
-  rows.push_back(measure_engine(sweep, EngineKind::batch, 1, other));
-  identical = identical && same_results(reference, other);
-  rows.push_back(measure_engine(sweep, EngineKind::batch, all, other));
-  identical = identical && same_results(reference, other);
+  bool identical = true;
+  for (int round = 0; round < kRounds; ++round) {
+    const double t = kernel.time();
+    rows[0] = {"bare stance kernel", 1, round == 0 ? t : std::min(rows[0].seconds, t), 0, kernel.steps * kLanes};
+    for (int i = 0; i < 4; ++i) {
+      std::vector<RunResult>& out = i == 0 ? reference : other;
+      const double seconds = time_engine(sweep, engines[i], threads[i], out);
+      Measurement& m = rows[i + 1];
+      if (round == 0) {
+        m = {engines[i] == EngineKind::batch ? "batch engine" : "scalar engine", threads[i], seconds, out.size(), 0};
+        for (const RunResult& r : out) m.steps += r.steps;
+      }
+      m.seconds = std::min(m.seconds, seconds);
+      if (i > 0) identical = identical && same_results(reference, other);
+    }
+  }
+  if (kernel.checksum == 0.125) std::printf(" ");  // keep the kernel's result alive
 
   std::printf("\n%-20s %7s %10s %12s %14s   (best of %d)\n", "", "threads", "seconds", "runs/s",
-              "RK4 steps/s", kRepeats);
+              "RK4 steps/s", kRounds);
   for (const Measurement& m : rows)
     std::printf("%-20s %7d %10.3f %12.1f %14.4g\n", m.name.c_str(), m.threads, m.seconds,
                 m.runs ? m.runs_per_s() : 0.0, m.steps_per_s());
