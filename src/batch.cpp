@@ -1,5 +1,13 @@
 #include "slipsweep/batch.hpp"
 
+// GCC 12's AVX-512 reductions (Eigen's sum/minCoeff/maxCoeff) warn that _mm512_undefined_pd's
+// self-initialised register is uninitialised: a false positive in the compiler's own
+// header (GCC bug 105593), seen with GCC 12.
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ < 13
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
 #include <array>
 #include <bit>
 #include <cmath>
@@ -81,6 +89,7 @@ class Batch {
  public:
   Batch(const RunOptions& options, RunQueue& queue) : options_(options), queue_(queue) {
     for (int l = 0; l < kLanes; ++l) active_[l] = refill(l);
+    for (int l = 0; l < kLanes; ++l) unloaded_ += active_[l] && !loaded_[l];
   }
 
   void run() {
@@ -97,31 +106,37 @@ class Batch {
       const RhsAndReaction<Lanes> next = stance_rhs_and_reaction(coeffs_, state_);
       k1 = next.rhs;
       const Lanes& grf_y = next.ground_reaction_y;
-      // Event predicates of all lanes at once; the common step needs no lane attention.
+      // Event predicates of all lanes at once, as vector reductions; the common step needs
+      // no lane attention. A NaN anywhere makes the finiteness sum NaN (0 * inf is NaN too).
       const Lanes sum = state_.x + state_.y + state_.vx + state_.vy + state_.u;
-      const bool attention = ((state_.y <= 0.0) || (loaded_ > 0.0 && grf_y <= 0.0) || !sum.isFinite() ||
-                              (stance_steps_ >= timeout_steps_))
-                                 .any();
-      if (!attention) {
-        loaded_ = (grf_y > 0.0).select(1.0, loaded_);
-        continue;
-      }
+      const bool attention = unloaded_ > 0 || state_.y.minCoeff() <= 0.0 || grf_y.minCoeff() <= 0.0 ||
+                             !std::isfinite((0.0 * (sum + grf_y)).sum()) ||
+                             (stance_steps_ - timeout_steps_).maxCoeff() >= 0.0;
+      if (!attention) continue;  // every lane loaded, no event, finite, no timeout
+      bool changed = false;
+      unloaded_ = 0;
       for (int l = 0; l < kLanes; ++l) {
         if (!active_[l]) continue;
-        const bool loaded = loaded_[l] > 0.0;
+        const bool loaded = loaded_[l];
         if (!std::isfinite(sum[l])) {
           end_stance(l, StanceEndKind::nonfinite, {});
+          changed = true;
         } else if (state_.y[l] <= 0.0 || (loaded && grf_y[l] <= 0.0)) {  // event_predicate
           const EventLocation ev = locate_event_lookahead(lane_coeffs(coeffs_, l), lane_state(start, l),
                                                 lane_state(state_, l), loaded, dt, options_.integrator.event_tol);
           steps_[l] += ev.steps;
           end_stance(l, ev.ground ? StanceEndKind::ground : StanceEndKind::liftoff, ev.state);
+          changed = true;
         } else {
-          if (grf_y[l] > 0.0) loaded_[l] = 1.0;
-          if (stance_steps_[l] >= timeout_steps_[l]) end_stance(l, StanceEndKind::timeout, {});
+          if (grf_y[l] > 0.0) loaded_[l] = true;
+          if (stance_steps_[l] >= timeout_steps_[l]) {
+            end_stance(l, StanceEndKind::timeout, {});
+            changed = true;
+          }
         }
+        if (active_[l] && !loaded_[l]) ++unloaded_;
       }
-      k1 = f(state_);  // lanes that landed again or took a new run have a new state
+      if (changed) k1 = f(state_);  // lanes that landed again or took a new run have a new state
     }
   }
 
@@ -142,7 +157,7 @@ class Batch {
 
   void begin_stance(int l) {
     set_lane(state_, l, runs_[l].touchdown());
-    loaded_[l] = runs_[l].loaded_at_touchdown() ? 1.0 : 0.0;
+    loaded_[l] = runs_[l].loaded_at_touchdown();
     stance_steps_[l] = 0.0;
     timeout_steps_[l] = static_cast<double>(runs_[l].timeout_steps());
   }
@@ -166,12 +181,13 @@ class Batch {
       return true;
     }
     if (was_active) --active_count_;
-    // An idle lane integrates a resting unit spring without gravity: its state stays
-    // finite and constant, and it never raises an event or a timeout.
-    set_lane(coeffs_, l, StanceCoeffs<double>{1.0, 1.0, 0.0, 0.0, 1.0, 0.0});
+    // An idle lane rests on a unit spring compressed to half its length, whose force
+    // balances a unit gravity: its state stays finite and constant (in exact arithmetic)
+    // with a ground reaction of +1, so it never raises an event or a timeout.
+    set_lane(coeffs_, l, StanceCoeffs<double>{1.0, 1.0, 0.0, 0.0, 2.0, 1.0});
     set_lane(state_, l, {0.0, 1.0, 0.0, 0.0, 1.0});
     timeout_steps_[l] = std::numeric_limits<double>::infinity();
-    loaded_[l] = 0.0;
+    loaded_[l] = true;
     return false;
   }
 
@@ -186,7 +202,8 @@ class Batch {
   Lanes steps_ = Lanes::Zero();          // RK4 steps of the current stance, bisection included
   Lanes stance_steps_ = Lanes::Zero();   // full steps of the current stance
   Lanes timeout_steps_ = Lanes::Zero();  // stance_timeout in steps
-  Lanes loaded_ = Lanes::Zero();         // 1: the leg has loaded in this stance
+  std::array<bool, kLanes> loaded_{};   // the leg has loaded in this stance (GRF_y > 0 seen)
+  int unloaded_ = 0;                     // active lanes not loaded yet: they need attention
   std::array<bool, kLanes> active_{};
   int active_count_ = 0;
 };

@@ -9,6 +9,7 @@
 #include "slipsweep/batch.hpp"
 #include "slipsweep/engine.hpp"
 #include "slipsweep/runner.hpp"
+#include "support/reference.hpp"
 #include "support/sweeps.hpp"
 
 using namespace slipsweep;
@@ -65,6 +66,37 @@ TEST_CASE("per-cell results do not depend on the thread count", "[batch]") {
       REQUIRE(std::memcmp(&one[i].apex_height, &two[i].apex_height, sizeof(double)) == 0);
     }
   }
+}
+
+TEST_CASE("batch engine equals the scalar engine on runs built for each reason", "[batch]") {
+  // Lanes that end at the start apex, after one stance, by a stance timeout (the longest
+  // stance there is), and periodic runs, all in one batch and refilled from one queue.
+  const RunOptions o;
+  ModelParams below = test::cases::slow_run(), no_speed, invalid;
+  below.apex_height = 0.5;  // below the touchdown height: flight_ground at the start
+  below.energy = 1860;
+  no_speed.energy = no_speed.m * no_speed.g * no_speed.apex_height;
+  invalid.energy = 0.5 * invalid.m * invalid.g * invalid.apex_height;
+  const std::vector<ModelParams> runs = {
+      test::cases::overdamped_vertical_leg(), ModelParams{}, test::cases::steep_leg(), test::cases::soft_vertical_leg(),
+      test::cases::slow_run(), below, no_speed, invalid, test::cases::overdamped_vertical_leg(), ModelParams{}};
+  std::vector<ModelParams> params;  // enough runs to refill every lane a few times
+  for (int repeat = 0; repeat < 5; ++repeat) params.insert(params.end(), runs.begin(), runs.end());
+  std::vector<RunResult> batch(params.size());
+  run_batch(o, params.size(), [&](std::size_t i) { return params[i]; }, batch.data());
+  std::array<bool, 8> seen{};
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    const RunResult scalar = simulate(params[i], o);
+    INFO("run " << i << ", reason " << static_cast<int>(scalar.reason));
+    REQUIRE(batch[i].reason == scalar.reason);
+    REQUIRE(batch[i].strides == scalar.strides);
+    REQUIRE(batch[i].steps == scalar.steps);
+    REQUIRE(std::memcmp(&batch[i].apex_height, &scalar.apex_height, sizeof(double)) == 0);
+    seen[static_cast<std::size_t>(scalar.reason)] = true;
+  }
+  for (const Reason r : {Reason::periodic, Reason::flight_ground, Reason::stance_ground, Reason::backward,
+                         Reason::stance_timeout, Reason::no_start})
+    CHECK(seen[static_cast<std::size_t>(r)]);
 }
 
 TEST_CASE("batch engine on fewer cells than lanes and on a sub-range", "[batch]") {

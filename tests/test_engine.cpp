@@ -14,7 +14,6 @@ using slipsweep::test::one_stance;
 using slipsweep::test::touchdown_from_apex;
 
 namespace {
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 ModelParams seyfarth() {
   ModelParams p;  // m 80, l0 1, g 9.81, k 20 kN/m, gamma_td 22 deg, E 1860 J, y0 1 m
@@ -181,8 +180,7 @@ TEST_CASE("every fall and diverging reason comes from a case built for it", "[en
     CHECK(r.steps == 0);
   }
   SECTION("flight_ground after a stride: a steep leg vaults the body low") {
-    ModelParams p = seyfarth();
-    p.gamma_td = 10 * kDeg;  // angle of attack 80 deg: the runner stumbles
+    const ModelParams p = test::cases::steep_leg();
     const RunResult r = simulate(p, o);
     CHECK(r.outcome == Outcome::fall);
     CHECK(r.reason == Reason::flight_ground);
@@ -190,22 +188,13 @@ TEST_CASE("every fall and diverging reason comes from a case built for it", "[en
     CHECK(r.apex_height <= p.l0 * std::cos(p.gamma_td));
   }
   SECTION("stance_ground: a very soft leg lets the body reach y = 0") {
-    ModelParams p = seyfarth();
-    p.gamma_td = 0.0;
-    p.k = 50.0;  // k l0 << m g: the spring cannot hold the body
-    p.apex_height = 1.2;
-    p.energy = p.m * p.g * p.apex_height + 0.5 * p.m * 0.1 * 0.1;  // 0.1 m/s forward
-    const RunResult r = simulate(p, o);
+    const RunResult r = simulate(test::cases::soft_vertical_leg(), o);
     CHECK(r.outcome == Outcome::fall);
     CHECK(r.reason == Reason::stance_ground);
     CHECK(r.strides == 1);
   }
   SECTION("backward: a slow run into a flat leg bounces back") {
-    ModelParams p = seyfarth();
-    p.gamma_td = 20 * kDeg;
-    p.apex_height = 1.2;
-    p.energy = p.m * p.g * p.apex_height + 0.5 * p.m * 0.5 * 0.5;  // 0.5 m/s forward
-    const RunResult r = simulate(p, o);
+    const RunResult r = simulate(test::cases::slow_run(), o);
     CHECK(r.outcome == Outcome::fall);
     CHECK(r.reason == Reason::backward);
     CHECK(r.strides == 1);
@@ -236,11 +225,7 @@ TEST_CASE("every fall and diverging reason comes from a case built for it", "[en
     CHECK(r.strides == 3);
   }
   SECTION("stance_timeout: an overdamped vertical leg settles and never lifts off") {
-    ModelParams p = seyfarth();
-    p.gamma_td = 0.0;
-    p.c = 5000.0;  // twice critical damping 2 sqrt(k m)
-    p.apex_height = 1.05;
-    p.energy = p.m * p.g * p.apex_height + 0.5 * p.m * 1e-12;  // 1e-6 m/s forward
+    const ModelParams p = test::cases::overdamped_vertical_leg();
     const RunResult r = simulate(p, o);
     CHECK(r.outcome == Outcome::diverging);
     CHECK(r.reason == Reason::stance_timeout);

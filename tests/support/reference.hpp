@@ -52,6 +52,44 @@ inline double apex_map(ModelParams p, const IntegratorOptions& o, double height)
   return apex_after_liftoff(lo, p.g).height;
 }
 
+/// Runs built to end for one reason each (default RunOptions), shared by the engine tests
+/// (which check the reason) and the batch tests (lanes with very different lifetimes).
+namespace cases {
+constexpr double kDeg = std::numbers::pi / 180.0;
+/// flight_ground after a few strides: angle of attack 80 deg, the runner stumbles.
+inline ModelParams steep_leg() {
+  ModelParams p;
+  p.gamma_td = 10 * kDeg;
+  return p;
+}
+/// stance_ground: k l0 << m g, a vertical leg that cannot hold the body.
+inline ModelParams soft_vertical_leg() {
+  ModelParams p;
+  p.gamma_td = 0.0;
+  p.k = 50.0;
+  p.apex_height = 1.2;
+  p.energy = p.m * p.g * p.apex_height + 0.5 * p.m * 0.1 * 0.1;  // 0.1 m/s forward
+  return p;
+}
+/// backward: a slow run (0.5 m/s) into a flat leg bounces back.
+inline ModelParams slow_run() {
+  ModelParams p;
+  p.gamma_td = 20 * kDeg;
+  p.apex_height = 1.2;
+  p.energy = p.m * p.g * p.apex_height + 0.5 * p.m * 0.5 * 0.5;
+  return p;
+}
+/// stance_timeout: a vertical leg at twice critical damping 2 sqrt(k m) settles.
+inline ModelParams overdamped_vertical_leg() {
+  ModelParams p;
+  p.gamma_td = 0.0;
+  p.c = 5000.0;
+  p.apex_height = 1.05;
+  p.energy = p.m * p.g * p.apex_height + 0.5 * p.m * 1e-12;  // 1e-6 m/s forward
+  return p;
+}
+}  // namespace cases
+
 /// Stance state augmented with the energy the damper dissipated, D = integral c ldot^2 dt:
 /// a second implementation of the stance equations (polar forces written out separately).
 struct DampedState {
