@@ -35,8 +35,7 @@ inline constexpr int kSimdWidth = 2;
 /// Runs per batch: SLIPSWEEP_LANE_REGISTERS SIMD registers per quantity. One stance RK4 step
 /// is a chain of four dependent stages; two independent registers per quantity hide their
 /// latency (measured on AVX-512, 2026-12-14, lane-steps/s of the bare kernel / the batch
-/// engine: 8 lanes 1.14e8 / 0.99e8, 16 lanes 1.74e8 / 1.41e8, 32 lanes 1.80e8 / 0.46e8, the
-/// last spilling registers in the engine's step loop).
+/// engine: 8 lanes 1.14e8 / 0.99e8, 16 lanes 1.74e8 / 1.41e8, 32 lanes 1.80e8 / 0.46e8).
 inline constexpr int kLanes = kSimdWidth * SLIPSWEEP_LANE_REGISTERS;
 
 /// One value per lane.
