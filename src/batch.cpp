@@ -43,10 +43,8 @@ constexpr int kTreeLevels = std::bit_width(static_cast<unsigned>(kLanes)) - 1;  
 
 EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const StanceState<double>& start,
                                      const StanceState<double>& end, bool loaded, double dt, double event_tol) {
-  const StanceCoeffs<Lanes> c{Lanes::Constant(p.inv_m), Lanes::Constant(p.k),  Lanes::Constant(p.c),
-                              Lanes::Constant(p.tau),   Lanes::Constant(p.l0), Lanes::Constant(p.g)};
-  const StanceState<Lanes> y{Lanes::Constant(start.x), Lanes::Constant(start.y), Lanes::Constant(start.vx),
-                             Lanes::Constant(start.vy), Lanes::Constant(start.u)};
+  const StanceCoeffs<Lanes> c = broadcast(p);
+  const StanceState<Lanes> y = broadcast(start);
   const auto f = [&c](const StanceState<Lanes>& z) { return stance_rhs(c, z); };
   constexpr int nodes = (1 << kTreeLevels) - 1;
   EventLocation ev{end, dt, 0, false};
@@ -108,7 +106,7 @@ class Batch {
       const Lanes& grf_y = next.ground_reaction_y;
       // Event predicates of all lanes at once, as vector reductions; the common step needs
       // no lane attention. A NaN anywhere makes the finiteness sum NaN (0 * inf is NaN too).
-      const Lanes sum = state_.x + state_.y + state_.vx + state_.vy + state_.u;
+      const Lanes sum = component_sum(state_);
       const bool attention = unloaded_ > 0 || state_.y.minCoeff() <= 0.0 || grf_y.minCoeff() <= 0.0 ||
                              !std::isfinite((0.0 * (sum + grf_y)).sum()) ||
                              (stance_steps_ - timeout_steps_).maxCoeff() >= 0.0;
@@ -253,7 +251,7 @@ void run_cells_batch(const Sweep& sweep, std::size_t begin, std::size_t end, Run
 double stance_kernel(const StanceCoeffs<Lanes>& coeffs, StanceState<Lanes> state, double dt, std::uint64_t steps) {
   const auto f = [&coeffs](const StanceState<Lanes>& y) { return stance_rhs(coeffs, y); };
   for (std::uint64_t n = 0; n < steps; ++n) state = rk4_step(f, state, dt);
-  return (state.x + state.y + state.vx + state.vy + state.u).sum();
+  return component_sum(state).sum();
 }
 
 }  // namespace slipsweep

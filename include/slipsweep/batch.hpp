@@ -41,6 +41,18 @@ inline constexpr int kLanes = kSimdWidth * SLIPSWEEP_LANE_REGISTERS;
 /// One value per lane.
 using Lanes = Eigen::Array<double, kLanes, 1>;
 
+/// The same stance constants in every lane.
+inline StanceCoeffs<Lanes> broadcast(const StanceCoeffs<double>& c) {
+  return {Lanes::Constant(c.inv_m), Lanes::Constant(c.k),  Lanes::Constant(c.c),
+          Lanes::Constant(c.tau),   Lanes::Constant(c.l0), Lanes::Constant(c.g)};
+}
+
+/// The same stance state in every lane.
+inline StanceState<Lanes> broadcast(const StanceState<double>& s) {
+  return {Lanes::Constant(s.x), Lanes::Constant(s.y), Lanes::Constant(s.vx), Lanes::Constant(s.vy),
+          Lanes::Constant(s.u)};
+}
+
 /// Where an engine takes its runs from and puts their results (one thread's queue).
 class RunQueue {
  public:

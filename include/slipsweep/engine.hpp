@@ -115,7 +115,7 @@ StanceEndKind integrate_stance(const StanceCoeffs<double>& p, StanceState<double
   for (std::uint64_t n = 0; n < timeout_steps; ++n) {
     const StanceState<double> next = rk4_step(f, s, o.dt);
     ++steps;
-    if (!std::isfinite(next.x + next.y + next.vx + next.vy + next.u)) {
+    if (!std::isfinite(component_sum(next))) {
       end = next;
       return StanceEndKind::nonfinite;
     }

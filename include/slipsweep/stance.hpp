@@ -39,6 +39,12 @@ struct StanceState {
   }
 };
 
+/// x' + y + vx + vy + u: not finite when any component is not (both engines' NaN check).
+template <class T>
+SLIPSWEEP_INLINE T component_sum(const StanceState<T>& s) {
+  return s.x + s.y + s.vx + s.vy + s.u;
+}
+
 /// The stance state at a position and velocity, with u = 1/sqrt(x'^2 + y^2).
 inline StanceState<double> stance_state(double x, double y, double vx, double vy) {
   return {x, y, vx, vy, 1.0 / std::sqrt(x * x + y * y)};
