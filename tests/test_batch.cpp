@@ -72,14 +72,12 @@ TEST_CASE("batch engine equals the scalar engine on runs built for each reason",
   // Lanes that end at the start apex, after one stance, by a stance timeout (the longest
   // stance there is), and periodic runs, all in one batch and refilled from one queue.
   const RunOptions o;
-  ModelParams below = test::cases::slow_run(), no_speed, invalid;
-  below.apex_height = 0.5;  // below the touchdown height: flight_ground at the start
-  below.energy = 1860;
-  no_speed.energy = no_speed.m * no_speed.g * no_speed.apex_height;
-  invalid.energy = 0.5 * invalid.m * invalid.g * invalid.apex_height;
-  const std::vector<ModelParams> runs = {
-      test::cases::overdamped_vertical_leg(), ModelParams{}, test::cases::steep_leg(), test::cases::soft_vertical_leg(),
-      test::cases::slow_run(), below, no_speed, invalid, test::cases::overdamped_vertical_leg(), ModelParams{}};
+  namespace cases = test::cases;
+  const std::vector<ModelParams> runs = {cases::overdamped_vertical_leg(), ModelParams{},
+                                         cases::steep_leg(),                cases::soft_vertical_leg(),
+                                         cases::slow_run(),                 cases::apex_below_touchdown(),
+                                         cases::no_forward_speed(),         cases::energy_below_start(),
+                                         cases::overdamped_vertical_leg(), ModelParams{}};
   std::vector<ModelParams> params;  // enough runs to refill every lane a few times
   for (int repeat = 0; repeat < 5; ++repeat) params.insert(params.end(), runs.begin(), runs.end());
   std::vector<RunResult> batch(params.size());

@@ -162,18 +162,14 @@ TEST_CASE("damper and hip torque obey the work-energy balance over a stance", "[
 TEST_CASE("every fall and diverging reason comes from a case built for it", "[engine]") {
   RunOptions o;
   SECTION("invalid: energy below m g y0") {
-    ModelParams p = seyfarth();
-    p.energy = p.m * p.g * p.apex_height * 0.99;
-    const RunResult r = simulate(p, o);
+    const RunResult r = simulate(test::cases::energy_below_start(), o);
     CHECK(r.outcome == Outcome::invalid);
     CHECK(r.reason == Reason::no_start);
     CHECK(r.strides == 0);
     CHECK(r.steps == 0);
   }
   SECTION("flight_ground: the start apex is below the touchdown height") {
-    ModelParams p = seyfarth();
-    p.apex_height = 0.99 * p.l0 * std::cos(p.gamma_td);
-    const RunResult r = simulate(p, o);
+    const RunResult r = simulate(test::cases::apex_below_touchdown(), o);
     CHECK(r.outcome == Outcome::fall);
     CHECK(r.reason == Reason::flight_ground);
     CHECK(r.strides == 1);
@@ -201,9 +197,7 @@ TEST_CASE("every fall and diverging reason comes from a case built for it", "[en
     CHECK(r.apex_speed <= 0.0);
   }
   SECTION("backward at the start: no forward speed") {
-    ModelParams p = seyfarth();
-    p.energy = p.m * p.g * p.apex_height;
-    const RunResult r = simulate(p, o);
+    const RunResult r = simulate(test::cases::no_forward_speed(), o);
     CHECK(r.reason == Reason::backward);
     CHECK(r.strides == 1);
   }

@@ -56,6 +56,24 @@ inline double apex_map(ModelParams p, const IntegratorOptions& o, double height)
 /// (which check the reason) and the batch tests (lanes with very different lifetimes).
 namespace cases {
 constexpr double kDeg = std::numbers::pi / 180.0;
+/// no_start: the energy is below m g y0, no start apex exists.
+inline ModelParams energy_below_start() {
+  ModelParams p;
+  p.energy = p.m * p.g * p.apex_height * 0.99;
+  return p;
+}
+/// flight_ground at the start: the start apex is below the touchdown height.
+inline ModelParams apex_below_touchdown() {
+  ModelParams p;
+  p.apex_height = 0.99 * p.l0 * std::cos(p.gamma_td);
+  return p;
+}
+/// backward at the start: all the energy is potential, no forward speed.
+inline ModelParams no_forward_speed() {
+  ModelParams p;
+  p.energy = p.m * p.g * p.apex_height;
+  return p;
+}
 /// flight_ground after a few strides: angle of attack 80 deg, the runner stumbles.
 inline ModelParams steep_leg() {
   ModelParams p;
