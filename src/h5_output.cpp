@@ -321,29 +321,43 @@ void write_attr_u8(hid_t obj, const char* name, std::uint8_t v) {
   write_attr(obj, name, H5T_STD_U8LE, H5T_NATIVE_UINT8, &v);
 }
 
+/// An open attribute holding one value of an HDF5 type class, with its file type.
+struct SingleAttr {
+  H5Obj attr;
+  H5Obj type;
+};
+
+/// Open attribute `name` of `obj`; a one-line error "<what>: not <kind>" unless it is of type
+/// class `cls`, "<what>: not <single>" unless it holds exactly one value.
+SingleAttr open_single_attr(hid_t obj, const char* name, H5T_class_t cls, const char* kind, const char* single,
+                            const std::string& what) {
+  H5Obj attr{check_id(H5Aopen(obj, name, H5P_DEFAULT), what), H5Aclose};
+  H5Obj type{check_id(H5Aget_type(attr.get()), what), H5Tclose};
+  if (H5Tget_class(type.get()) != cls) throw RuntimeError(what + ": not " + kind);
+  H5Obj space{check_id(H5Aget_space(attr.get()), what), H5Sclose};
+  if (H5Sget_simple_extent_npoints(space.get()) != 1) throw RuntimeError(what + ": not " + single);
+  return {std::move(attr), std::move(type)};
+}
+
 /// A string attribute (fixed-length or variable-length).
 std::string read_attr_string(hid_t obj, const char* name) {
   const std::string what = std::string("reading attribute '") + name + "'";
-  H5Obj attr{check_id(H5Aopen(obj, name, H5P_DEFAULT), what), H5Aclose};
-  H5Obj type{check_id(H5Aget_type(attr.get()), what), H5Tclose};
-  if (H5Tget_class(type.get()) != H5T_STRING) throw RuntimeError(what + ": not a string attribute");
-  H5Obj space{check_id(H5Aget_space(attr.get()), what), H5Sclose};
-  if (H5Sget_simple_extent_npoints(space.get()) != 1) throw RuntimeError(what + ": not a single string");
-  if (check_tri(H5Tis_variable_str(type.get()), what)) {
+  const SingleAttr a = open_single_attr(obj, name, H5T_STRING, "a string attribute", "a single string", what);
+  if (check_tri(H5Tis_variable_str(a.type.get()), what)) {
     H5Obj mem{check_id(H5Tcopy(H5T_C_S1), what), H5Tclose};
     check(H5Tset_size(mem.get(), H5T_VARIABLE), what);
-    check(H5Tset_cset(mem.get(), H5Tget_cset(type.get())), what);
+    check(H5Tset_cset(mem.get(), H5Tget_cset(a.type.get())), what);
     char* p = nullptr;
-    check(H5Aread(attr.get(), mem.get(), &p), what);
+    check(H5Aread(a.attr.get(), mem.get(), &p), what);
     std::string s = p ? p : "";
     H5free_memory(p);
     return s;
   }
-  const std::size_t size = H5Tget_size(type.get());
+  const std::size_t size = H5Tget_size(a.type.get());
   if (size == 0) fail(what);
-  H5Obj mem{check_id(H5Tget_native_type(type.get(), H5T_DIR_DEFAULT), what), H5Tclose};
+  H5Obj mem{check_id(H5Tget_native_type(a.type.get(), H5T_DIR_DEFAULT), what), H5Tclose};
   std::string buf(size, '\0');
-  check(H5Aread(attr.get(), mem.get(), buf.data()), what);
+  check(H5Aread(a.attr.get(), mem.get(), buf.data()), what);
   buf.resize(strnlen(buf.data(), size));
   return buf;
 }
@@ -351,13 +365,9 @@ std::string read_attr_string(hid_t obj, const char* name) {
 /// A scalar (or one-element) integer attribute, converted to uint64.
 std::uint64_t read_attr_u64(hid_t obj, const char* name) {
   const std::string what = std::string("reading attribute '") + name + "'";
-  H5Obj attr{check_id(H5Aopen(obj, name, H5P_DEFAULT), what), H5Aclose};
-  H5Obj type{check_id(H5Aget_type(attr.get()), what), H5Tclose};
-  if (H5Tget_class(type.get()) != H5T_INTEGER) throw RuntimeError(what + ": not an integer");
-  H5Obj space{check_id(H5Aget_space(attr.get()), what), H5Sclose};
-  if (H5Sget_simple_extent_npoints(space.get()) != 1) throw RuntimeError(what + ": not a single value");
+  const SingleAttr a = open_single_attr(obj, name, H5T_INTEGER, "an integer", "a single value", what);
   std::uint64_t v = 0;
-  check(H5Aread(attr.get(), H5T_NATIVE_UINT64, &v), what);
+  check(H5Aread(a.attr.get(), H5T_NATIVE_UINT64, &v), what);
   return v;
 }
 
