@@ -9,17 +9,14 @@ Example:
 import os
 import sys
 
-try:
-    import numpy as np
-    import h5py  # noqa: F401
-    import matplotlib  # noqa: F401
-except ImportError as _exc:
-    sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-    from slipsweep_env import missing_package
-    missing_package(_exc)
-
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+import slipsweep_env  # noqa: E402  (standard library only)
+
+slipsweep_env.require_packages()  # numpy, h5py, matplotlib: or re-exec, or one line and exit 2
+
 import math  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 import slipsweep_io as sio  # noqa: E402
 from slipsweep_io import InputError  # noqa: E402

@@ -4,14 +4,13 @@ The scripts need numpy, h5py and matplotlib. On the build machines these come fr
 Debian's packages, installed for /usr/bin/python3, while the `python3` first on PATH
 may be another interpreter (e.g. a pyenv shim) without them. Every script starts with
 
-    try:
-        import numpy, h5py, matplotlib
-    except ImportError as exc:
-        from slipsweep_env import missing_package
-        missing_package(exc)
+    sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+    import slipsweep_env
+    slipsweep_env.require_packages()
 
-missing_package() re-executes the script with /usr/bin/python3 when that is another
-interpreter, and otherwise prints one line naming the package and exits with code 2.
+require_packages() imports them; when one is missing, missing_package() re-executes the
+script with /usr/bin/python3 when that is another interpreter, and otherwise prints one
+line naming the package and exits with code 2.
 
 Environment:
   SLIPSWEEP_ANALYSIS_NO_REEXEC=1  never re-execute (set for the re-executed child, so a
@@ -64,3 +63,13 @@ def missing_package(exc):
     sys.stderr.write(f"{script}: missing Python package '{package}' "
                      f"(Debian: apt-get install python3-{debian})\n")
     sys.exit(2)
+
+
+def require_packages():
+    """Import numpy, h5py and matplotlib, or handle the first missing one (missing_package)."""
+    try:
+        import numpy  # noqa: F401
+        import h5py  # noqa: F401
+        import matplotlib  # noqa: F401
+    except ImportError as exc:
+        missing_package(exc)
