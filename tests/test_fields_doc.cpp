@@ -11,7 +11,7 @@
 using namespace slipsweep;
 
 TEST_CASE("README field table matches the field list", "[fields]") {
-  std::ifstream in(std::string(SLIPSWEEP_SOURCE_DIR) + "/README.md");
+  std::ifstream in(std::string(SLIPSWEEP_SOURCE_DIR) + "/docs/file-format.md");
   REQUIRE(in.good());
   std::vector<std::string> rows;
   bool inside = false;
