@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Status of a sharded sweep: each shard (complete, partial with its progress, or missing), the
+# merged file, and the --only list that would resubmit the shards not complete.
+set -euo pipefail
+prog=status.sh
+here=$(cd "$(dirname "$0")" && pwd)
+. "$here/lib.sh"
+
+sweep="" shards="" out="" bin=""
+while (($#)); do
+  case $1 in
+    -h|--help) echo "usage: status.sh SWEEP.json --shards N [--output OUT.h5] [--slipsweep PATH]"; exit 0 ;;
+    --shards) need_value "$1" $#; shards=$2; shift 2 ;;
+    --output|-o) need_value "$1" $#; out=$2; shift 2 ;;
+    --slipsweep) need_value "$1" $#; bin=$2; shift 2 ;;
+    -*) die "unknown option $1 (see status.sh --help)" ;;
+    *) [ -z "$sweep" ] || die "unexpected argument '$1'"; sweep=$1; shift ;;
+  esac
+done
+[ -n "$sweep" ] || die "no sweep given; usage: status.sh SWEEP.json --shards N [--output OUT.h5]"
+[ -n "$shards" ] || die "--shards N is required"
+positive_int --shards "$shards"
+[ -f "$sweep" ] || die "sweep file $sweep: no such file"
+bin=$(find_slipsweep "$bin")
+[ -n "$out" ] || out=$(sweep_output "$bin" "$sweep")
+
+todo=()
+for ((i = 0; i < shards; i++)); do
+  shard=$(shard_path "$out" "$i" "$shards")
+  if [ -e "$shard" ] || [ -e "$shard.partial" ]; then
+    line=$("$bin" status "$shard" 2>&1) || true
+    echo "shard $i: $line"
+  else
+    echo "shard $i: missing ($shard)"
+  fi
+  [ -e "$shard" ] || todo+=("$i")
+done
+if [ -e "$out" ]; then
+  echo "merged: $("$bin" status "$out" 2>&1 || true)"
+elif ((${#todo[@]})); then
+  list=$(IFS=,; echo "${todo[*]}")
+  echo "merged: not yet; ${#todo[@]} of $shards shards not complete; resubmit them with: $here/submit.sh $sweep --shards $shards --output $out --only $list"
+  exit 1
+else
+  echo "merged: not yet; all $shards shards complete; merge with: $bin merge --sweep $sweep --shards $shards -o $out"
+fi
