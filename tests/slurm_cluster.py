@@ -15,6 +15,7 @@ Authentication is munge (the real set-up) when munged starts, else auth/none + c
 22.05), reported in `auth`. A missing Slurm is an error (SlurmMissing), never a skip.
 """
 import atexit
+import ctypes
 import os
 import shutil
 import signal
@@ -40,6 +41,14 @@ class ClusterError(RuntimeError):
 
 def _which(name):
     return shutil.which(name) or shutil.which(name, path="/usr/sbin:/usr/bin:/sbin:/bin")
+
+
+def _die_with_parent():
+    """preexec_fn: the daemon gets SIGTERM if this process dies, even by SIGKILL (Linux)."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        pass
 
 
 def _free_port():
@@ -178,7 +187,7 @@ PartitionName=debug Nodes={self.host} Default=YES MaxTime=INFINITE State=UP
         # daemons in order, rather than every daemon at once.
         self.procs[name] = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT,
                                             stdin=subprocess.DEVNULL, env=self.env,
-                                            start_new_session=True)
+                                            start_new_session=True, preexec_fn=_die_with_parent)
         out.close()
 
     def _wait_idle(self, timeout):

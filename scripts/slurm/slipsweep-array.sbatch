@@ -30,7 +30,7 @@ fi
 shard="${out%.h5}.shard-$task-of-$n.h5"
 
 echo "slipsweep-array: job ${SLURM_ARRAY_JOB_ID:-?}_$task on $(hostname), shard $task/$n -> $shard, $threads threads"
-if [ -e "$shard" ]; then
+if [ -f "$shard" ]; then
   echo "slipsweep-array: $shard is already complete; nothing to do"
   exit 0
 fi

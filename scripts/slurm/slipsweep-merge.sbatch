@@ -18,7 +18,7 @@ bin=$1 sweep=$2 out=$3 n=$4
 
 missing=()
 for ((i = 0; i < n; i++)); do
-  [ -e "${out%.h5}.shard-$i-of-$n.h5" ] || missing+=("$i")
+  [ -f "${out%.h5}.shard-$i-of-$n.h5" ] || missing+=("$i")
 done
 if ((${#missing[@]})); then
   list=$(IFS=,; echo "${missing[*]}")

@@ -27,15 +27,15 @@ bin=$(find_slipsweep "$bin")
 todo=()
 for ((i = 0; i < shards; i++)); do
   shard=$(shard_path "$out" "$i" "$shards")
-  if [ -e "$shard" ] || [ -e "$shard.partial" ]; then
+  if [ -f "$shard" ] || [ -f "$shard.partial" ]; then
     line=$("$bin" status "$shard" 2>&1) || true
     echo "shard $i: $line"
   else
     echo "shard $i: missing ($shard)"
   fi
-  [ -e "$shard" ] || todo+=("$i")
+  [ -f "$shard" ] || todo+=("$i")
 done
-if [ -e "$out" ]; then
+if [ -f "$out" ]; then
   echo "merged: $("$bin" status "$out" 2>&1 || true)"
 elif ((${#todo[@]})); then
   list=$(IFS=,; echo "${todo[*]}")
