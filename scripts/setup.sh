@@ -6,7 +6,8 @@ cd "$(dirname "$0")/.."
 build=${1:-build}
 
 packages=(cmake make g++ pkg-config libeigen3-dev libhdf5-dev nlohmann-json3-dev catch2 libcli11-dev
-          python3 python3-numpy python3-h5py python3-matplotlib python3-xarray python3-netcdf4)
+          python3 python3-numpy python3-h5py python3-matplotlib python3-xarray python3-netcdf4
+          slurmctld slurmd slurm-client munge)   # Slurm: scripts/slurm/ and its test (tests/test_slurm.py)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

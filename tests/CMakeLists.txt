@@ -62,3 +62,12 @@ if(SLIPSWEEP_PYTHON)
            $<TARGET_FILE:slipsweep> ${PROJECT_SOURCE_DIR}/sweeps/seyfarth2002.json)
   set_tests_properties(disk_full PROPERTIES SKIP_RETURN_CODE 77 LABELS python RUN_SERIAL TRUE)
 endif()
+
+# The Slurm path (scripts/slurm/) on a real single-node Slurm cluster that the test starts on
+# localhost (slurmctld, slurmd, munge: scripts/setup.sh installs them; missing Slurm fails, it
+# is not skipped). One at a time: the cluster's daemons and scheduler share the machine.
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME slurm COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_slurm.py
+           $<TARGET_FILE:slipsweep> --sweep ${PROJECT_SOURCE_DIR}/sweeps/quickstart.json)
+  set_tests_properties(slurm PROPERTIES RUN_SERIAL TRUE LABELS python TIMEOUT 900)
+endif()

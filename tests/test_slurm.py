@@ -100,7 +100,28 @@ def shard(out, i, n):
     return f"{out[:-3]}.shard-{i}-of-{n}.h5"
 
 
+def has_shard_commands(binary):
+    """The binary offers `run --shard` and `merge` (the commands the scripts call)."""
+    run = subprocess.run([binary, "run", "--help"], capture_output=True, text=True)
+    merge = subprocess.run([binary, "merge", "--help"], capture_output=True, text=True)
+    return check("--shard" in run.stdout and merge.returncode == 0 and "--shards" in merge.stdout,
+                 f"{binary} lacks the commands the Slurm scripts run: `slipsweep run SWEEP --shard I/N` "
+                 f"and `slipsweep merge --sweep SWEEP --shards N -o OUT`")
+
+
+def require_ok(cluster, what, jobid, logs):
+    """All tasks of jobid COMPLETED with exit 0; otherwise the failure, with the task logs."""
+    tasks = cluster.tasks(jobid)
+    bad = {t: s for t, s in tasks.items() if s != ("COMPLETED", "0:0")}
+    if bad:
+        text = "".join(log_of(logs, rf"slipsweep-.*-{jobid}(_{t})?\.out") for t in bad) if logs else ""
+        check(False, f"{what}: job {jobid} tasks {bad}; their logs:\n{text.strip()}")
+    return not bad
+
+
 def real_test(cluster, workdir, binary, sweep_path, shards=4):
+    if not has_shard_commands(binary):
+        return
     t0 = time.monotonic()
     single = os.path.join(workdir, "single.h5")
     r = subprocess.run([binary, "run", sweep_path, "-o", single, "--quiet"], capture_output=True, text=True)
@@ -114,12 +135,13 @@ def real_test(cluster, workdir, binary, sweep_path, shards=4):
     array, merge, text = submit(cluster, sweep_path, "--shards", shards, "--output", out,
                                 "--slipsweep", binary, "--cpus-per-task", 2)
     cluster.wait([array, merge], timeout=300)
+    logs = os.path.join(workdir, "a", "slurm-logs")
     tasks = cluster.tasks(array)
-    check(tasks == {i: ("COMPLETED", "0:0") for i in range(shards)}, f"A: array tasks {tasks}")
-    check(cluster.tasks(merge) == {None: ("COMPLETED", "0:0")}, f"A: merge job {cluster.tasks(merge)}")
+    check(sorted(tasks) == list(range(shards)), f"A: array tasks {sorted(tasks)}")
+    if not (require_ok(cluster, "A: array", array, logs) and require_ok(cluster, "A: merge", merge, logs)):
+        return
     for i in range(shards):
         check(os.path.isfile(shard(out, i, shards)), f"A: no shard file {shard(out, i, shards)}")
-    logs = os.path.join(workdir, "a", "slurm-logs")
     check(log_of(logs, r"slipsweep-quickstart-\d+_\d+\.out").count(", 2 threads") == shards,
           "A: --cpus-per-task 2 did not give --threads 2 in every task log")
     check(same_bytes(out, single), "A: merged file differs from the single-machine run")
