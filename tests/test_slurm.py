@@ -4,12 +4,13 @@ scripts/slurm/submit.sh runs a sweep as a job array of shards plus an afterok me
 merged file must equal a single-machine `slipsweep run` byte for byte, also after a task that
 failed and after a task cancelled mid-run, each resubmitted with `submit.sh --only I`.
 
-Usage: test_slurm.py SLIPSWEEP [--sweep SWEEP.json] [--keep]
+Usage: test_slurm.py SLIPSWEEP [--sweep SWEEP.json] [--keep] [--auth auto|munge|none]
        test_slurm.py --selftest     (the cluster alone: a 4-task array of hostname)
 
 Slurm must be installed (Debian 12: slurmctld slurmd slurm-client munge; scripts/setup.sh
-installs them); without it the test fails, it is not skipped. It uses the fixed Slurm
-directories of nothing outside a temporary directory, but run one at a time (RUN_SERIAL).
+installs them); without it the test fails, it is not skipped. The cluster keeps all its files in
+a temporary directory and listens on free ports, but run one such test at a time (RUN_SERIAL):
+the scheduler's timing is part of what it waits for.
 """
 import argparse
 import json
@@ -241,6 +242,8 @@ def main():
     ap.add_argument("--sweep", default=os.path.join(ROOT, "sweeps", "quickstart.json"))
     ap.add_argument("--selftest", action="store_true", help="only the cluster: a 4-task array of hostname")
     ap.add_argument("--keep", action="store_true", help="keep the temporary directories")
+    ap.add_argument("--auth", choices=["auto", "munge", "none"], default="auto",
+                    help="munge (auto: munge if munged starts, else auth/none)")
     args = ap.parse_args()
     if not args.selftest and not args.slipsweep:
         ap.error("give the slipsweep binary, or --selftest")
@@ -253,8 +256,8 @@ def main():
     t_all = time.monotonic()
     try:
         t0 = time.monotonic()
-        with SlurmCluster(keep=args.keep) as cluster:
-            phase(f"cluster up: munged, slurmctld, slurmd; node {cluster.host} idle "
+        with SlurmCluster(auth=args.auth, keep=args.keep) as cluster:
+            phase(f"cluster up: {', '.join(cluster.procs)}; node {cluster.host} idle "
                   f"(auth {cluster.auth}, {cluster.cpus} CPUs, {cluster.dir})", t0)
             selftest(cluster, workdir)
             if not args.selftest and not FAILURES:
