@@ -120,7 +120,33 @@ def require_ok(cluster, what, jobid, logs):
     return not bad
 
 
+def bad_arguments(cluster, workdir, binary, sweep_path):
+    """submit.sh with a bad argument: exit 2, one line naming the bad value, nothing queued."""
+    t0 = time.monotonic()
+    bad_sweep = os.path.join(workdir, "bad.json")
+    with open(bad_sweep, "w") as f:
+        f.write('{"name": "bad", "model": {"m": -80}}')
+    out = ["--output", os.path.join(workdir, "bad", "x.h5"), "--slipsweep", binary]
+    cases = [([sweep_path, "--shards", "0", *out], "'0'"),
+             ([sweep_path, "--shards", "4", "--only", "4", *out], "task 4"),
+             ([sweep_path, "--shards", "4", "--cpus-per-task", "two", *out], "'two'"),
+             ([sweep_path, "--shards", "4", "--nodes", "2", *out], "--nodes"),
+             ([os.path.join(workdir, "nope.json"), "--shards", "4", *out], "nope.json"),
+             ([bad_sweep, "--shards", "4", *out], "model"),
+             ([sweep_path, "--shards", "4", "--slipsweep", os.path.join(workdir, "nobin")], "nobin")]
+    for argv, needle in cases:
+        r = cluster.run(SUBMIT, *argv, check=False)
+        lines = r.stderr.strip().splitlines()
+        check(r.returncode == 2 and len(lines) == 1 and needle in lines[0] and not r.stdout,
+              f"submit.sh {' '.join(argv)}: exit {r.returncode}, stderr {r.stderr!r} (expected 2, one line with {needle!r})")
+    queued = cluster.run("squeue", "-h", "-o", "%i").stdout.split()
+    check(not queued and not os.path.exists(os.path.join(workdir, "bad")),
+          f"submit.sh with bad arguments queued jobs {queued} or made directories")
+    phase(f"submit.sh: {len(cases)} bad command lines refused with exit 2, nothing queued", t0)
+
+
 def real_test(cluster, workdir, binary, sweep_path, shards=4):
+    bad_arguments(cluster, workdir, binary, sweep_path)
     if not has_shard_commands(binary):
         return
     t0 = time.monotonic()
@@ -147,6 +173,23 @@ def real_test(cluster, workdir, binary, sweep_path, shards=4):
           "A: --cpus-per-task 2 did not give --threads 2 in every task log")
     check(same_bytes(out, single), "A: merged file differs from the single-machine run")
     phase(f"A: submit.sh --shards {shards} --cpus-per-task 2, array + merge, merged == single", t0)
+
+    # A2: the array script submitted directly without N: `slipsweep run --shard slurm` takes I
+    # and N from the variables Slurm sets; then `slipsweep merge OUT SHARD...` by hand.
+    t0 = time.monotonic()
+    out = os.path.join(workdir, "a2", "quickstart.h5")
+    os.makedirs(os.path.dirname(out))
+    array = cluster.sbatch(f"--array=0-{shards - 1}", f"--output={workdir}/a2/slipsweep-a2-%A_%a.out",
+                           os.path.join(ROOT, "scripts", "slurm", "slipsweep-array.sbatch"),
+                           binary, sweep_path, out)
+    cluster.wait([array], timeout=300)
+    if require_ok(cluster, "A2: array with --shard slurm", array, os.path.join(workdir, "a2")):
+        files = [shard(out, i, shards) for i in range(shards)]
+        check(all(map(os.path.isfile, files)), "A2: --shard slurm did not write the 4 shard files")
+        r = subprocess.run([binary, "merge", out, *files], capture_output=True, text=True)
+        check(r.returncode == 0 and same_bytes(out, single),
+              f"A2: slipsweep merge OUT SHARD... (exit {r.returncode}, {r.stderr.strip()!r}) != single run")
+    phase("A2: sbatch the array script without N (--shard slurm), merge by hand, merged == single", t0)
 
     # B: a real failure of one task: shard 2's output path is taken by a directory, so its
     # slipsweep fails; the afterok merge must not run (cancelled: --kill-on-invalid-dep).
@@ -212,7 +255,7 @@ def real_test(cluster, workdir, binary, sweep_path, shards=4):
     running = cluster.tasks(array).get(1, ("?",))[0]
     check(os.path.exists(partial) and running == "RUNNING",
           f"C: task 1 did not run long enough to be interrupted ({running}, partial {os.path.exists(partial)})")
-    time.sleep(0.5)
+    time.sleep(0.3)
     cluster.run("scancel", f"{array}_1")
     cluster.wait([array, merge], timeout=300)
     tasks = cluster.tasks(array)
