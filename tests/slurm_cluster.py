@@ -64,7 +64,7 @@ class SlurmCluster:
         if auth not in ("auto", "munge", "none"):
             raise ValueError(f"auth must be auto, munge or none, not {auth!r}")
         self.want_auth = auth
-        self.cpus = cpus or os.cpu_count() or 1
+        self.cpus = cpus or len(os.sched_getaffinity(0))   # as nproc: never more than slurmd finds
         self.keep = keep
         self.log = log
         self.host = socket.gethostname().split(".")[0]

@@ -172,6 +172,10 @@ def real_test(cluster, workdir, binary, sweep_path, shards=4):
     check(log_of(logs, r"slipsweep-quickstart-\d+_\d+\.out").count(", 2 threads") == shards,
           "A: --cpus-per-task 2 did not give --threads 2 in every task log")
     check(same_bytes(out, single), "A: merged file differs from the single-machine run")
+    r = cluster.run(SUBMIT, sweep_path, "--shards", shards, "--output", out, "--slipsweep", binary, check=False)
+    check(r.returncode == 2 and "already exists" in r.stderr and not cluster.active([array, merge]) and
+          not cluster.run("squeue", "-h", "-o", "%i").stdout.strip(),
+          f"A: submit.sh over an existing result: exit {r.returncode}, {r.stderr.strip()!r}")
     phase(f"A: submit.sh --shards {shards} --cpus-per-task 2, array + merge, merged == single", t0)
 
     # A2: the array script submitted directly without N: `slipsweep run --shard slurm` takes I

@@ -74,9 +74,9 @@ if ((!dry)); then
   [ -d "$outdir" ] || mkdir -p "$outdir" 2>/dev/null || { echo "$prog: cannot create the output directory $outdir" >&2; exit 1; }
   [ -w "$outdir" ] || { echo "$prog: output directory $outdir is not writable" >&2; exit 1; }
 fi
-if [ -e "$out" ] && [ -z "$only" ]; then
-  echo "$prog: $out already exists; move it away (or delete it) to compute it again" >&2
-  exit 1
+if [ -e "$out" ]; then
+  echo "$prog: $out already exists (the merged result); move it away to compute it again" >&2
+  exit 2
 fi
 [ -n "$logs" ] || logs="$outdir/slurm-logs"
 logs=$(absolute "$logs")
