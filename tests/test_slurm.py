@@ -17,7 +17,6 @@ import json
 import os
 import re
 import shutil
-import socket
 import subprocess
 import sys
 import tempfile
@@ -159,7 +158,7 @@ def real_test(cluster, workdir, binary, sweep_path, shards=4):
     # A: the whole array with 2 cores per task (= --threads 2), then the afterok merge.
     t0 = time.monotonic()
     out = os.path.join(workdir, "a", "quickstart.h5")
-    array, merge, text = submit(cluster, sweep_path, "--shards", shards, "--output", out,
+    array, merge, _ = submit(cluster, sweep_path, "--shards", shards, "--output", out,
                                 "--slipsweep", binary, "--cpus-per-task", 2)
     cluster.wait([array, merge], timeout=300)
     logs = os.path.join(workdir, "a", "slurm-logs")
@@ -214,7 +213,7 @@ def real_test(cluster, workdir, binary, sweep_path, shards=4):
     # By hand: the merge script (as the merge job would run it) and slipsweep merge refuse.
     r = cluster.run("bash", os.path.join(ROOT, "scripts", "slurm", "slipsweep-merge.sbatch"),
                     binary, sweep_path, out, shards, check=False)
-    check(r.returncode != 0 and "shard(s) 2 of 4 not complete" in r.stderr and not os.path.exists(out),
+    check(r.returncode != 0 and f"shard(s) 2 of {shards} not complete" in r.stderr and not os.path.exists(out),
           f"B: merge script with shard 2 missing: exit {r.returncode}, {r.stderr.strip()!r}")
     r = subprocess.run([binary, "merge", "--sweep", sweep_path, "--shards", str(shards), "-o", out],
                        capture_output=True, text=True)
@@ -239,7 +238,7 @@ def real_test(cluster, workdir, binary, sweep_path, shards=4):
     t0 = time.monotonic()
     with open(sweep_path) as f:
         big = json.load(f)
-    for ax in big["axes"]:              # 16x the cells, so that a shard runs for a few seconds
+    for ax in big["axes"]:   # 4x per linspace axis (16x the cells of quickstart): seconds per shard
         if "linspace" in ax:
             ax["linspace"][2] *= 4
     big["output"] = "big.h5"
@@ -250,7 +249,7 @@ def real_test(cluster, workdir, binary, sweep_path, shards=4):
     r = subprocess.run([binary, "run", big_path, "-o", big_single, "--quiet"], capture_output=True, text=True)
     if not check(r.returncode == 0, f"C: single run of the larger sweep exited {r.returncode}: {r.stderr}"):
         return
-    phase(f"C: single-machine run of the 16x larger sweep", t0)
+    phase("C: single-machine run of the larger sweep", t0)
     t0 = time.monotonic()
     out = os.path.join(workdir, "c", "big.h5")
     partial = shard(out, 1, shards) + ".partial"
