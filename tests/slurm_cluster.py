@@ -262,6 +262,8 @@ PartitionName=debug Nodes={self.host} Default=YES MaxTime=INFINITE State=UP
 
     # -- stop ---------------------------------------------------------------------------------
     def _on_signal(self, sig, frame):
+        if self._stopped:     # a signal while stop() runs: let it finish
+            return
         self.stop()
         old = self._old_handlers.get(sig)
         if callable(old):
