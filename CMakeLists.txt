@@ -42,7 +42,10 @@ add_library(slipsweep_core
   src/model.cpp
   src/engine.cpp
   src/sweep.cpp
+  src/h5_util.cpp
+  src/h5_schema.cpp
   src/h5_output.cpp
+  src/summary_json.cpp
   src/sweep_json.cpp
   src/batch.cpp
   src/trace.cpp

@@ -1,4 +1,6 @@
-// Series files (traces, return maps): 1-D HDF5 datasets or CSV. HDF5 code kept here.
+/// @file h5_series.cpp
+/// Series files (traces, return maps): 1-D HDF5 datasets or CSV, written to "<path>.partial"
+/// and renamed when complete.
 #include <hdf5.h>
 
 #include <cerrno>
@@ -7,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "h5_util.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/trace.hpp"
 
@@ -17,56 +20,32 @@ bool ends_with(const std::string& s, const std::string& tail) {
   return s.size() >= tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
 }
 
-/// Closes an HDF5 handle at scope exit.
-struct H5Handle {
-  hid_t id;
-  herr_t (*close)(hid_t);
-  ~H5Handle() {
-    if (id >= 0) close(id);
-  }
-};
-
-void check(herr_t status, const std::string& what) {
-  if (status < 0) throw RuntimeError(what);
-}
-
-void write_text_attr(hid_t obj, const std::string& name, const std::string& value, const std::string& path) {
-  H5Handle type{H5Tcopy(H5T_C_S1), H5Tclose};
-  check(H5Tset_size(type.id, std::max<std::size_t>(value.size(), 1)), path + ": cannot write attribute " + name);
-  H5Handle space{H5Screate(H5S_SCALAR), H5Sclose};
-  H5Handle attr{H5Acreate2(obj, name.c_str(), type.id, space.id, H5P_DEFAULT, H5P_DEFAULT), H5Aclose};
-  check(attr.id, path + ": cannot write attribute " + name);
-  check(H5Awrite(attr.id, type.id, value.c_str()), path + ": cannot write attribute " + name);
-}
-
-void write_number_attr(hid_t obj, const std::string& name, double value, const std::string& path) {
-  H5Handle space{H5Screate(H5S_SCALAR), H5Sclose};
-  H5Handle attr{H5Acreate2(obj, name.c_str(), H5T_IEEE_F64LE, space.id, H5P_DEFAULT, H5P_DEFAULT), H5Aclose};
-  check(attr.id, path + ": cannot write attribute " + name);
-  check(H5Awrite(attr.id, H5T_NATIVE_DOUBLE, &value), path + ": cannot write attribute " + name);
-}
-
+/// A series file: root attributes, then one float64 dataset per column with units and long_name
+/// (default HDF5 file properties). Errors keep HDF5's reason (h5_util).
 void write_h5(const std::string& tmp, const std::string& path, const std::vector<Column>& columns,
               const std::vector<Attribute>& attrs) {
-  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  H5Handle file{H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose};
-  if (file.id < 0) throw RuntimeError(path + ": cannot create the file");
-  for (const Attribute& a : attrs) {
-    if (a.text.empty()) write_number_attr(file.id, a.name, a.number, path);
-    else write_text_attr(file.id, a.name, a.text, path);
-  }
-  for (const Column& c : columns) {
-    const hsize_t n = c.values.size();
-    H5Handle space{H5Screate_simple(1, &n, nullptr), H5Sclose};
-    H5Handle dset{H5Dcreate2(file.id, c.name.c_str(), H5T_IEEE_F64LE, space.id, H5P_DEFAULT, H5P_DEFAULT,
-                             H5P_DEFAULT),
-                  H5Dclose};
-    check(dset.id, path + ": cannot create dataset " + c.name);
-    if (n) check(H5Dwrite(dset.id, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, c.values.data()),
-                 path + ": cannot write dataset " + c.name);
-    write_text_attr(dset.id, "units", c.units, path);
-    write_text_attr(dset.id, "long_name", c.long_name, path);
-  }
+  h5::quiet();
+  h5::with_path(path, [&] {
+    const hid_t fid = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    if (fid < 0) throw RuntimeError("cannot create the file: " + h5::reason());
+    h5::Obj file(fid, H5Fclose);
+    for (const Attribute& a : attrs) {
+      if (a.text.empty()) h5::write_attr_f64(fid, a.name.c_str(), a.number);
+      else h5::write_attr_cstring(fid, a.name.c_str(), a.text);
+    }
+    for (const Column& c : columns) {
+      h5::Obj space = h5::simple_space({static_cast<hsize_t>(c.values.size())});
+      h5::Obj ds{h5::check_id(H5Dcreate2(fid, c.name.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT,
+                                         H5P_DEFAULT),
+                              "creating dataset '" + c.name + "'"),
+                 H5Dclose};
+      if (!c.values.empty())
+        h5::write_all(ds.get(), H5T_NATIVE_DOUBLE, c.values.data(), "writing dataset '" + c.name + "'");
+      h5::write_attr_cstring(ds.get(), "units", c.units);
+      h5::write_attr_cstring(ds.get(), "long_name", c.long_name);
+    }
+    if (file.close() < 0) h5::fail("closing the file");
+  });
 }
 
 void write_csv(const std::string& tmp, const std::string& path, const std::vector<Column>& columns,

@@ -545,18 +545,7 @@ Sweep load_sweep(const std::string& path) {
   return parse_sweep(text, path);
 }
 
-std::uint64_t output_bytes_per_cell() {
-  std::uint64_t bytes = 0;
-  for (const FieldInfo& f : kFields) {
-    switch (f.type) {
-      case FieldType::u8: bytes += 1; break;
-      case FieldType::u32: bytes += 4; break;
-      case FieldType::u64: bytes += 8; break;
-      case FieldType::f64: bytes += 8; break;
-    }
-  }
-  return bytes;
-}
+std::uint64_t output_bytes_per_cell() { return kResultBytesPerCell; }
 
 std::uint64_t estimated_output_bytes(const Sweep& sweep) {
   return static_cast<std::uint64_t>(sweep.cell_count()) * output_bytes_per_cell();
@@ -576,9 +565,10 @@ void check_output_fits(const Sweep& sweep, const std::string& output_path) {
   while (!fs::exists(dir, ec) && dir.has_parent_path() && dir.parent_path() != dir) dir = dir.parent_path();
   const fs::space_info space = fs::space(dir, ec);
   if (ec) throw InputError(output_path + ": cannot check the free space of " + dir.string() + ": " + ec.message());
-  if (need > space.available)
+  // finish() writes the canonical copy while the partial file still exists: room for both.
+  if (need > space.available / 2)
     throw InputError(output_path + ": the output needs about " + gigabytes(need) + " GB but only " +
-                     gigabytes(space.available) + " GB are free");
+                     gigabytes(space.available) + " GB are free (room for it twice: the partial file and the final copy)");
 }
 
 std::string describe_difference(const std::string& file_json, const std::string& sweep_json) {

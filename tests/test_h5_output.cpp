@@ -296,7 +296,8 @@ TEST_CASE("h5: a finished 3 x 5 sweep has the documented layout and every value"
   CHECK(str_attr(f, "slipsweep_version") == SLIPSWEEP_VERSION);
   CHECK(str_attr(f, "Conventions") == "CF-1.8");
   CHECK(str_attr(f, "model_conventions") ==
-        "SLIP point mass on a massless spring leg (MODEL.md): gamma_td from vertical with the foot ahead "
+        "SLIP point mass on a massless spring leg (docs/model.md of slipsweep " SLIPSWEEP_VERSION
+        "): gamma_td from vertical with the foot ahead "
         "(+x); stance state relative to the foot; apex = vertex of the flight parabola; energy = m v^2/2 + "
         "m g y + k (l-l0)^2/2; outcome/reason as CF flags");
   {  // The summary is computed from the data: count the synthetic values independently.

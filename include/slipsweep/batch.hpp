@@ -14,7 +14,7 @@
 #include <cstdint>
 #include <functional>
 
-#include "slipsweep/outcome.hpp"
+#include "slipsweep/fields.hpp"
 #include "slipsweep/stance.hpp"
 #include "slipsweep/sweep.hpp"
 

@@ -21,7 +21,7 @@
 #include <cstdint>
 
 #include "slipsweep/model.hpp"
-#include "slipsweep/outcome.hpp"
+#include "slipsweep/fields.hpp"
 #include "slipsweep/rk4.hpp"
 #include "slipsweep/stance.hpp"
 

@@ -41,15 +41,4 @@ constexpr Outcome outcome_of(Reason r) {
   }
 }
 
-/// The result of one run: one cell of a sweep.
-struct RunResult {
-  Outcome outcome = Outcome::invalid;
-  Reason reason = Reason::no_start;
-  std::uint8_t period = 0;        ///< detected period p (0 unless periodic)
-  std::uint32_t strides = 0;      ///< number of the stride in which the run ended (stride 1 starts at the start apex)
-  double apex_height = 0.0;       ///< periodic apex, or the last apex reached [m]
-  double apex_speed = 0.0;        ///< forward speed at that apex [m/s]
-  std::uint64_t steps = 0;        ///< RK4 steps taken, event bisection included
-};
-
 }  // namespace slipsweep

@@ -2,15 +2,18 @@
 /// @file output.hpp
 /// The HDF5 result file: one dataset per field of fields.hpp shaped like the grid, a
 /// dimension-scale coordinate per axis, CF attributes, and per-chunk `done` flags and checksums
-/// so that a sweep streams chunk by chunk and can resume. All HDF5 code lives in h5_output.cpp.
+/// so that a sweep streams chunk by chunk and can resume. HDF5 code lives in the h5_*.cpp files:
+/// h5_util (handles, errors, attributes), h5_schema (the objects of a result file, from the field
+/// table) and h5_output (this interface: the partial-file protocol and the canonical copy).
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <span>
 #include <string>
 #include <vector>
 
-#include "slipsweep/outcome.hpp"
+#include "slipsweep/fields.hpp"
 #include "slipsweep/sweep.hpp"
 
 namespace slipsweep {
@@ -28,7 +31,8 @@ std::string coordinate_name(const Axis& axis);
 class ResultFile {
  public:
   /// Start a new result for `sweep` at `path`. Writes to "<path>.partial" until finish().
-  /// Throws InputError if `path` exists and !force; RuntimeError on I/O failure.
+  /// Throws InputError if `path` or "<path>.partial" exists and !force; RuntimeError on I/O
+  /// failure. `force` is remembered in the partial file: only a forced run may replace `path`.
   /// `chunk_target` is the cells per chunk / work unit (chunk_layout; 0: default_chunk_target);
   /// it is stored in the file.
   static ResultFile create(const std::string& path, const Sweep& sweep, bool force, std::size_t chunk_target = 0);
@@ -36,6 +40,7 @@ class ResultFile {
   /// slipsweep file, truncated, or its stored sweep differs from `sweep` (naming the difference).
   /// Every unit flagged done on disk is read back and checked against its stored checksum; a
   /// mismatch or read error makes it not done (to be recomputed), see units_rejected().
+  /// Throws InputError if `path` exists and the interrupted run was not started with force.
   static ResultFile resume(const std::string& path, const Sweep& sweep);
 
   ResultFile(ResultFile&&) noexcept;
@@ -61,11 +66,15 @@ class ResultFile {
   /// Checkpoint: flush the data written so far, then write the done flags and checksums of the
   /// units written since the last flush and flush again, so a flag on disk always follows its data.
   void flush();
-  /// Write the canonical result: a fresh file with the same layout, filled chunk by chunk in
-  /// order from "<path>.partial", with the `summary` attribute (cells, outcome counts, RK4
-  /// steps) computed from the data and no object times; then remove the partial file and put
-  /// the result at `path`. Its bytes depend only on the sweep and its results, never on the
-  /// thread count, the schedule or interruptions and resumes.
+  /// Write the canonical result: a fresh file "<path>.tmp" with the same layout, filled chunk
+  /// by chunk in grid order from "<path>.partial" (each chunk checked against its checksum),
+  /// with the `summary` attribute (summary_json) computed from the data and no object times;
+  /// then rename it to `path` (atomically replacing an existing result only if the run was
+  /// forced) and remove the partial file. Its bytes depend only on the sweep and its results,
+  /// never on the thread count, the schedule or interruptions and resumes.
+  /// Before copying: InputError if `path` exists and the run was not forced, RuntimeError if
+  /// the file system lacks room for the copy. On any failure the partial file stays intact
+  /// (resumable, all its chunks done) and no temporary file is left.
   void finish();
 
  private:
@@ -73,6 +82,22 @@ class ResultFile {
   explicit ResultFile(std::unique_ptr<Impl>);
   std::unique_ptr<Impl> impl_;
 };
+
+/// Totals over the finished cells of a result: the `summary` attribute of a canonical file.
+struct ResultSummary {
+  std::uint64_t cells = 0;
+  std::array<std::uint64_t, kOutcomeNames.size()> outcome_counts{};  ///< per Outcome value
+  std::uint64_t rk4_steps = 0;
+  void add(const RunResult& r) {
+    ++cells;
+    const auto o = static_cast<std::size_t>(r.outcome);
+    if (o < outcome_counts.size()) ++outcome_counts[o];
+    rk4_steps += r.steps;
+  }
+};
+/// The summary as one line of JSON: {"cells": N, "outcome_counts": {"periodic": N, ...},
+/// "rk4_steps": N} (summary_json.cpp).
+std::string summary_json(const ResultSummary& s);
 
 /// Progress of a result file (complete or ".partial"), for `slipsweep status`.
 struct FileStatus {

@@ -1,0 +1,63 @@
+#pragma once
+/// @file h5_result.hpp
+/// The result-file protocol below ResultFile (output.hpp): the canonical copy as "write a fresh
+/// file, taking chunk u from a ChunkSource in grid order", and the atomic publication of the
+/// finished file. A partial file is one ChunkSource; shard files (each a partial file holding a
+/// subset of the chunks) can be merged by a source that asks each shard in turn.
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "h5_schema.hpp"
+#include "slipsweep/fields.hpp"
+#include "slipsweep/output.hpp"
+
+namespace slipsweep::h5 {
+
+/// Provider of the finished chunks (work units) of one grid.
+class ChunkSource {
+ public:
+  virtual ~ChunkSource() = default;
+  /// Whether chunk `unit` is available (done).
+  virtual bool has_unit(std::size_t unit) const = 0;
+  /// The results of available chunk `unit`, C order within the chunk, into `out` (resized to its
+  /// cells), verified; RuntimeError if it cannot be read or fails verification.
+  virtual void read_unit(std::size_t unit, std::vector<RunResult>& out) = 0;
+};
+
+/// The chunks of an open partial file, each checked against its known checksum on reading.
+class PartialFileSource final : public ChunkSource {
+ public:
+  /// `objects` with its fields open, on `grid`; `done` and `checksum` per unit.
+  PartialFileSource(const ResultObjects& objects, const Grid& grid, const std::vector<std::uint8_t>& done,
+                    const std::vector<std::uint64_t>& checksum)
+      : objects_(objects), grid_(grid), done_(done), checksum_(checksum) {}
+  bool has_unit(std::size_t unit) const override { return done_.at(unit) != 0; }
+  void read_unit(std::size_t unit, std::vector<RunResult>& out) override;
+
+ private:
+  const ResultObjects& objects_;
+  const Grid& grid_;
+  const std::vector<std::uint8_t>& done_;
+  const std::vector<std::uint64_t>& checksum_;
+  std::vector<unsigned char> buf_;
+};
+
+/// Write the canonical result file `target` (created, truncating) for `sweep` on `grid`: every
+/// unit `source` has, in grid order, its done flag and checksum, the `summary` attribute and
+/// complete = 1; synced and closed. On failure `target` is removed if this call created it.
+/// The bytes depend only on the sweep, the grid and the chunks' contents.
+void write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source);
+
+/// Bytes to have free before the canonical copy of the partial file `partial`: its size (the copy
+/// holds the same chunks and objects, without the space the partial lost to rewritten metadata)
+/// plus kCopyReserveBytes.
+inline constexpr std::uint64_t kCopyReserveBytes = 16ull << 20;
+std::uint64_t canonical_copy_bytes(const std::string& partial);
+
+/// Rename `from` to `to` in one step: replacing an existing `to` only if `replace`, else
+/// InputError if `to` exists. RuntimeError on other failures.
+void publish(const std::string& from, const std::string& to, bool replace);
+
+}  // namespace slipsweep::h5

@@ -1,0 +1,101 @@
+#pragma once
+/// @file h5_schema.hpp
+/// The result schema: which objects a result file holds and how a chunk of results maps onto
+/// them, all from the field table of fields.hpp.
+///
+///   /<field>            one dataset per row of kFields, the grid's shape (C order), chunked like
+///                       chunk_layout(), shuffle + deflate 4, fill value = _FillValue = "missing"
+///                       (the type's maximum, NaN for float64); scalar and contiguous for 0 axes;
+///                       units, long_name, and for flag fields CF flag_values / flag_meanings
+///   /<coordinate>       float64 coordinate per axis (axis units), an H5DS dimension scale
+///                       attached to every field at the axis's dimension; named coordinate_name()
+///   /progress/done      uint8 flag per work unit; group attribute chunk_target (uint64)
+///   /progress/checksum  uint64 FNV-1a per work unit of its stored field bytes (0: none)
+///   root attributes     title, sweep, slipsweep_version, model_conventions, Conventions,
+///                       complete (0/1), summary (canonical files)
+/// No object times are stored, so the same calls give the same bytes.
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "h5_util.hpp"
+#include "slipsweep/fields.hpp"
+#include "slipsweep/sweep.hpp"
+
+namespace slipsweep::h5 {
+
+inline constexpr const char* kProgressGroup = "progress";
+inline constexpr const char* kDoneName = "done";
+inline constexpr const char* kChecksumName = "checksum";
+
+/// Refuse axes whose coordinate datasets would clash with each other or with the fields, and
+/// a sweep without cells (InputError naming `path`).
+void check_names(const std::string& path, const Sweep& sweep);
+
+/// The open objects of a result file. Destroyed in reverse order: datasets before the file.
+struct ResultObjects {
+  Obj file;
+  std::array<Obj, kFields.size()> fields;
+  Obj done_ds;
+  Obj checksum_ds;
+  /// Close everything but the file.
+  void close_objects() noexcept;
+};
+
+/// The grid of a result file: its shape and its chunks (= work units).
+struct Grid {
+  std::vector<hsize_t> shape;  ///< empty for 0 axes
+  ChunkLayout layout;
+  std::size_t chunk_target = 0;
+};
+Grid grid_of(const Sweep& sweep, std::size_t chunk_target);
+
+/// Create `name` (truncating) with every object of the schema for `sweep` on `grid`: root
+/// attributes (complete = 0), coordinates, empty fields, progress all 0; flushed.
+ResultObjects create_result(const std::string& name, const Sweep& sweep, const Grid& grid);
+
+/// Open the fields of an open file and check that they and the coordinates of `sweep` exist with
+/// the grid's shape and the table's types; InputError naming `file` otherwise.
+void open_fields(ResultObjects& objects, const std::string& file, const Sweep& sweep,
+                 const std::vector<hsize_t>& shape);
+
+/// /progress of an open file.
+struct Progress {
+  std::uint64_t chunk_target = 0;
+  ChunkLayout layout;
+  std::vector<std::uint8_t> done;       ///< 0/1 per unit
+  std::vector<std::uint64_t> checksum;  ///< read only when asked for
+};
+/// Read /progress (with `objects`, also the checksums, and keep both datasets open in it) of an
+/// open file whose grid has shape `shape`. Structural problems throw InputError naming `file`.
+Progress read_progress(hid_t f, const std::string& file, const std::vector<hsize_t>& shape,
+                       ResultObjects* objects);
+/// Write the done flags and checksums of all units.
+void write_progress(const ResultObjects& objects, const std::vector<std::uint8_t>& done,
+                    const std::vector<std::uint64_t>& checksum);
+/// Write done = `flag` and the checksums `sums` of units `at`.
+void write_progress_points(const ResultObjects& objects, const std::vector<hsize_t>& at,
+                           const std::vector<std::uint64_t>& sums, std::uint8_t flag);
+
+/// The part of the grid that work unit `unit` covers: one chunk (nothing for 0 axes).
+Slab unit_slab(const Grid& grid, std::size_t unit);
+
+// --- chunk codec (typed, from the field table) ------------------------------------------------
+
+constexpr std::uint64_t kFnvOffset = 14695981039346656037ull;
+
+/// Write `results` (one per cell of `slab`, C order) into every field; returns the chunk's
+/// checksum: 64-bit FNV-1a of the stored little-endian bytes of each field's part, in table order.
+std::uint64_t write_chunk(const ResultObjects& objects, const Slab& slab, std::span<const RunResult> results,
+                          std::vector<unsigned char>& buf);
+/// Read `slab` of every field into `results` (resized to slab.cells); returns the checksum of
+/// the bytes read.
+std::uint64_t read_chunk(const ResultObjects& objects, const Slab& slab, std::vector<RunResult>& results,
+                         std::vector<unsigned char>& buf);
+/// The checksum of `slab` as stored, without decoding it.
+std::uint64_t stored_checksum(const ResultObjects& objects, const Slab& slab, std::vector<unsigned char>& buf);
+
+}  // namespace slipsweep::h5
