@@ -76,7 +76,10 @@ std::uint64_t fnv1a_stored(std::uint64_t h, const unsigned char* p, std::size_t 
 
 std::string join(std::span<const std::string_view> words) {
   std::string s;
-  for (std::string_view w : words) s += (s.empty() ? "" : " ") + std::string(w);
+  for (std::string_view w : words) {
+    if (!s.empty()) s += ' ';
+    s += w;
+  }
   return s;
 }
 

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "../src/h5_result.hpp"  // the protocol layer below ResultFile (ChunkSource, sync_file)
 #include "slipsweep/fields.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/sweep.hpp"
@@ -971,4 +972,283 @@ TEST_CASE("h5: while another process writes, status reads it and resume is refus
   for (int fd : {ready[0], ready[1], release[0], release[1]}) ::close(fd);
   // Once the writer is gone the run resumes.
   CHECK(ResultFile::resume(path, plane_sweep()).done() == std::vector<std::uint8_t>{0, 0, 1, 0, 0, 0});
+}
+
+// --- the field table ---------------------------------------------------------------------------
+
+TEST_CASE("h5: the field table drives sizes and CF flags (names from outcome.hpp)", "[h5][fields]") {
+  // 3 uint8 + uint32 + 2 float64 + uint64, counted by hand.
+  CHECK(kResultBytesPerCell == 3 * 1 + 4 + 2 * 8 + 8);
+  CHECK(output_bytes_per_cell() == kResultBytesPerCell);
+  std::size_t visited = 0, bytes = 0;
+  for_each_field([&](const FieldInfo& info, auto access) {
+    using Stored = typename decltype(access)::Stored;
+    CHECK(sizeof(Stored) == field_bytes(info.type));
+    CHECK(info.name == kFields[visited].name);
+    ++visited;
+    bytes += sizeof(Stored);
+  });
+  CHECK(visited == kFields.size());
+  CHECK(bytes == kResultBytesPerCell);
+  // The flag fields name their values with the arrays of outcome.hpp, whatever their length.
+  CHECK(kFields[static_cast<std::size_t>(FieldId::outcome)].flags.data() == kOutcomeNames.data());
+  CHECK(kFields[static_cast<std::size_t>(FieldId::outcome)].flags.size() == kOutcomeNames.size());
+  CHECK(kFields[static_cast<std::size_t>(FieldId::reason)].flags.data() == kReasonNames.data());
+  CHECK(kFields[static_cast<std::size_t>(FieldId::reason)].flags.size() == kReasonNames.size());
+  CHECK(kFields[static_cast<std::size_t>(FieldId::steps)].flags.empty());
+
+  TempDir tmp;
+  const std::string path = tmp.file("flags.h5");
+  { ResultFile::create(path, plane_sweep(), false, 4).finish(); }
+  Id f = open_ro(path);
+  Id r = dset(f, "reason");
+  const auto values = num_attr<std::uint8_t>(r, "flag_values", H5T_NATIVE_UINT8, H5T_STD_U8LE);
+  REQUIRE(values.size() == kReasonNames.size());
+  std::string meanings;
+  for (std::size_t k = 0; k < kReasonNames.size(); ++k) {
+    CHECK(values[k] == k);
+    if (k) meanings += ' ';
+    meanings += kReasonNames[k];
+  }
+  CHECK(str_attr(r, "flag_meanings") == meanings);
+}
+
+TEST_CASE("h5: integer fields are stored exactly, also above 2^53", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("exact.h5");
+  Sweep sweep;
+  sweep.name = "exact";
+  sweep.normalized_json = R"({"name":"exact","axes":[]})";
+  RunResult r = synthetic(3);
+  r.steps = (std::uint64_t{1} << 53) + 1;  // a double would round it to 2^53
+  r.strides = 4294967294u;
+  r.period = 254;
+  {
+    ResultFile file = ResultFile::create(path, sweep, false);
+    file.write_unit(0, std::span<const RunResult>(&r, 1));
+    file.finish();
+  }
+  Id f = open_ro(path);
+  CHECK(read_all<std::uint64_t>(f, "steps", H5T_NATIVE_UINT64) == std::vector<std::uint64_t>{9007199254740993ull});
+  CHECK(read_all<std::uint32_t>(f, "strides", H5T_NATIVE_UINT32) == std::vector<std::uint32_t>{4294967294u});
+  CHECK(read_all<std::uint8_t>(f, "period", H5T_NATIVE_UINT8) == std::vector<std::uint8_t>{254});
+  CHECK(str_attr(f, "summary").find("\"rk4_steps\": 9007199254740993}") != std::string::npos);
+}
+
+// --- the protocol: canonical copy from a chunk source -------------------------------------------
+
+namespace {
+/// The synthetic values for a chosen subset of units (as one shard of a sweep would hold).
+struct SyntheticSource final : h5::ChunkSource {
+  const ChunkLayout& layout;
+  std::vector<bool> have;
+  std::vector<std::size_t> asked;
+  SyntheticSource(const ChunkLayout& l, std::vector<bool> h) : layout(l), have(std::move(h)) {}
+  bool has_unit(std::size_t u) const override { return have.at(u); }
+  void read_unit(std::size_t u, std::vector<RunResult>& out) override {
+    asked.push_back(u);
+    out.clear();
+    for (std::size_t c = layout.units[u].begin; c < layout.units[u].end; ++c) out.push_back(synthetic(c));
+  }
+};
+}  // namespace
+
+TEST_CASE("h5: write_canonical takes the chunks a source has, in grid order", "[h5]") {
+  TempDir tmp;
+  const Sweep sweep = cube_sweep(kCubeJson);
+  // Shape (2, 3, 5), target 10: units [0,10) [10,15) [15,25) [25,30).
+  const h5::Grid grid = h5::grid_of(sweep, 10);
+  REQUIRE(grid.layout.units.size() == 4);
+  SyntheticSource source(grid.layout, {true, false, true, true});
+  const std::string path = tmp.file("canon.h5");
+  h5::write_canonical(path, sweep, grid, source);
+  CHECK(source.asked == std::vector<std::size_t>{0, 2, 3});
+  Id f = open_ro(path);
+  std::vector<bool> w(30, true);
+  for (std::size_t i = 10; i < 15; ++i) w[i] = false;
+  check_values(f, w);
+  CHECK(done_flags(f) == std::vector<std::uint8_t>{1, 0, 1, 1});
+  CHECK(checksums(f) ==
+        std::vector<std::uint64_t>{expected_checksum(0, 10), 0, expected_checksum(15, 25), expected_checksum(25, 30)});
+  CHECK(num_attr<std::uint8_t>(f, "complete", H5T_NATIVE_UINT8, H5T_STD_U8LE) == std::vector<std::uint8_t>{1});
+  std::array<std::uint64_t, 4> counts{};
+  std::uint64_t steps = 0, cells = 0;
+  for (std::size_t c = 0; c < 30; ++c)
+    if (w[c]) ++counts[outcome_at(c)], steps += steps_at(c), ++cells;
+  CHECK(str_attr(f, "summary") == "{\"cells\": " + std::to_string(cells) + ", \"outcome_counts\": {\"periodic\": " +
+                                      std::to_string(counts[0]) + ", \"fall\": " + std::to_string(counts[1]) +
+                                      ", \"diverging\": " + std::to_string(counts[2]) + ", \"invalid\": " +
+                                      std::to_string(counts[3]) + "}, \"rk4_steps\": " + std::to_string(steps) + "}");
+
+  // The same chunks through ResultFile (written in another order, with a resume) give the same bytes.
+  const std::string via = tmp.file("via.h5");
+  {
+    ResultFile file = ResultFile::create(via, sweep, false, 10);
+    write_unit(file, 3);
+    file.flush();
+  }
+  {
+    ResultFile file = ResultFile::resume(via, sweep);
+    write_unit(file, 2);
+    write_unit(file, 0);
+    file.finish();
+  }
+  const auto bytes = [](const std::string& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  CHECK(bytes(via) == bytes(path));
+
+  // A source that fails leaves no file behind.
+  struct Failing final : h5::ChunkSource {
+    bool has_unit(std::size_t) const override { return true; }
+    void read_unit(std::size_t u, std::vector<RunResult>&) override {
+      throw RuntimeError("unit " + std::to_string(u) + " unreadable");
+    }
+  } failing;
+  const std::string bad = tmp.file("bad.h5");
+  CHECK(message_of<RuntimeError>([&] { h5::write_canonical(bad, sweep, grid, failing); }) == "unit 0 unreadable");
+  CHECK_FALSE(fs::exists(bad));
+  CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 1);  // only `f`
+}
+
+// --- the protocol: finish and existing outputs --------------------------------------------------
+
+TEST_CASE("h5: an output that appears while an unforced sweep runs is never replaced", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("late.h5");
+  const Sweep sweep = plane_sweep();
+  const auto someone_elses = [&] { std::ofstream(path) << "someone else's result\n"; };
+  const auto content = [&] {
+    std::ifstream in(path);
+    std::string line;
+    std::getline(in, line);
+    return line;
+  };
+  {
+    ResultFile file = ResultFile::create(path, sweep, false, 4);
+    for (std::size_t u = 0; u < 6; ++u) write_unit(file, u);
+    someone_elses();
+    const std::string msg = message_of<InputError>([&] { file.finish(); });
+    CHECK(msg == path + ": appeared while the sweep ran and the run was not started with --force; the results stay in " +
+                     path + ".partial: move " + path + " away, then run again with --resume");
+  }
+  CHECK(content() == "someone else's result");
+  CHECK_FALSE(fs::exists(path + ".tmp"));
+  CHECK(read_status(path + ".partial").units_done == 6);  // every chunk kept, flags on disk
+  // Resuming refuses too, before any work, while the file is there.
+  CHECK(message_of<InputError>([&] { ResultFile::resume(path, sweep); }) ==
+        path + ": exists and the run was not started with --force; the results stay in " + path +
+            ".partial: move " + path + " away, then run again with --resume");
+  fs::remove(path);
+  {
+    ResultFile file = ResultFile::resume(path, sweep);
+    CHECK(file.done() == std::vector<std::uint8_t>(6, 1));
+    file.finish();
+  }
+  Id f = open_ro(path);
+  check_values(f, std::vector<bool>(15, true));
+  CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 1);
+}
+
+TEST_CASE("h5: a forced run remembers --force across a resume and replaces the old result", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("forced.h5");
+  Sweep first = plane_sweep(), second = plane_sweep();
+  first.name = "first";
+  second.name = "second";
+  {
+    ResultFile file = ResultFile::create(path, first, false, 4);
+    file.finish();
+  }
+  {
+    ResultFile file = ResultFile::create(path, second, true, 4);
+    write_unit(file, 1);
+    file.flush();
+  }  // interrupted
+  {
+    ResultFile file = ResultFile::resume(path, second);  // path exists: allowed, the run was forced
+    CHECK(read_status(path).sweep_name == "first");      // the old result stays until the new one is done
+    write_unit(file, 4);
+    file.finish();
+  }
+  const FileStatus st = read_status(path);
+  CHECK(st.sweep_name == "second");
+  CHECK(st.units_done == 2);
+  CHECK_FALSE(fs::exists(path + ".partial"));
+  CHECK_FALSE(fs::exists(path + ".tmp"));
+}
+
+TEST_CASE("h5: a failed final copy keeps the partial file and leaves no temporary file", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("copy.h5");
+  const Sweep sweep = plane_sweep();
+  fs::create_directory(path + ".tmp");  // nothing can be created under the temporary name
+  {
+    ResultFile file = ResultFile::create(path, sweep, false, 4);
+    for (std::size_t u = 0; u < 6; ++u) write_unit(file, u);
+    const std::string msg = message_of<RuntimeError>([&] { file.finish(); });
+    INFO(msg);
+    CHECK(msg.rfind(path + ".tmp: cannot create the file: ", 0) == 0);
+    CHECK(msg.find('\n') == std::string::npos);
+  }
+  CHECK(fs::is_directory(path + ".tmp"));  // not ours: not removed
+  CHECK_FALSE(fs::exists(path));
+  {
+    Id f = open_ro(path + ".partial");
+    CHECK(done_flags(f) == std::vector<std::uint8_t>(6, 1));
+    check_values(f, std::vector<bool>(15, true));
+  }
+  fs::remove(path + ".tmp");
+  {
+    ResultFile file = ResultFile::resume(path, sweep);
+    CHECK(file.units_rejected() == 0);
+    file.finish();
+  }
+  Id f = open_ro(path);
+  check_values(f, std::vector<bool>(15, true));
+  CHECK_FALSE(fs::exists(path + ".partial"));
+}
+
+TEST_CASE("h5: check_output_fits asks for room for the partial file and the final copy", "[h5]") {
+  TempDir tmp;
+  const std::string out = tmp.file("big.h5");
+  const std::uint64_t free_bytes = fs::space(tmp.dir).available;
+  // A square grid whose raw output is `fraction` of the free space.
+  const auto sweep_of = [&](double fraction) {
+    const auto n = static_cast<std::size_t>(std::sqrt(fraction * double(free_bytes) / double(kResultBytesPerCell)));
+    std::vector<double> values(n);
+    for (std::size_t i = 0; i < n; ++i) values[i] = 10000 + double(i);
+    Sweep s = plane_sweep();
+    s.axes = {Axis{"k", Param::k, 1.0, "N m-1", values}, Axis{"c", Param::c, 1.0, "N s m-1", values}};
+    return s;
+  };
+  INFO("free bytes " << free_bytes);
+  CHECK_NOTHROW(check_output_fits(sweep_of(0.40), out));
+  const std::string msg = message_of<InputError>([&] { check_output_fits(sweep_of(0.70), out); });
+  CHECK(msg.rfind(out + ": the output needs about ", 0) == 0);
+  CHECK(msg.find("room for it twice") != std::string::npos);
+}
+
+TEST_CASE("h5: sync_file gets the descriptor from the driver it checked", "[h5]") {
+  TempDir tmp;
+  h5::quiet();
+  const auto sync_with = [&](const std::string& name, auto set_driver) {
+    const std::string p = tmp.file(name);
+    Id fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+    REQUIRE(set_driver(fapl.id) >= 0);
+    Id f(H5Fcreate(p.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl), H5Fclose);
+    h5::write_attr_u8(f, "x", 7);
+    h5::sync_file(f, p);  // throws on failure
+    return p;
+  };
+  CHECK_NOTHROW(sync_with("sec2.h5", [](hid_t p) { return H5Pset_fapl_sec2(p); }));
+  // The stdio driver's handle is a FILE*, not an int*: synced through the path instead.
+  CHECK_NOTHROW(sync_with("stdio.h5", [](hid_t p) { return H5Pset_fapl_stdio(p); }));
+  // A core (in-memory) file has no file to sync at its path: an error naming the cause.
+  Id fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  REQUIRE(H5Pset_fapl_core(fapl, 1 << 16, false) >= 0);
+  const std::string mem = tmp.file("core.h5");
+  Id f(H5Fcreate(mem.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl), H5Fclose);
+  CHECK(message_of<RuntimeError>([&] { h5::sync_file(f, mem); }) == "opening for fsync: No such file or directory");
 }
