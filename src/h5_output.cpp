@@ -81,11 +81,15 @@ void write_canonical(const std::string& target, const Sweep& sweep, const Grid& 
   }
 }
 
-std::uint64_t canonical_copy_bytes(const std::string& partial) {
+void check_room_for_copy(const std::string& path, const std::string& partial, std::uint64_t available) {
   std::error_code ec;
   const std::uintmax_t size = fs::file_size(partial, ec);
   if (ec) throw RuntimeError(partial + ": cannot read the file size: " + ec.message());
-  return static_cast<std::uint64_t>(size) + kCopyReserveBytes;
+  const std::uint64_t need = static_cast<std::uint64_t>(size) + kCopyReserveBytes;
+  if (available < need)
+    throw RuntimeError(path + ": not enough free space for the final copy (needs about " + megabytes(need) + ", " +
+                       megabytes(available) + " free); the results stay in " + partial +
+                       ": free space, then run again with --resume");
 }
 
 void publish(const std::string& from, const std::string& to, bool replace) {
@@ -332,12 +336,8 @@ void ResultFile::finish() {
   // The copy is written while the partial file exists: room for it first.
   {
     std::error_code ec;
-    const std::uint64_t need = h5::canonical_copy_bytes(m.partial);
     const fs::space_info space = fs::space(fs::absolute(m.partial, ec).parent_path(), ec);
-    if (!ec && space.available < need)
-      throw RuntimeError(m.path + ": not enough free space for the final copy (needs about " + h5::megabytes(need) +
-                         ", " + h5::megabytes(space.available) + " free); the results stay in " + m.partial +
-                         ": free space, then run again with --resume");
+    if (!ec) h5::check_room_for_copy(m.path, m.partial, space.available);
   }
   h5::with_path(tmp, [&] {
     h5::PartialFileSource source(m.objects, m.grid, m.done, m.checksum);

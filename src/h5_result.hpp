@@ -50,11 +50,11 @@ class PartialFileSource final : public ChunkSource {
 /// The bytes depend only on the sweep, the grid and the chunks' contents.
 void write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source);
 
-/// Bytes to have free before the canonical copy of the partial file `partial`: its size (the copy
-/// holds the same chunks and objects, without the space the partial lost to rewritten metadata)
-/// plus kCopyReserveBytes.
+/// Bytes to have free before the canonical copy of the partial file: its size (the copy holds
+/// the same chunks and objects, without the space the partial lost to rewritten metadata) plus
+/// 16 MiB. RuntimeError naming `path`, the sizes and the way out unless `available` covers it.
 inline constexpr std::uint64_t kCopyReserveBytes = 16ull << 20;
-std::uint64_t canonical_copy_bytes(const std::string& partial);
+void check_room_for_copy(const std::string& path, const std::string& partial, std::uint64_t available);
 
 /// Rename `from` to `to` in one step: replacing an existing `to` only if `replace`, else
 /// InputError if `to` exists. RuntimeError on other failures.

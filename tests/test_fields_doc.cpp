@@ -21,11 +21,10 @@ TEST_CASE("README field table matches the field list", "[fields]") {
     else if (inside && line.rfind("| `", 0) == 0) rows.push_back(line);
   }
   REQUIRE(rows.size() == kFields.size());
-  const char* type_names[] = {"uint8", "uint32", "uint64", "float64"};
   for (std::size_t i = 0; i < kFields.size(); ++i) {
     const FieldInfo& f = kFields[i];
     std::ostringstream expected;
-    expected << "| `" << f.name << "` | " << type_names[static_cast<int>(f.type)] << " | " << f.units << " | "
+    expected << "| `" << f.name << "` | " << field_type_name(f.type) << " | " << f.units << " | "
              << f.long_name << " |";
     CHECK(rows[i] == expected.str());
   }

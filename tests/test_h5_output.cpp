@@ -1230,6 +1230,20 @@ TEST_CASE("h5: check_output_fits asks for room for the partial file and the fina
   CHECK(msg.find("room for it twice") != std::string::npos);
 }
 
+TEST_CASE("h5: finish needs room for a copy of the partial file plus 16 MiB", "[h5]") {
+  TempDir tmp;
+  const std::string path = tmp.file("room.h5");
+  { ResultFile file = ResultFile::create(path, plane_sweep(), false, 4); }
+  const std::uint64_t size = fs::file_size(path + ".partial");
+  REQUIRE(size > 1000);
+  const std::uint64_t need = size + (16u << 20);
+  CHECK_NOTHROW(h5::check_room_for_copy(path, path + ".partial", need));
+  const std::string msg = message_of<RuntimeError>([&] { h5::check_room_for_copy(path, path + ".partial", need - 1); });
+  CHECK(msg == path + ": not enough free space for the final copy (needs about " +
+                   std::to_string((need + (1u << 20) - 1) >> 20) + " MiB, " + std::to_string((need - 1 + (1u << 20) - 1) >> 20) +
+                   " MiB free); the results stay in " + path + ".partial: free space, then run again with --resume");
+}
+
 TEST_CASE("h5: sync_file gets the descriptor from the driver it checked", "[h5]") {
   TempDir tmp;
   h5::quiet();

@@ -62,8 +62,8 @@ Sweep load_sweep(const std::string& path);
 std::uint64_t output_bytes_per_cell();
 /// Estimated size of the output file [bytes], before compression.
 std::uint64_t estimated_output_bytes(const Sweep& sweep);
-/// Throws InputError when the grid is too large to index or its output would not fit the free
-/// space of the file system holding `output_path` (naming the sizes).
+/// Throws InputError when the grid is too large to index or its output would not fit twice (the
+/// partial file and the final copy) in the free space of the file system holding `output_path`.
 void check_output_fits(const Sweep& sweep, const std::string& output_path);
 /// "" when two normalized sweep JSON texts describe the same sweep (the "output" key is
 /// ignored); otherwise the first difference, e.g. "model.k: 20000 in the file, 25000 in the sweep".
