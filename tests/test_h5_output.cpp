@@ -417,10 +417,15 @@ TEST_CASE("h5: a finished 3 x 5 sweep has the documented layout and every value"
           std::vector<std::uint8_t>{0, 1, 2, 3});
     CHECK(str_attr(o, "flag_meanings") == "periodic fall diverging invalid");
     Id r = dset(f, "reason");
-    CHECK(num_attr<std::uint8_t>(r, "flag_values", H5T_NATIVE_UINT8, H5T_STD_U8LE) ==
-          std::vector<std::uint8_t>{0, 1, 2, 3, 4, 5, 6, 7});
-    CHECK(str_attr(r, "flag_meanings") ==
-          "periodic flight_ground stance_ground backward budget unbounded stance_timeout no_start");
+    // The reasons 0..7 as documented; reasons appended to outcome.hpp follow them.
+    const auto values = num_attr<std::uint8_t>(r, "flag_values", H5T_NATIVE_UINT8, H5T_STD_U8LE);
+    REQUIRE(values.size() == kReasonNames.size());
+    REQUIRE(values.size() >= 8);
+    for (std::size_t k = 0; k < values.size(); ++k) CHECK(values[k] == k);
+    const std::string documented = "periodic flight_ground stance_ground backward budget unbounded stance_timeout no_start";
+    const std::string meanings = str_attr(r, "flag_meanings");
+    CHECK(meanings.substr(0, documented.size()) == documented);
+    CHECK((meanings.size() == documented.size() || meanings[documented.size()] == ' '));
   }
 }
 
@@ -1242,6 +1247,30 @@ TEST_CASE("h5: finish needs room for a copy of the partial file plus 16 MiB", "[
   CHECK(msg == path + ": not enough free space for the final copy (needs about " +
                    std::to_string((need + (1u << 20) - 1) >> 20) + " MiB, " + std::to_string((need - 1 + (1u << 20) - 1) >> 20) +
                    " MiB free); the results stay in " + path + ".partial: free space, then run again with --resume");
+}
+
+TEST_CASE("h5: publish renames in one step, replacing only when asked", "[h5]") {
+  TempDir tmp;
+  const std::string from = tmp.file("new.h5.tmp"), to = tmp.file("new.h5");
+  const auto put = [](const std::string& p, const char* text) { std::ofstream(p) << text; };
+  const auto get = [](const std::string& p) {
+    std::string line;
+    std::getline(std::ifstream(p), line);
+    return line;
+  };
+  put(from, "new");
+  put(to, "old");
+  CHECK(message_of<InputError>([&] { h5::publish(from, to, false); }) == to + ": exists; use --force to overwrite");
+  CHECK(get(from) == "new");
+  CHECK(get(to) == "old");
+  h5::publish(from, to, true);
+  CHECK_FALSE(fs::exists(from));
+  CHECK(get(to) == "new");
+  put(from, "newer");
+  fs::remove(to);
+  h5::publish(from, to, false);
+  CHECK_FALSE(fs::exists(from));
+  CHECK(get(to) == "newer");
 }
 
 TEST_CASE("h5: sync_file gets the descriptor from the driver it checked", "[h5]") {
