@@ -5,6 +5,10 @@ Examples:
   plot_basin.py results/r.h5 -o basin.png
   plot_basin.py results/r.h5 -o speed.png --field apex_speed --at energy=1860
   plot_basin.py results/r.h5 -o panels.png --facet energy --angle-of-attack
+  plot_basin.py results/r.h5 --list-fields
+
+Everything about the fields (names, flag meanings, units, long names) and the axes comes
+from the file itself, so a file with a new field or a new reason plots unchanged.
 """
 
 import os
@@ -20,51 +24,72 @@ import math  # noqa: E402
 import matplotlib  # noqa: E402
 import numpy as np  # noqa: E402
 
-import slipsweep_io as sio  # noqa: E402
-from slipsweep_io import InputError  # noqa: E402
+import slipsweep_cli as cli  # noqa: E402
+import slipsweep_figure as fig_out  # noqa: E402
+import slipsweep_hdf5 as h5  # noqa: E402
+from slipsweep_cli import InputError  # noqa: E402
+from slipsweep_result import open_result  # noqa: E402
 
 DEFAULT_FIGSIZE = (8.0, 6.0)
 STRIP_FIGSIZE = (8.0, 3.0)  # a categorical field over one axis
 MAX_PANELS = 16
 NOT_COMPUTED = "#d0d0d0"
 NO_VALUE = "white"
+NOT_PERIODIC = "#efe6d2"  # computed, but the field describes a periodic orbit the run has not
 OTHER = "black"
+# Colours of flag meanings by name: periodic green, falls red, diverging blue, invalid
+# purple, for the outcome classes and the reasons alike. A meaning not listed here (a new
+# reason) takes the next colour of FALLBACK_COLORS not already used in the legend.
 CATEGORY_COLORS = {
-    # outcome classes
-    ("outcome", "periodic"): "#1a9850",
-    ("outcome", "fall"): "#d73027",
-    ("outcome", "diverging"): "#4575b4",
-    ("outcome", "invalid"): "#762a83",
-    # reasons: periodic green, falls red, diverging blue, invalid purple
-    ("reason", "periodic"): "#1a9850",
-    ("reason", "flight_ground"): "#d73027",
-    ("reason", "stance_ground"): "#fc8d59",
-    ("reason", "backward"): "#7f0000",
-    ("reason", "budget"): "#4575b4",
-    ("reason", "unbounded"): "#91bfdb",
-    ("reason", "stance_timeout"): "#08306b",
-    ("reason", "no_start"): "#762a83",
+    "periodic": "#1a9850",
+    "fall": "#d73027",
+    "diverging": "#4575b4",
+    "invalid": "#762a83",
+    "flight_ground": "#d73027",
+    "stance_ground": "#fc8d59",
+    "backward": "#7f0000",
+    "budget": "#4575b4",
+    "unbounded": "#91bfdb",
+    "stance_timeout": "#08306b",
+    "no_start": "#762a83",
 }
-FALLBACK_COLORS = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02",
-                   "#a6761d", "#666666", "#a6cee3", "#fb9a99"]
+FALLBACK_COLORS = ["#e6ab02", "#1b9e77", "#e7298a", "#a6761d", "#66a61e", "#7570b3",
+                   "#666666", "#a6cee3", "#fb9a99", "#d95f02"]
+# Fields that describe the periodic orbit: in cells that are not periodic they hold the last
+# apex before a fall (apex_height, apex_speed) or 0 (period), so they are masked there
+# unless --all-cells is given.
+PERIODIC_ORBIT_FIELDS = ("apex_height", "apex_speed", "period")
 GAMMA_AXES = ("gamma_td_deg", "gamma_td")
 ALPHA_LABEL = "angle of attack $\\alpha_0$ = 90° − $\\gamma_{td}$ [degree]"
 
 
 def build_parser():
-    p = sio.ArgumentParser(
+    p = cli.ArgumentParser(
         prog=os.path.basename(sys.argv[0]),
         description="Plot a 2-D slice of one field of a slipsweep result file (HDF5). "
                     "With two axes the field is drawn over them (first axis on y, second on x); "
                     "with more, fix axes with --at or draw one panel per value with --facet. "
                     "Cells not computed yet (fill value) are grey.",
-        epilog="outcome and reason are drawn with categorical colours and a legend of the cell "
-               "counts; the numeric fields (period, strides, apex_height, apex_speed, steps) "
-               "with a colour bar. Exit codes: 0 ok, 2 bad input.")
-    p.add_argument("result", metavar="RESULT.h5", help="result file of `slipsweep run`")
+        epilog="Flag fields (those with CF flag_meanings: outcome, reason) are drawn with "
+               "categorical colours and a legend of the cell counts; the other fields with a "
+               "colour bar labelled from their long_name and units. "
+               f"{', '.join(PERIODIC_ORBIT_FIELDS)} describe the periodic orbit: cells whose "
+               "outcome is not periodic are masked (drawn as 'not periodic') unless "
+               "--all-cells is given. When RESULT.h5 does not exist but RESULT.h5.partial "
+               "does (an interrupted or running sweep), that file is plotted, with a note. "
+               "Exit codes: 0 ok, 2 bad input.")
+    p.add_argument("result", metavar="RESULT.h5",
+                   help="result file of `slipsweep run` (complete or .partial)")
     p.add_argument("--field", default="outcome",
-                   help="field to draw (default outcome): outcome, reason, period, strides, "
-                        "apex_height, apex_speed, steps")
+                   help="field to draw (default outcome); --list-fields lists the fields of "
+                        "the file")
+    p.add_argument("--list-fields", action="store_true",
+                   help="print the axes and fields of RESULT.h5 (names, flags, units) and exit")
+    p.add_argument("--all-cells", action="store_true",
+                   help=f"for {', '.join(PERIODIC_ORBIT_FIELDS)}: draw every computed cell, "
+                        "also those that are not periodic (where apex_height and apex_speed "
+                        "are those of the last apex before the fall); default: periodic cells "
+                        "only")
     p.add_argument("--at", action="append", default=[], metavar="P=V",
                    help="fix axis P at the coordinate nearest to V (in the axis units); "
                         "repeat or separate by commas; with --angle-of-attack also alpha0=V")
@@ -80,10 +105,11 @@ def build_parser():
     p.add_argument("--vmin", type=float, default=None, help="colour scale minimum (numeric fields)")
     p.add_argument("--vmax", type=float, default=None, help="colour scale maximum (numeric fields)")
     p.add_argument("--cmap", default="viridis", help="colour map of numeric fields (default viridis)")
-    sio.add_output_arguments(p, DEFAULT_FIGSIZE)
+    cli.add_output_arguments(p, DEFAULT_FIGSIZE, required=False)
     p.epilog += (f" Default size: {DEFAULT_FIGSIZE[0]:g} x {DEFAULT_FIGSIZE[1]:g} in, "
                  f"{STRIP_FIGSIZE[0]:g} x {STRIP_FIGSIZE[1]:g} in for a categorical strip, "
-                 "scaled with the number of panels for --facet.")
+                 "scaled with the number of panels for --facet. -o is required unless "
+                 "--list-fields is given.")
     return p
 
 
@@ -236,15 +262,17 @@ def categorical_counts(field, codes):
     return counts
 
 
-def numeric_counts(values, not_computed, no_value):
-    ok = ~(not_computed | no_value)
+def numeric_counts(values, not_computed, no_value, not_periodic):
+    ok = ~(not_computed | no_value | not_periodic)
     out = {"counts": {"computed": int(np.count_nonzero(~not_computed)),
                       "no value": int(np.count_nonzero(no_value)),
                       "not computed": int(np.count_nonzero(not_computed))}}
+    if np.any(not_periodic):
+        out["counts"]["not periodic"] = int(np.count_nonzero(not_periodic))
     if np.any(ok):
         v = values[ok]
-        out.update(min=sio.json_float(v.min()), max=sio.json_float(v.max()),
-                   mean=sio.json_float(v.mean()))
+        out.update(min=fig_out.json_float(v.min()), max=fig_out.json_float(v.max()),
+                   mean=fig_out.json_float(v.mean()))
     else:
         out.update(min=None, max=None, mean=None)
     return out
@@ -253,10 +281,14 @@ def numeric_counts(values, not_computed, no_value):
 # --- drawing -------------------------------------------------------------------------------
 
 def category_colors(field):
+    """A colour per flag meaning: CATEGORY_COLORS by name, else the next unused fallback."""
+    known = [CATEGORY_COLORS.get(name) for name in field.categories]
+    spare = [c for c in FALLBACK_COLORS if c not in known]
     colors = []
-    for k, name in enumerate(field.categories):
-        colors.append(CATEGORY_COLORS.get((field.name, name),
-                                          FALLBACK_COLORS[k % len(FALLBACK_COLORS)]))
+    for c in known:
+        if c is None:
+            c = spare.pop(0) if spare else FALLBACK_COLORS[len(colors) % len(FALLBACK_COLORS)]
+        colors.append(c)
     return colors
 
 
@@ -289,10 +321,10 @@ def draw_mesh(ax, c, xa, ya, cmap, norm):
     return m
 
 
-def draw_numeric(ax, values, not_computed, no_value, xa, ya, cmap, norm):
+def draw_numeric(ax, values, not_computed, no_value, not_periodic, xa, ya, cmap, norm):
     from matplotlib.colors import ListedColormap, LogNorm, Normalize
     import matplotlib.transforms as mtransforms
-    masked = np.ma.masked_array(values, mask=not_computed | no_value)
+    masked = np.ma.masked_array(values, mask=not_computed | no_value | not_periodic)
     if ya is None:  # 1 axis: a line, gaps where there is no value
         ax.plot(xa.values, masked.filled(np.nan), "-o", ms=3, lw=1.2, color="#2b5c8a")
         trans = mtransforms.blended_transform_factory(ax.transData, ax.transAxes)
@@ -308,10 +340,10 @@ def draw_numeric(ax, values, not_computed, no_value, xa, ya, cmap, norm):
     cm = matplotlib.colormaps[cmap].copy()
     cm.set_bad(NO_VALUE)
     m = draw_mesh(ax, masked, xa, ya, cm, norm)
-    if np.any(not_computed):
-        grey = ListedColormap([NOT_COMPUTED])
-        draw_mesh(ax, np.ma.masked_array(np.zeros(values.shape), mask=~not_computed),
-                  xa, ya, grey, Normalize(0, 1))
+    for mask, color in ((not_computed, NOT_COMPUTED), (not_periodic, NOT_PERIODIC)):
+        if np.any(mask):
+            draw_mesh(ax, np.ma.masked_array(np.zeros(values.shape), mask=~mask),
+                      xa, ya, ListedColormap([color]), Normalize(0, 1))
     return m
 
 
@@ -323,9 +355,18 @@ def legend_outside(ax, handles, title=None):
 
 def main():
     args = build_parser().parse_args()
-    fmt = sio.check_output_arguments(args)
-    result = sio.open_result(args.result)
+    fmt = None if args.list_fields else cli.check_output_arguments(args)
+    path = args.result
+    partial = h5.partial_instead(path)
+    if partial is not None:
+        cli.note(f"{path} does not exist; plotting {partial}, the file of an interrupted or "
+                 "running sweep (cells not computed yet are grey)")
+        path = partial
+    result = open_result(path)
     try:
+        if args.list_fields:
+            print("\n".join(result.describe()))
+            return 0
         return plot(args, fmt, result)
     finally:
         result.close()
@@ -335,7 +376,7 @@ def plot(args, fmt, result):
     field = result.fields.get(args.field)
     if field is None:
         raise InputError(f"--field {args.field}: no such field in {result.path} "
-                         f"(fields: {', '.join(result.fields)})")
+                         f"(fields: {result.field_names()})")
     if args.angle_of_attack and gamma_axis(result) is None:
         raise InputError(f"--angle-of-attack: {result.path} has no gamma_td_deg or gamma_td "
                          f"axis (axes: {result.axis_names()})")
@@ -361,6 +402,15 @@ def plot(args, fmt, result):
         odata = np.transpose(np.asarray(of.dset[idx]), [kept.index(i) for i in want])
         not_computed = of.missing(odata)
     no_value = missing & ~not_computed
+    # cells that are not periodic, for the fields of the periodic orbit (unless --all-cells)
+    not_periodic = np.zeros(data.shape, dtype=bool)
+    periodic_only = (not field.categorical and field.name in PERIODIC_ORBIT_FIELDS
+                     and not args.all_cells)
+    flag = result.periodic_flag() if periodic_only else None
+    if flag is not None:
+        pf, pv = flag
+        pdata = np.transpose(np.asarray(pf.dset[idx]), [kept.index(i) for i in want])
+        not_periodic = (pdata != pv) & ~not_computed & ~no_value
 
     # the plot axes: y = free[0], x = free[1] (or x = free[0] alone); sorted coordinates
     if len(free) == 2:
@@ -398,7 +448,7 @@ def plot(args, fmt, result):
     else:
         ncols = nrows = 1
         default = STRIP_FIGSIZE if (ya is None and field.categorical) else DEFAULT_FIGSIZE
-    fig = sio.new_figure(args, default)
+    fig = fig_out.new_figure(args, default)
     axs = fig.subplots(nrows, ncols, sharex=True, sharey=True, squeeze=False)
     for k in range(n_panels, nrows * ncols):
         axs.flat[k].set_visible(False)
@@ -430,8 +480,9 @@ def plot(args, fmt, result):
                        title=field.name + (" (all panels)" if fa is not None else ""))
     else:
         values = data.astype(np.float64)
-        stats.update(numeric_counts(values, not_computed, no_value))
-        ok = ~(not_computed | no_value)
+        stats.update(numeric_counts(values, not_computed, no_value, not_periodic))
+        stats["cells_shown"] = "periodic" if flag is not None else "all"
+        ok = ~(not_computed | no_value | not_periodic)
         finite = values[ok & np.isfinite(values)]
         if args.log:
             finite = finite[finite > 0]
@@ -447,7 +498,8 @@ def plot(args, fmt, result):
         mappable = None
         for p, ax in enumerate(panel_axes):
             m = draw_numeric(ax, panel_data(values, p), panel_data(not_computed, p),
-                             panel_data(no_value, p), xa, ya, args.cmap, norm)
+                             panel_data(no_value, p), panel_data(not_periodic, p), xa, ya,
+                             args.cmap, norm)
             mappable = mappable or m
             if ya is None and (args.vmin is not None or args.vmax is not None):
                 ax.set_ylim(vmin, vmax)
@@ -462,6 +514,9 @@ def plot(args, fmt, result):
         if c["no value"] and ya is not None:
             handles.append(Patch(facecolor=NO_VALUE, edgecolor="0.3", linewidth=0.5,
                                  label=f"no value ({c['no value']})"))
+        if c.get("not periodic") and ya is not None:
+            handles.append(Patch(facecolor=NOT_PERIODIC, edgecolor="0.3", linewidth=0.5,
+                                 label=f"not periodic ({c['not periodic']})"))
         if handles:
             panel_axes[0].legend(handles=handles, loc="lower left", bbox_to_anchor=(0.0, 1.0),
                                  ncol=2, fontsize=7, frameon=False, borderaxespad=0.2)
@@ -479,38 +534,42 @@ def plot(args, fmt, result):
             elif not field.categorical:
                 ax.set_ylabel(field.label(), fontsize=9)
         if fa is not None:
-            ax.set_title(f"{fa.name} = {sio.format_value(fa.display(fa.order[p]), fa.units)}",
+            ax.set_title(f"{fa.name} = {fig_out.format_value(fa.display(fa.order[p]), fa.units)}",
                          fontsize=9)
         ax.tick_params(labelsize=8)
 
-    sio.suptitle(fig, args.title if args.title is not None else title_text(result, field, fixed))
+    title = args.title if args.title is not None else \
+        title_text(result, field, fixed, flag is not None)
+    fig_out.suptitle(fig, title)
     if args.stats_json:
-        sio.write_json(args.stats_json, stats)
-    sio.save_figure(fig, args, fmt)
+        fig_out.write_json(args.stats_json, stats)
+    fig_out.save_figure(fig, args, fmt)
     return 0
 
 
-def title_text(result, field, fixed):
+def title_text(result, field, fixed, periodic_only=False):
     lines = [f"{result.title}: {field.name} ({field.long_name})"]
     at = []
     for i, f in sorted(fixed.items()):
         a = result.axes[i]
         used = float(a.values[f["index"]])
-        s = f"{a.name} = {sio.format_value(used, a.units)}"
+        s = f"{a.name} = {fig_out.format_value(used, a.units)}"
         if f["requested_as"] == "alpha0":
-            s += f" (nearest to alpha0 = {sio.format_value(f['requested'], 'degree')})"
+            s += f" (nearest to alpha0 = {fig_out.format_value(f['requested'], 'degree')})"
         elif f["requested"] is not None and f["requested"] != used:
-            s += f" (nearest to {sio.format_value(f['requested'], a.units)})"
+            s += f" (nearest to {fig_out.format_value(f['requested'], a.units)})"
         at.append(s)
     if at:
         lines.append("at " + ", ".join(at))
     model = result.model_summary(exclude={a.name for a in result.axes})
     if model:
         lines.append(model)
+    if periodic_only:
+        lines.append("periodic cells only (--all-cells shows every cell)")
     if result.complete is False:
         lines.append("incomplete run: grey cells are not computed yet")
     return "\n".join(lines)
 
 
 if __name__ == "__main__":
-    sio.run(main)
+    cli.run(main)

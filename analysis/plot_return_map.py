@@ -18,7 +18,9 @@ import math  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-import slipsweep_io as sio  # noqa: E402
+import slipsweep_cli as cli  # noqa: E402
+import slipsweep_figure as fig_out  # noqa: E402
+from slipsweep_series import load_returnmap, model_title  # noqa: E402
 
 DEFAULT_FIGSIZE = (7.0, 6.0)
 MAP_COLOR = "#2b5c8a"
@@ -27,7 +29,7 @@ UNSTABLE_COLOR = "#d73027"
 
 
 def build_parser():
-    p = sio.ArgumentParser(
+    p = cli.ArgumentParser(
         prog=os.path.basename(sys.argv[0]),
         description="Plot the apex return map of `slipsweep returnmap`: next apex height against "
                     "apex height, the identity line and the fixed points, found at the sign "
@@ -37,7 +39,7 @@ def build_parser():
         epilog="--stats-json writes the fixed points as a JSON list of "
                '{"apex_height": .., "slope": .., "stable": ..}. Exit codes: 0 ok, 2 bad input.')
     p.add_argument("returnmap", metavar="RETURNMAP.h5", help="output of `slipsweep returnmap`")
-    sio.add_output_arguments(p, DEFAULT_FIGSIZE)
+    cli.add_output_arguments(p, DEFAULT_FIGSIZE)
     return p
 
 
@@ -90,15 +92,16 @@ def fixed_points(y_in, y_out):
 
 def main():
     args = build_parser().parse_args()
-    fmt = sio.check_output_arguments(args)
-    cols, attrs = sio.load_returnmap(args.returnmap)
+    fmt = cli.check_output_arguments(args)
+    rmap = load_returnmap(args.returnmap)
+    cols, attrs = rmap.cols, rmap.attrs
     order = np.argsort(cols["apex_height_in"], kind="stable")
     y_in = cols["apex_height_in"][order]
     y_out = cols["apex_height_out"][order]
     fps = fixed_points(y_in, y_out)
 
     import matplotlib.transforms as mtransforms
-    fig = sio.new_figure(args, DEFAULT_FIGSIZE)
+    fig = fig_out.new_figure(args, DEFAULT_FIGSIZE)
     ax = fig.subplots()
     finite = np.isfinite(y_in) & np.isfinite(y_out)
     vals = np.concatenate([y_in[np.isfinite(y_in)], y_out[finite]])
@@ -147,17 +150,17 @@ def main():
         title = args.title
     else:
         title = f"apex return map, {len(fps)} fixed point(s)"
-        model = sio.model_title(attrs)
+        model = model_title(attrs)
         if model:
             title += "\n" + model
-    sio.suptitle(fig, title)
+    fig_out.suptitle(fig, title)
     if args.stats_json:
-        sio.write_json(args.stats_json, [
-            {"apex_height": fp["apex_height"], "slope": sio.json_float(fp["slope"]),
+        fig_out.write_json(args.stats_json, [
+            {"apex_height": fp["apex_height"], "slope": fig_out.json_float(fp["slope"]),
              "stable": fp["stable"]} for fp in fps])
-    sio.save_figure(fig, args, fmt)
+    fig_out.save_figure(fig, args, fmt)
     return 0
 
 
 if __name__ == "__main__":
-    sio.run(main)
+    cli.run(main)

@@ -18,8 +18,10 @@ import math  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-import slipsweep_io as sio  # noqa: E402
-from slipsweep_io import InputError  # noqa: E402
+import slipsweep_cli as cli  # noqa: E402
+import slipsweep_figure as fig_out  # noqa: E402
+from slipsweep_cli import InputError  # noqa: E402
+from slipsweep_series import load_trace, model_title  # noqa: E402
 
 DEFAULT_FIGSIZE = (9.0, 7.0)
 FLIGHT_COLOR = "#2b5c8a"
@@ -29,7 +31,7 @@ STANCE_SHADE = "#fdd9c4"
 
 
 def build_parser():
-    p = sio.ArgumentParser(
+    p = cli.ArgumentParser(
         prog=os.path.basename(sys.argv[0]),
         description="Plot a trace of `slipsweep trace` (HDF5 or CSV): body path y(x) with stance "
                     "segments, the leg at each touchdown and liftoff and the ground line; below, "
@@ -42,8 +44,14 @@ def build_parser():
                         "(default: equal unless the path is more than 5 times longer than high)")
     p.add_argument("--strides", type=int, default=None, metavar="N",
                    help="draw only the first N strides (up to the touchdown of stride N+1)")
-    sio.add_output_arguments(p, DEFAULT_FIGSIZE)
+    cli.add_output_arguments(p, DEFAULT_FIGSIZE)
     return p
+
+
+def column_label(trace, name, long_name, units):
+    """Axis label of a column from its units and long_name in the file (a CSV has none)."""
+    units, long_name = trace.meta.get(name, (units, long_name))
+    return fig_out.label(long_name, name, units)
 
 
 def runs(mask):
@@ -55,10 +63,11 @@ def runs(mask):
 
 def main():
     args = build_parser().parse_args()
-    fmt = sio.check_output_arguments(args)
+    fmt = cli.check_output_arguments(args)
     if args.strides is not None and args.strides < 1:
         raise InputError(f"--strides {args.strides}: must be >= 1")
-    cols, attrs = sio.load_trace(args.trace)
+    trace = load_trace(args.trace)
+    cols, attrs = trace.cols, trace.attrs
     if args.strides is not None:
         st = cols["phase"] == 1
         td = np.flatnonzero(st[1:] & ~st[:-1]) + 1
@@ -90,7 +99,7 @@ def main():
     equal = args.aspect == "equal" or (args.aspect == "auto" and
                                        xright - xleft <= 5.0 * (ytop - ybottom))
 
-    fig = sio.new_figure(args, DEFAULT_FIGSIZE)
+    fig = fig_out.new_figure(args, DEFAULT_FIGSIZE)
     fw, fh = fig.get_size_inches()
     ratios = [1.4, 1.0]
     if equal:  # give the path panel about the height it needs at equal scales
@@ -154,8 +163,8 @@ def main():
     ax.set_xlim(xleft, xright)
     if equal:
         ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("horizontal position x [m]", fontsize=9)
-    ax.set_ylabel("height y [m]", fontsize=9)
+    ax.set_xlabel(column_label(trace, "x", "horizontal position", "m"), fontsize=9)
+    ax.set_ylabel(column_label(trace, "y", "height", "m"), fontsize=9)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False,
               borderaxespad=0.0)
     ax.tick_params(labelsize=8)
@@ -174,7 +183,7 @@ def main():
         axf.axhline(m_ * g_, color="0.4", lw=0.8, ls="--", label=f"body weight m g = {m_ * g_:.0f} N")
     axf.fill_between([], [], color=STANCE_SHADE, label="stance")  # legend entry only
     axf.set_xlim(t[0], t[-1])
-    axf.set_xlabel("time t [s]", fontsize=9)
+    axf.set_xlabel(column_label(trace, "t", "time", "s"), fontsize=9)
     axf.set_ylabel("ground reaction force [N]", fontsize=9)
     axf.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False,
                borderaxespad=0.0)
@@ -190,21 +199,21 @@ def main():
             if isinstance(reason, str) and reason and reason != outcome:
                 head += f" ({reason})"
         head += f", {len(touchdowns)} touchdown(s), {len(liftoffs)} liftoff(s), t = {t[-1] - t[0]:.3f} s"
-        model = sio.model_title(attrs)
+        model = model_title(attrs)
         title = head + ("\n" + model if model else "")
-    sio.suptitle(fig, title)
+    fig_out.suptitle(fig, title)
 
     if args.stats_json:
-        sio.write_json(args.stats_json, {
+        fig_out.write_json(args.stats_json, {
             "file": args.trace, "samples": n, "stance_samples": int(np.count_nonzero(stance)),
             "touchdowns": len(touchdowns), "liftoffs": len(liftoffs),
             "touchdown_t": [float(t[i]) for i in touchdowns],
             "liftoff_t": [float(t[i]) for i in liftoffs],
             "apex_heights": [float(y[j]) for j in apexes],
             "outcome": attrs.get("outcome"), "reason": attrs.get("reason")})
-    sio.save_figure(fig, args, fmt)
+    fig_out.save_figure(fig, args, fmt)
     return 0
 
 
 if __name__ == "__main__":
-    sio.run(main)
+    cli.run(main)
