@@ -438,6 +438,8 @@ def plot(args, fmt, result):
                         "requested": f["requested"], "requested_as": f["requested_as"]}
                        for i, f in sorted(fixed.items())],
              "facet": fa.axis.name if fa is not None else None,
+             "labels": {"x": xa.label, "y": ya.label if ya is not None else None,
+                        "field": field.label()},
              "cells": int(data.size)}
 
     # figure layout
@@ -457,6 +459,7 @@ def plot(args, fmt, result):
     if field.categorical:
         all_codes = categorical_codes(field, data, missing)
         stats["counts"] = categorical_counts(field, all_codes)
+        stats["colors"] = dict(zip(field.categories, category_colors(field)))
         panels = []
         for p, ax in enumerate(panel_axes):
             codes = panel_data(all_codes, p)

@@ -76,25 +76,35 @@ def _package_name(exc):
     return (name or "unknown").split(".")[0]
 
 
-def missing_package(exc):
-    """Handle an ImportError of a required package: re-exec or exit 2. Never returns."""
+def missing_package(exc, exit_code=2, prefix=""):
+    """Handle an ImportError of a required package: re-execute the script with
+    /usr/bin/python3 when that is another interpreter, else print one line naming the
+    package (after `prefix`) and exit with `exit_code`. Never returns."""
     script = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "slipsweep analysis"
     package = _package_name(exc)
     if _fallback_usable() and sys.argv and sys.argv[0] and os.path.isfile(sys.argv[0]):
         _exec_fallback([os.path.abspath(sys.argv[0])] + sys.argv[1:])
-    sys.stderr.write(f"{script}: missing Python package '{package}' "
+    sys.stderr.write(f"{prefix}{script}: missing Python package '{package}' "
                      f"(Debian: apt-get install python3-{package.lower()})\n")
-    sys.exit(2)
+    sys.exit(exit_code)
+
+
+def require(packages, exit_code=2, prefix=""):
+    """Import the packages (names) and return the modules; on the first missing one,
+    missing_package(). The tests use exit_code 77 (ctest: skipped)."""
+    import importlib
+    modules = []
+    for name in packages:
+        try:
+            modules.append(importlib.import_module(name))
+        except ImportError as exc:
+            missing_package(exc, exit_code, prefix)
+    return modules
 
 
 def require_packages():
     """Import numpy, h5py and matplotlib, or handle the first missing one (missing_package)."""
-    try:
-        import numpy  # noqa: F401
-        import h5py  # noqa: F401
-        import matplotlib  # noqa: F401
-    except ImportError as exc:
-        missing_package(exc)
+    require(SCRIPT_PACKAGES)
 
 
 def has_packages(packages):

@@ -115,23 +115,17 @@ def describe(dset):
     return attr_str(dset, "units", ""), attr_str(dset, "long_name", dataset_name(dset))
 
 
-def write_order(group):
-    """The datasets of a group in the order they were written: link creation order when the
-    group tracks it, else the address of each object header (the writer allocates them in
-    the order it creates them), the name breaking ties."""
+def datasets_in_order(group):
+    """The datasets of a group: in link creation order when the group tracks it, else the
+    flag datasets (CF flag_meanings) first, then the others, each by name."""
     items = [(n, o) for n, o in group.items() if isinstance(o, h5py.Dataset)]
     try:
         if group.id.get_create_plist().get_link_creation_order():
             return [o for _, o in items]  # h5py iterates in creation order then
     except Exception:  # noqa: BLE001
         pass
-
-    def address(item):
-        try:
-            return h5py.h5o.get_info(item[1].id).addr, item[0]
-        except Exception:  # noqa: BLE001
-            return 0, item[0]
-    return [o for _, o in sorted(items, key=address)]
+    return [o for _, o in sorted(items, key=lambda it: ("flag_meanings" not in it[1].attrs,
+                                                        it[0]))]
 
 
 def is_scale(dset):

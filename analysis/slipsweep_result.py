@@ -143,9 +143,9 @@ class Result:
         self.complete = None if complete is None else bool(complete)
 
         # The fields: numeric datasets over the same attached scales. When datasets differ,
-        # the set of scales most of them share wins (the first written on a tie).
+        # the set of scales most of them share wins (the first in order on a tie).
         groups, order = {}, []
-        for d in h5.write_order(f):
+        for d in h5.datasets_in_order(f):
             if h5.is_scale(d) or d.dtype.kind not in "uif":
                 continue
             scales = attached_scales(d)

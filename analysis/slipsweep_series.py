@@ -55,7 +55,7 @@ def read_attrs(f, text_keys=()):
 def _read_columns(f):
     """Every 1-D numeric dataset of the root group, as float, with (units, long_name)."""
     cols, meta = {}, {}
-    for d in h5.write_order(f):
+    for d in h5.datasets_in_order(f):
         if d.ndim == 1 and d.dtype.kind in "uif":
             name = h5.dataset_name(d)
             cols[name] = np.asarray(d[()], dtype=np.float64)

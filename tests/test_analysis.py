@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
-"""Tests of the analysis/ scripts (issue #5).
+"""Tests of the analysis/ scripts.
 
 Builds small synthetic result, trace and return-map files with h5py in the layouts the C++
-program writes, runs each script and checks exit codes, PNG sizes, the --stats-json
-summaries against counts computed here with numpy, and the bad-input handling.
+program writes (and variants of them: another reason, another field, a lone .partial),
+runs each script and checks exit codes, PNG sizes, the --stats-json summaries against
+counts computed here with numpy, and the bad-input handling.
 
-  /usr/bin/python3 tests/test_analysis.py [-v] [--slipsweep BIN --sweep SWEEP.json]
+  tests/test_analysis.py [-v] [--slipsweep BIN --sweep SWEEP.json]
 
 With --slipsweep and --sweep it also runs the real pipeline (slipsweep run / trace /
 returnmap) and checks the scripts against those files.
@@ -16,24 +17,15 @@ import argparse
 import json
 import math
 import os
-import shutil
 import struct
-import subprocess
 import sys
-import tempfile
-import unittest
 
-try:
-    import numpy as np
-    import h5py
-    import matplotlib  # noqa: F401
-except ImportError as exc:
-    print(f"test_analysis.py: SKIP: missing Python package '{exc.name}' "
-          f"(Debian: apt-get install python3-{exc.name})", file=sys.stderr)
-    sys.exit(77)
+import testlib
+from testlib import ANALYSIS
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ANALYSIS = os.path.join(os.path.dirname(HERE), "analysis")
+np, h5py, _ = testlib.require("numpy", "h5py", "matplotlib")
+
+ENV_HELPER = os.path.join(ANALYSIS, "slipsweep_env.py")
 BASIN = os.path.join(ANALYSIS, "plot_basin.py")
 TRAJECTORY = os.path.join(ANALYSIS, "plot_trajectory.py")
 RETURNMAP = os.path.join(ANALYSIS, "plot_return_map.py")
@@ -58,8 +50,14 @@ CONFIG = {"slipsweep": None, "sweep": None}
 # --- synthetic files -----------------------------------------------------------------------
 
 def write_result(path, axes, outcome, reason=None, complete=True, title="synthetic",
-                 string_type="vlen"):
-    """A result file like `slipsweep run` writes: fields over `axes` [(name, values)]."""
+                 string_type="vlen", reasons=None, reason_values=None, extra=(), coords=None):
+    """A result file like `slipsweep run` writes: fields over `axes` [(name, values)].
+
+    reasons / reason_values replace the reason flag meanings and values; extra adds fields
+    (name, data, units, long_name, fill); coords replaces the (units, long_name) of axes."""
+    reasons = REASONS if reasons is None else reasons
+    reason_values = list(range(len(reasons))) if reason_values is None else reason_values
+    coords = dict(COORDS, **(coords or {}))
     outcome = np.asarray(outcome, dtype=np.uint8)
     shape = outcome.shape
     computed = outcome != U8_FILL
@@ -89,13 +87,14 @@ def write_result(path, axes, outcome, reason=None, complete=True, title="synthet
         for name, values in axes:
             d = f.create_dataset(name, data=np.asarray(values, dtype=np.float64))
             d.make_scale(name)
-            d.attrs["units"] = s(COORDS[name][0])
-            d.attrs["long_name"] = s(COORDS[name][1])
+            d.attrs["units"] = s(coords[name][0])
+            d.attrs["long_name"] = s(coords[name][1])
             scales.append(d)
         fields = [
             ("outcome", outcome, "1", "outcome class of the run", np.uint8(U8_FILL),
-             "periodic fall diverging invalid"),
-            ("reason", reason, "1", "why the run ended", np.uint8(U8_FILL), " ".join(REASONS)),
+             ("periodic fall diverging invalid", range(4))),
+            ("reason", reason, "1", "why the run ended", np.uint8(U8_FILL),
+             (" ".join(reasons), reason_values)),
             ("period", period, "1", "period of the periodic orbit in strides (0 if not periodic)",
              np.uint8(U8_FILL), None),
             ("strides", strides, "1", "number of the stride in which the run ended",
@@ -105,22 +104,22 @@ def write_result(path, axes, outcome, reason=None, complete=True, title="synthet
             ("apex_speed", apex_v, "m s-1", "forward speed at that apex", np.float64(np.nan), None),
             ("steps", steps, "1", "RK4 steps taken, event bisection included", np.uint64(U64_FILL),
              None),
-        ]
-        for name, data, units, long_name, fill, meanings in fields:
+        ] + [(name, data, units, long_name, fill, None)
+             for name, data, units, long_name, fill in extra]
+        for name, data, units, long_name, fill, flags in fields:
             d = f.create_dataset(name, data=data, fillvalue=fill)
             d.attrs["units"] = s(units)
             d.attrs["long_name"] = s(long_name)
             d.attrs["_FillValue"] = fill
-            if meanings:
-                n = len(meanings.split())
-                d.attrs["flag_values"] = np.arange(n, dtype=np.uint8)
-                d.attrs["flag_meanings"] = s(meanings)
+            if flags:
+                d.attrs["flag_values"] = np.array(list(flags[1]), dtype=np.uint8)
+                d.attrs["flag_meanings"] = s(flags[0])
             for i, sc in enumerate(scales):
                 d.dims[i].attach_scale(sc)
         f.attrs["title"] = s(title)
         f.attrs["sweep"] = json.dumps(sweep)
         f.attrs["slipsweep_version"] = s("0.1.0")
-        f.attrs["model_conventions"] = s("MODEL.md")
+        f.attrs["model_conventions"] = s("docs/model.md")
         f.attrs["Conventions"] = s("CF-1.8")
         f.attrs["complete"] = np.uint8(1 if complete else 0)
         if complete:
@@ -136,12 +135,14 @@ GRID_OUTCOME = np.array([[0, 0, 1, 2],
                          [3, 0, U8_FILL, 1],
                          [1, U8_FILL, 2, 0]], dtype=np.uint8)
 GRID_COUNTS = {"periodic": 4, "fall": 3, "diverging": 2, "invalid": 1, "not computed": 2}
+NUMERIC_FIELDS = ("apex_height", "apex_speed", "period", "strides", "steps")
 
 
-def counts_of(arr, names):
+def counts_of(arr, names, values=None):
     """Category counts of a flag array, computed independently of the scripts."""
     arr = np.asarray(arr)
-    c = {name: int(np.sum(arr == k)) for k, name in enumerate(names)}
+    values = range(len(names)) if values is None else values
+    c = {name: int(np.sum(arr == k)) for k, name in zip(values, names)}
     c["not computed"] = int(np.sum(arr == U8_FILL))
     return c
 
@@ -245,27 +246,24 @@ def png_size(path):
 
 
 def run_script(script, *args, env=None, python=None):
-    cmd = [python or sys.executable, script] + [str(a) for a in args]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+    return testlib.run([python or testlib.PYTHON, script, *args], timeout=300, env=env)
 
 
-class Case(unittest.TestCase):
+class Case(testlib.TempDirCase):
     @classmethod
     def setUpClass(cls):
-        cls.tmp = tempfile.mkdtemp(prefix="slipsweep_analysis_")
+        super().setUpClass()
+        cls.tmp = cls.dir
 
-    @classmethod
-    def tearDownClass(cls):
-        shutil.rmtree(cls.tmp, ignore_errors=True)
-
-    def path(self, name):
-        return os.path.join(self.tmp, name)
-
-    def ok(self, script, *args, size=None, **kw):
+    def ok(self, script, *args, size=None, note=None, **kw):
+        """Exit 0 with nothing on stderr (or exactly one line containing `note`)."""
         r = run_script(script, *args, **kw)
-        self.assertEqual(r.returncode, 0, f"{os.path.basename(script)} {args}: "
-                                          f"rc {r.returncode}\n{r.stderr}")
-        self.assertEqual(r.stderr.strip(), "", "unexpected output on stderr")
+        self.assert_ok(r)
+        if note is None:
+            self.assertEqual(r.stderr.strip(), "", "unexpected output on stderr")
+        else:
+            self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
+            self.assertIn(note, r.stderr)
         out = args[list(args).index("-o") + 1]
         self.assertTrue(os.path.isfile(out), f"{out} not written")
         if size is not None:
@@ -277,18 +275,13 @@ class Case(unittest.TestCase):
         if out is not None and os.path.exists(out):
             os.unlink(out)
         r = run_script(script, *args)
-        self.assertEqual(r.returncode, 2, f"{args}: rc {r.returncode}\n{r.stderr}")
-        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
-        self.assertEqual(len(lines), 1, f"{args}: expected one line, got:\n{r.stderr}")
-        self.assertNotIn("Traceback", r.stderr)
-        if contains:
-            for c in ([contains] if isinstance(contains, str) else contains):
-                self.assertIn(c, lines[0])
+        needles = [] if not contains else [contains] if isinstance(contains, str) else contains
+        line = self.assert_input_error(r, *needles)
         if out is not None:
             self.assertFalse(os.path.exists(out), f"{out} written despite the error")
             leftovers = [n for n in os.listdir(os.path.dirname(out)) if n.endswith(".tmp")]
             self.assertEqual(leftovers, [], "temporary files left behind")
-        return lines[0]
+        return line
 
     def stats(self, path):
         with open(path, encoding="utf-8") as fh:
@@ -350,18 +343,46 @@ class BasinTests(Case):
 
     def test_numeric_fields(self):
         with h5py.File(self.grid, "r") as f:
-            apex = f["apex_height"][()]
-        for field in ("apex_height", "apex_speed", "period", "strides", "steps"):
+            values = {n: f[n][()].astype(np.float64) for n in NUMERIC_FIELDS}
+        periodic = GRID_OUTCOME == 0
+        computed = GRID_OUTCOME != U8_FILL
+        for field in NUMERIC_FIELDS:
             out, js = self.path(f"{field}.png"), self.path(f"{field}.json")
             self.ok(BASIN, self.grid, "-o", out, "--field", field, "--stats-json", js,
                     size=(800, 600))
             st = self.stats(js)
             self.assertEqual(st["counts"]["not computed"], 2, field)
             self.assertEqual(st["counts"]["computed"], 10, field)
-        st = self.stats(self.path("apex_height.json"))
-        self.assertAlmostEqual(st["min"], float(np.nanmin(apex)), places=12)
-        self.assertAlmostEqual(st["max"], float(np.nanmax(apex)), places=12)
+            # the fields of the periodic orbit show the 4 periodic cells, the others all 10
+            orbit = field in ("apex_height", "apex_speed", "period")
+            shown = periodic if orbit else computed
+            self.assertEqual(st["counts"].get("not periodic", 0), 6 if orbit else 0, field)
+            self.assertEqual(st["cells_shown"], "periodic" if orbit else "all", field)
+            self.assertEqual((st["min"], st["max"]), (float(values[field][shown].min()),
+                                                      float(values[field][shown].max())), field)
+            self.assertAlmostEqual(st["mean"], float(values[field][shown].mean()), places=9)
+            if orbit:  # --all-cells: every computed cell
+                js = self.path(f"{field}_all.json")
+                self.ok(BASIN, self.grid, "-o", self.path(f"{field}_all.png"), "--field", field,
+                        "--all-cells", "--stats-json", js)
+                st = self.stats(js)
+                self.assertNotIn("not periodic", st["counts"])
+                self.assertEqual(st["cells_shown"], "all")
+                self.assertEqual((st["min"], st["max"]),
+                                 (float(values[field][computed].min()),
+                                  float(values[field][computed].max())), field)
+        # the periodic cells differ from the rest, so the two ranges are not the same
+        self.assertNotEqual(float(values["apex_height"][periodic].min()),
+                            float(values["apex_height"][computed].min()))
         self.ok(BASIN, self.grid, "-o", self.path("steps_log.png"), "--field", "steps", "--log")
+
+    def test_help_explains_periodic_mask_and_partial(self):
+        r = run_script(BASIN, "--help")
+        self.assert_ok(r)
+        text = " ".join(r.stdout.split())
+        for needle in ("--all-cells", "apex_height, apex_speed, period", "not periodic",
+                       ".partial", "--list-fields"):
+            self.assertIn(needle, text)
 
     def test_angle_of_attack_and_transpose(self):
         js = self.path("aoa.json")
@@ -471,6 +492,112 @@ class BasinTests(Case):
             self.assertEqual(r.returncode, 0, r.stderr)
             self.assertIn("usage:", r.stdout)
             self.assertIn("--stats-json", r.stdout)
+
+
+# --- files that describe themselves differently --------------------------------------------
+
+class SelfDescriptionTests(Case):
+    """Names, flags, units and axes come from the file: a reason and a field the scripts have
+    never heard of, flag values that are not 0..n-1, other units and long names."""
+
+    REASONS_PLUS = REASONS + ["converging"]
+    REASON_VALUES = list(range(8)) + [12]  # a gap: CF flag_values need not be 0..n-1
+
+    @classmethod
+    def setUpClass(cls):
+        super().setUpClass()
+        reason = np.full(GRID_OUTCOME.shape, U8_FILL, dtype=np.uint8)
+        # periodic cells: periodic or converging; the others one reason of their class
+        first = {0: 0, 1: 1, 2: 4, 3: 7}
+        for idx in np.ndindex(GRID_OUTCOME.shape):
+            o = int(GRID_OUTCOME[idx])
+            if o != U8_FILL:
+                reason[idx] = first[o]
+        reason[0, 0] = reason[1, 1] = 12  # two cells with the new reason
+        cls.reason = reason
+        cls.energy_error = np.where(GRID_OUTCOME != U8_FILL,
+                                    np.arange(GRID_OUTCOME.size).reshape(GRID_OUTCOME.shape)
+                                    * 1e-9, np.nan)
+        cls.file = os.path.join(cls.tmp, "new_reason.h5")
+        write_result(cls.file, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME,
+                     reason=reason, reasons=cls.REASONS_PLUS, reason_values=cls.REASON_VALUES,
+                     extra=[("energy_drift", cls.energy_error, "kJ",
+                             "energy drift over the run", np.float64(np.nan))],
+                     coords={"k": ("kN mm-1", "spring rate")})
+
+    def test_new_reason_is_counted_and_coloured(self):
+        js = self.path("new_reason.json")
+        self.ok(BASIN, self.file, "-o", self.path("new_reason.png"), "--field", "reason",
+                "--stats-json", js, size=(800, 600))
+        st = self.stats(js)
+        expected = counts_of(self.reason, self.REASONS_PLUS, self.REASON_VALUES)
+        self.assertEqual(expected["converging"], 2)
+        self.assertEqual(st["counts"], expected)  # no "other": 12 is a known flag value
+        colors = st["colors"]
+        self.assertEqual(list(colors), self.REASONS_PLUS)
+        # the new reason gets a colour of its own, not one of the reasons it could be confused
+        # with, nor the grey of cells not computed or the black of unknown values
+        self.assertNotIn(colors["converging"], [colors[r] for r in REASONS])
+        self.assertNotIn(colors["converging"].lower(), ("#d0d0d0", "black", "#000000"))
+
+    def test_new_field_units_and_axis_attributes(self):
+        js = self.path("drift.json")
+        self.ok(BASIN, self.file, "-o", self.path("drift.png"), "--field", "energy_drift",
+                "--stats-json", js, size=(800, 600))
+        st = self.stats(js)
+        computed = GRID_OUTCOME != U8_FILL
+        self.assertEqual(st["counts"], {"computed": 10, "no value": 0, "not computed": 2})
+        self.assertEqual(st["cells_shown"], "all")  # not a field of the periodic orbit
+        self.assertEqual((st["min"], st["max"]), (float(self.energy_error[computed].min()),
+                                                  float(self.energy_error[computed].max())))
+        for needle in ("energy drift over the run", "kJ"):
+            self.assertIn(needle, st["labels"]["field"])
+        for needle in ("spring rate", "kN mm-1"):
+            self.assertIn(needle, st["labels"]["y"])
+
+    def test_list_fields(self):
+        r = run_script(BASIN, self.file, "--list-fields")
+        self.assert_ok(r)
+        lines = r.stdout.splitlines()
+        fields = [ln.split()[1] for ln in lines if ln.strip().startswith("field ")]
+        # every field, the flag fields first
+        self.assertEqual(sorted(fields), sorted(["outcome", "reason", "period", "strides",
+                                                 "apex_height", "apex_speed", "steps",
+                                                 "energy_drift"]))
+        self.assertEqual(fields[:2], ["outcome", "reason"])
+        axes = [ln.split()[1].rstrip(":") for ln in lines if ln.strip().startswith("axis ")]
+        self.assertEqual(axes, ["k", "gamma_td_deg"])
+        text = r.stdout
+        self.assertIn("12=converging", text)
+        self.assertIn("units kJ", text)
+        out = self.path("nosuch.png")
+        self.fails(BASIN, self.file, "-o", out, "--field", "nosuch", out=out,
+                   contains=["nosuch", "energy_drift", "reason"])
+        self.fails(BASIN, self.file, out=None, contains="-o")
+
+
+class PartialTests(Case):
+    """A sweep that was interrupted leaves only OUT.h5.partial: plotting OUT.h5 plots it."""
+
+    def test_lone_partial_is_plotted_with_a_note(self):
+        mid = self.path("mid.h5")
+        write_result(mid + ".partial", [("k", GRID_K), ("gamma_td_deg", GRID_G)],
+                     GRID_OUTCOME, complete=False)
+        js = self.path("mid.json")
+        self.ok(BASIN, mid, "-o", self.path("mid.png"), "--stats-json", js, size=(800, 600),
+                note="mid.h5.partial")
+        st = self.stats(js)
+        self.assertEqual(st["file"], mid + ".partial")
+        self.assertEqual(st["counts"], GRID_COUNTS)
+        r = run_script(BASIN, mid, "--list-fields")
+        self.assert_ok(r)
+        self.assertIn("incomplete", r.stdout)
+        # the complete file wins when both exist; neither: no such file
+        write_result(mid, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME)
+        self.ok(BASIN, mid, "-o", self.path("mid2.png"), "--stats-json", js)
+        self.assertEqual(self.stats(js)["file"], mid)
+        out = self.path("none.png")
+        self.fails(BASIN, self.path("none.h5"), "-o", out, out=out, contains="no such file")
 
 
 # --- plot_trajectory.py ------------------------------------------------------------------------
@@ -590,32 +717,16 @@ class ReturnMapTests(Case):
 
 # --- the interpreter bootstrap ---------------------------------------------------------------
 
-def python_without_numpy():
-    """Another python3 on PATH that lacks numpy (e.g. a pyenv shim), or None."""
-    for cand in (shutil.which("python3"), shutil.which("python")):
-        if not cand:
-            continue
-        try:
-            if os.path.samefile(cand, sys.executable):
-                continue
-        except OSError:
-            continue
-        try:
-            r = subprocess.run([cand, "-c", "import numpy"], capture_output=True, timeout=60)
-        except (OSError, subprocess.TimeoutExpired):
-            continue
-        if r.returncode != 0:
-            return cand
-    return None
-
-
 class BootstrapTests(Case):
-    def test_reexec_and_missing_package_message(self):
-        py = python_without_numpy()
-        if py is None:
+    def setUp(self):
+        self.py = testlib.python_without("numpy")
+        if self.py is None:
             self.skipTest("no python3 without numpy on PATH to test the re-exec with")
-        if not os.path.exists("/usr/bin/python3"):
+        if not os.path.exists(slipsweep_env_fallback()):
             self.skipTest("no /usr/bin/python3")
+
+    def test_reexec_and_missing_package_message(self):
+        py = self.py
         grid = self.path("boot.h5")
         write_result(grid, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME)
         out = self.path("boot.png")
@@ -631,8 +742,40 @@ class BootstrapTests(Case):
                              "(Debian: apt-get install python3-numpy)")
         self.assertFalse(os.path.exists(self.path("never.png")))
 
+    def test_env_helper_is_a_python_with_the_packages(self):
+        """`analysis/slipsweep_env.py -c CODE` run by a python3 without numpy: the code runs
+        with /usr/bin/python3, reads a file with h5py and xarray (as the README shows)."""
+        r = run_script(ENV_HELPER, "--which", python=self.py)
+        self.assert_ok(r)
+        self.assertEqual(r.stdout.strip(), slipsweep_env_fallback())
+        grid = self.path("env.h5")
+        write_result(grid, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME)
+        code = ("import sys, h5py, numpy; f = h5py.File(sys.argv[1], 'r'); "
+                "print(int(numpy.sum(f['outcome'][()] == 0)), sys.argv[2])")
+        r = run_script(ENV_HELPER, "-c", code, grid, "second", python=self.py)
+        self.assert_ok(r)
+        self.assertEqual(r.stdout.split(), [str(GRID_COUNTS["periodic"]), "second"])
+        if testlib.run([slipsweep_env_fallback(), "-c", "import xarray, netCDF4"]).returncode:
+            self.skipTest("xarray or netCDF4 missing for /usr/bin/python3")
+        code = ("import sys, xarray as xr; ds = xr.open_dataset(sys.argv[1], engine='netcdf4'); "
+                "print(int(ds.outcome.sel(k=25100, gamma_td_deg=22.9, method='nearest')))")
+        r = run_script(ENV_HELPER, "-c", code, grid, python=self.py)
+        self.assert_ok(r)
+        self.assertEqual(int(r.stdout), int(GRID_OUTCOME[GRID_K.index(25000.0), GRID_G.index(22.0)]))
+
+
+def slipsweep_env_fallback():
+    return "/usr/bin/python3"
+
 
 # --- the real pipeline (only with --slipsweep and --sweep) -----------------------------------
+
+def flags_of(dset):
+    """(meanings, values) of a CF flag dataset, read with h5py."""
+    meanings = dset.attrs["flag_meanings"]
+    meanings = (meanings.decode() if isinstance(meanings, bytes) else str(meanings)).split()
+    return meanings, [int(v) for v in dset.attrs["flag_values"]]
+
 
 class PipelineTests(Case):
     def setUp(self):
@@ -640,10 +783,8 @@ class PipelineTests(Case):
             self.skipTest("needs --slipsweep BIN --sweep SWEEP.json")
 
     def slipsweep(self, *args):
-        r = subprocess.run([CONFIG["slipsweep"]] + [str(a) for a in args], capture_output=True,
-                           text=True, timeout=3600)
-        self.assertEqual(r.returncode, 0, f"slipsweep {' '.join(map(str, args))}: rc "
-                                          f"{r.returncode}\n{r.stderr}")
+        r = testlib.run([CONFIG["slipsweep"], *args], timeout=3600)
+        self.assert_ok(r)
         return r
 
     def test_pipeline(self):
@@ -660,6 +801,8 @@ class PipelineTests(Case):
             coords = [f[n][()] for n in names]
             data = outcome[()]
             reason = f["reason"][()]
+            flags = {"outcome": flags_of(f["outcome"]), "reason": flags_of(f["reason"])}
+            apex = {n: f[n][()] for n in ("apex_height", "apex_speed")}
         at, idx = [], []
         for i, name in enumerate(names):
             if i >= 2 and len(coords[i]) > 1:
@@ -668,16 +811,36 @@ class PipelineTests(Case):
             else:
                 idx.append(slice(None))
         idx = tuple(idx)
-        for field, arr, names_ in (("outcome", data, OUTCOMES), ("reason", reason, REASONS)):
+        for field, arr in (("outcome", data), ("reason", reason)):
             js = self.path(f"real_{field}.json")
             self.ok(BASIN, res, "-o", self.path(f"real_{field}.png"), "--field", field,
                     "--stats-json", js, *at, size=(800, 600))
             got = self.stats(js)["counts"]
-            got.pop("other", None)
-            self.assertEqual(got, counts_of(arr[idx], names_))
+            self.assertNotIn("other", got)  # every stored value is one of the file's flags
+            self.assertEqual(got, counts_of(arr[idx], *flags[field]))
         for field in ("apex_height", "apex_speed", "period", "strides", "steps"):
             self.ok(BASIN, res, "-o", self.path(f"real_{field}.png"), "--field", field, *at,
                     size=(800, 600))
+
+        # apex_height / apex_speed: periodic cells only by default, every cell with --all-cells
+        periodic_value = flags["outcome"][1][flags["outcome"][0].index("periodic")]
+        periodic = data[idx] == periodic_value
+        self.assertTrue(periodic.any() and (~periodic).any(), "the sweep needs both kinds")
+        for field, values in apex.items():
+            v = values[idx]
+            js = self.path(f"real_{field}.json")
+            self.ok(BASIN, res, "-o", self.path(f"real_{field}.png"), "--field", field, *at,
+                    "--stats-json", js)
+            st = self.stats(js)
+            self.assertEqual(st["counts"]["not periodic"], int(np.sum(~periodic)))
+            self.assertEqual((st["min"], st["max"]), (float(v[periodic].min()),
+                                                      float(v[periodic].max())))
+            js = self.path(f"real_{field}_all.json")
+            self.ok(BASIN, res, "-o", self.path(f"real_{field}_all.png"), "--field", field,
+                    *at, "--all-cells", "--stats-json", js)
+            st = self.stats(js)
+            self.assertNotIn("not periodic", st["counts"])
+            self.assertEqual((st["min"], st["max"]), (float(np.nanmin(v)), float(np.nanmax(v))))
 
         js = self.path("real_trace.json")
         self.ok(TRAJECTORY, trace, "-o", self.path("real_trace.png"), "--stats-json", js,
@@ -706,7 +869,7 @@ class PipelineTests(Case):
                        for k, v in (("m", 80.0), ("l0", 1.0), ("k", 20000.0),
                                     ("energy", 1860.0), ("gamma_td", math.radians(22.0)),
                                     ("c", 0.0), ("tau", 0.0)))
-        if seyfarth:  # MODEL.md: a stable fixed point near 0.937 m
+        if seyfarth:  # docs/model.md: a stable fixed point near 0.937 m
             near = [fp for fp in fps if abs(fp["apex_height"] - 0.937) < 0.01]
             self.assertTrue(near and near[0]["stable"], fps)
 
@@ -720,8 +883,7 @@ def main():
         parser.error("--slipsweep and --sweep go together")
     CONFIG.update(slipsweep=args.slipsweep and os.path.abspath(args.slipsweep),
                   sweep=args.sweep and os.path.abspath(args.sweep))
-    prog = unittest.main(argv=[sys.argv[0]] + rest, exit=False)
-    sys.exit(0 if prog.result.wasSuccessful() else 1)
+    testlib.main(argv=[sys.argv[0]] + rest)
 
 
 if __name__ == "__main__":

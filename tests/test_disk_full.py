@@ -6,59 +6,65 @@ freed) completes the file with the datasets of an uninterrupted run.
 Needs a small tmpfs (mount, as root); exits 77 (reported as skipped by ctest) where it
 cannot mount one. Usage: test_disk_full.py SLIPSWEEP_BINARY SWEEP.json"""
 import os
-import subprocess
-import sys
-import tempfile
 import time
 
-try:
-    import h5py
-except ImportError as e:
-    print(f"SKIPPED: {e.name} missing (Debian: apt-get install python3-{e.name})")
-    sys.exit(77)
+import testlib
 
-FIELDS = ["outcome", "reason", "period", "strides", "apex_height", "apex_speed", "steps"]
+h5py = testlib.require("h5py")
 
 
-def main(binary, sweep):
-    with tempfile.TemporaryDirectory() as tmp:
-        ref = os.path.join(tmp, "ref.h5")
-        r = subprocess.run([binary, "run", sweep, "-o", ref, "--quiet"], capture_output=True, text=True)
-        assert r.returncode == 0, r.stderr
-        fs = os.path.join(tmp, "fs")
+def field_names(f):
+    return [n for n, d in f.items()
+            if isinstance(d, h5py.Dataset) and d.ndim > 0 and len(d.dims[0]) > 0]
+
+
+class DiskFull(testlib.TempDirCase):
+    def test_fills_up_then_resumes(self):
+        sweep = testlib.ARGS["SWEEP"]
+        ref = self.path("ref.h5")
+        self.assert_ok(testlib.slipsweep("run", sweep, "-o", ref, "--quiet"))
+        fs = self.path("fs")
         os.mkdir(fs)
-        if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64m", "tmpfs", fs], capture_output=True).returncode:
-            print("SKIPPED: cannot mount a tmpfs here (needs root)")
-            return 77
+        mount = testlib.run(["mount", "-t", "tmpfs", "-o", "size=64m", "tmpfs", fs], timeout=60)
+        if mount.returncode:
+            self.skipTest(f"cannot mount a tmpfs here (needs root): {mount.stderr.strip()}")
         try:
             out = os.path.join(fs, "out.h5")
             with open(os.path.join(fs, "filler"), "wb") as f:
                 f.write(os.urandom(30 << 20))  # leaves ~34 MiB: above the 16 MiB reserve
-            p = subprocess.Popen([binary, "run", sweep, "-o", out, "--quiet", "--checkpoint-seconds", "0.02"],
-                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            p = testlib.slipsweep_popen("run", sweep, "-o", out, "--quiet",
+                                        "--checkpoint-seconds", "0.02")
             time.sleep(0.5)
             with open(os.path.join(fs, "filler2"), "wb") as f:  # the disk fills up
                 f.write(os.urandom(20 << 20))
             _, err = p.communicate(timeout=300)
             if p.returncode == 0:
-                print("SKIPPED: the sweep finished before the disk filled; nothing was checked")
-                return 77
-            assert p.returncode == 1, (p.returncode, err)
-            assert len(err.strip().splitlines()) == 1, err
-            assert "nearly full" in err and "--resume" in err, err
-            st = subprocess.run([binary, "status", out], capture_output=True, text=True)
-            assert st.returncode == 0 and "incomplete" in st.stdout, st
+                self.skipTest("the sweep finished before the disk filled; nothing was checked")
+            self.assertEqual(p.returncode, 1, err)
+            self.assertEqual(len(err.strip().splitlines()), 1, err)
+            self.assertIn("nearly full", err)
+            self.assertIn("--resume", err)
+            self.assertFalse(os.path.exists(out), "the final file exists after the failure")
+            # the finished chunks are readable in OUT.partial: every stored cell as in the
+            # uninterrupted run, the rest missing (fill value)
+            with h5py.File(out + ".partial", "r") as fp, h5py.File(ref, "r") as fr:
+                self.assertEqual(sorted(field_names(fp)), sorted(field_names(fr)))
+                outcome, expected = fp["outcome"][()], fr["outcome"][()]
+                fill = int(fp["outcome"].attrs["_FillValue"])
+                stored = outcome != fill
+                self.assertTrue(((outcome == expected) | ~stored).all())
+                self.assertLess(int(stored.sum()), stored.size)
+            st = testlib.slipsweep("status", out)
+            self.assert_ok(st)
+            self.assertIn("incomplete", st.stdout)
             os.remove(os.path.join(fs, "filler2"))
-            r = subprocess.run([binary, "run", sweep, "-o", out, "--quiet", "--resume"], capture_output=True,
-                               text=True)
-            assert r.returncode == 0, r.stderr
+            self.assert_ok(testlib.slipsweep("run", sweep, "-o", out, "--quiet", "--resume"))
             with open(ref, "rb") as a, open(out, "rb") as b:
-                assert a.read() == b.read(), "the resumed file differs from the uninterrupted run"
-            print("disk full: stopped at a checkpoint; resumed to the uninterrupted result")
-            return 0
+                self.assertTrue(a.read() == b.read(),
+                                "the resumed file differs from the uninterrupted run")
         finally:
-            subprocess.run(["umount", fs])
+            testlib.run(["umount", fs], timeout=60)
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1], sys.argv[2]))
+    testlib.main("SLIPSWEEP_BINARY", "SWEEP")

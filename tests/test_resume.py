@@ -3,26 +3,19 @@
 compared field by field with an uninterrupted run; refusals of changed sweeps and damaged
 files; readers see undone cells as missing.
 
-Usage: test_resume.py SLIPSWEEP_BINARY   (an interpreter with h5py and numpy)."""
+Usage: test_resume.py SLIPSWEEP_BINARY"""
+import importlib.util
 import json
 import os
 import random
 import signal
-import subprocess
 import sys
-import tempfile
 import time
-import unittest
 
-try:
-    import h5py
-    import numpy as np
-except ImportError as e:
-    print(f"SKIPPED: {e.name} missing (Debian: apt-get install python3-{e.name})")
-    sys.exit(77)
+import testlib
+from testlib import slipsweep as run
 
-BIN = None
-FIELDS = ["outcome", "reason", "period", "strides", "apex_height", "apex_speed", "steps"]
+h5py, np = testlib.require("h5py", "numpy")
 SWEEP = {
     "name": "resume_test",
     "model": {"m": 80, "l0": 1.0, "g": 9.81, "energy": 1860, "apex_height": 1.0},
@@ -31,15 +24,16 @@ SWEEP = {
 }
 
 
-def run(*args, timeout=600):
-    return subprocess.run([BIN, *map(str, args)], capture_output=True, text=True, timeout=timeout)
+def field_names(f):
+    """The fields of a result file: the datasets that have dimension scales attached."""
+    return [n for n, d in f.items()
+            if isinstance(d, h5py.Dataset) and d.ndim > 0 and len(d.dims[0]) > 0]
 
 
-class Resume(unittest.TestCase):
+class Resume(testlib.TempDirCase):
     @classmethod
     def setUpClass(cls):
-        cls.tmp = tempfile.TemporaryDirectory()
-        cls.dir = cls.tmp.name
+        super().setUpClass()
         cls.sweep = os.path.join(cls.dir, "s.json")
         with open(cls.sweep, "w") as f:
             json.dump(SWEEP, f)
@@ -47,26 +41,23 @@ class Resume(unittest.TestCase):
         t0 = time.monotonic()
         r = run("run", cls.sweep, "-o", cls.ref, "--quiet")
         cls.seconds = time.monotonic() - t0
-        assert r.returncode == 0, r.stderr
+        assert r.returncode == 0, testlib.describe(r)
         with h5py.File(cls.ref, "r") as f:
-            cls.expected = {k: f[k][()] for k in FIELDS}
-
-    @classmethod
-    def tearDownClass(cls):
-        cls.tmp.cleanup()
+            cls.expected = {k: f[k][()] for k in field_names(f)}
+        assert "outcome" in cls.expected and len(cls.expected) >= 7, sorted(cls.expected)
 
     def assert_same_as_reference(self, path):
         with open(path, "rb") as a, open(self.ref, "rb") as b:  # the whole file, bit for bit
             self.assertEqual(a.read(), b.read(), f"{path} differs from the uninterrupted run")
         with h5py.File(path, "r") as f:
-            for k in FIELDS:
+            self.assertEqual(sorted(field_names(f)), sorted(self.expected))
+            for k in self.expected:
                 self.assertEqual(f[k][()].tobytes(), self.expected[k].tobytes(), k)
             self.assertEqual(int(f.attrs["complete"]), 1)
 
     def interrupt(self, out, sig, delay, resume):
         args = ["run", self.sweep, "-o", out, "--quiet", "--checkpoint-seconds", "0.1"]
-        p = subprocess.Popen([BIN, *args] + (["--resume"] if resume else ["--force"]),
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        p = testlib.slipsweep_popen(*args, "--resume" if resume else "--force")
         time.sleep(delay)
         p.send_signal(sig)
         _, err = p.communicate(timeout=600)
@@ -128,6 +119,35 @@ class Resume(unittest.TestCase):
                 self.assertFalse(os.path.exists(out))
         print(f"\nSIGKILL trials resumed: {resumed} of 4", file=sys.stderr)
 
+    def test_plot_of_interrupted_sweep(self):
+        """plot_basin.py OUT.h5 of an interrupted sweep plots OUT.h5.partial, with a note;
+        its cell counts are those of the partial file."""
+        if importlib.util.find_spec("matplotlib") is None:
+            self.skipTest("matplotlib missing: analysis/plot_basin.py cannot run")
+        out = os.path.join(self.dir, "plotted.h5")
+        rc, err = self.interrupt(out, signal.SIGINT, 0.4 * self.seconds, resume=False)
+        self.assertEqual(rc, 130, err)
+        js = os.path.join(self.dir, "plotted.json")
+        r = testlib.run([testlib.PYTHON, os.path.join(testlib.ANALYSIS, "plot_basin.py"), out,
+                         "-o", os.path.join(self.dir, "plotted.png"), "--stats-json", js])
+        self.assertEqual(r.returncode, 0, testlib.describe(r))
+        self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
+        self.assertIn(out + ".partial", r.stderr)
+        with open(js) as f:
+            counts = json.load(f)["counts"]
+        with h5py.File(out + ".partial", "r") as f:
+            d = f["outcome"]
+            outcome = d[()]
+            meanings = d.attrs["flag_meanings"]
+            meanings = (meanings.decode() if isinstance(meanings, bytes) else meanings).split()
+            values = [int(v) for v in d.attrs["flag_values"]]
+            fill = int(d.attrs["_FillValue"])
+        expected = {m: int(np.sum(outcome == v)) for m, v in zip(meanings, values)}
+        expected["not computed"] = int(np.sum(outcome == fill))
+        self.assertGreater(expected["not computed"], 0)
+        self.assertLess(expected["not computed"], outcome.size)
+        self.assertEqual(counts, expected)
+
     def test_changed_sweep_truncated_file_and_nothing_to_resume(self):
         out = os.path.join(self.dir, "changed.h5")
         rc, err = self.interrupt(out, signal.SIGINT, 0.3 * self.seconds, resume=False)
@@ -159,5 +179,4 @@ class Resume(unittest.TestCase):
 
 
 if __name__ == "__main__":
-    BIN = sys.argv.pop(1)
-    unittest.main(verbosity=1)
+    testlib.main("SLIPSWEEP_BINARY")

@@ -1,4 +1,4 @@
-#!/usr/bin/python3
+#!/usr/bin/env python3
 """Open a slipsweep result file with xarray (netCDF4 engine) and check the layout.
 
 Usage: xarray_open.py FILE
@@ -17,14 +17,9 @@ Exit codes: 0 pass, 1 a check failed, 77 xarray or netCDF4 missing (ctest report
 import json
 import sys
 
-try:
-    import numpy as np
-    import xarray as xr
-    import netCDF4  # noqa: F401  (the engine)
-except ImportError as exc:
-    name = getattr(exc, "name", None) or "xarray"
-    print(f"SKIPPED: python3-xarray missing (import of {name} failed: {exc})")
-    sys.exit(77)
+import testlib
+
+np, xr, _ = testlib.require("numpy", "xarray", "netCDF4")  # netCDF4: the engine
 
 OUTCOME_OF_REASON = [0, 1, 1, 1, 2, 2, 2, 3]  # periodic | 3 falls | 3 diverging | invalid
 K = [15000.0, 20000.0, 25000.0]
