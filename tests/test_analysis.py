@@ -722,7 +722,7 @@ class BootstrapTests(Case):
         self.py = testlib.python_without("numpy")
         if self.py is None:
             self.skipTest("no python3 without numpy on PATH to test the re-exec with")
-        if not os.path.exists(slipsweep_env_fallback()):
+        if not os.path.exists(testlib.FALLBACK_PYTHON):
             self.skipTest("no /usr/bin/python3")
 
     def test_reexec_and_missing_package_message(self):
@@ -747,7 +747,7 @@ class BootstrapTests(Case):
         with /usr/bin/python3, reads a file with h5py and xarray (as the README shows)."""
         r = run_script(ENV_HELPER, "--which", python=self.py)
         self.assert_ok(r)
-        self.assertEqual(r.stdout.strip(), slipsweep_env_fallback())
+        self.assertEqual(r.stdout.strip(), testlib.FALLBACK_PYTHON)
         grid = self.path("env.h5")
         write_result(grid, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME)
         code = ("import sys, h5py, numpy; f = h5py.File(sys.argv[1], 'r'); "
@@ -755,17 +755,13 @@ class BootstrapTests(Case):
         r = run_script(ENV_HELPER, "-c", code, grid, "second", python=self.py)
         self.assert_ok(r)
         self.assertEqual(r.stdout.split(), [str(GRID_COUNTS["periodic"]), "second"])
-        if testlib.run([slipsweep_env_fallback(), "-c", "import xarray, netCDF4"]).returncode:
+        if testlib.run([testlib.FALLBACK_PYTHON, "-c", "import xarray, netCDF4"]).returncode:
             self.skipTest("xarray or netCDF4 missing for /usr/bin/python3")
         code = ("import sys, xarray as xr; ds = xr.open_dataset(sys.argv[1], engine='netcdf4'); "
                 "print(int(ds.outcome.sel(k=25100, gamma_td_deg=22.9, method='nearest')))")
         r = run_script(ENV_HELPER, "-c", code, grid, python=self.py)
         self.assert_ok(r)
         self.assertEqual(int(r.stdout), int(GRID_OUTCOME[GRID_K.index(25000.0), GRID_G.index(22.0)]))
-
-
-def slipsweep_env_fallback():
-    return "/usr/bin/python3"
 
 
 # --- the real pipeline (only with --slipsweep and --sweep) -----------------------------------

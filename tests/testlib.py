@@ -38,6 +38,7 @@ sys.path.insert(0, ANALYSIS)
 import slipsweep_env  # noqa: E402  (standard library only)
 
 PYTHON = sys.executable  # after require(): an interpreter with the packages
+FALLBACK_PYTHON = slipsweep_env.FALLBACK_PYTHON
 ARGS = {}  # the positional arguments given to main(), by name
 _slipsweep_path = None
 
