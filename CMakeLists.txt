@@ -58,13 +58,19 @@ target_link_libraries(slipsweep_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlo
 target_compile_definitions(slipsweep_core PUBLIC SLIPSWEEP_VERSION="${PROJECT_VERSION}" EIGEN_FAST_MATH=0
   SLIPSWEEP_LANE_REGISTERS=${SLIPSWEEP_LANE_REGISTERS})
 
-add_executable(slipsweep src/cli_main.cpp src/bench.cpp)
-target_link_libraries(slipsweep PRIVATE slipsweep_core CLI11::CLI11)
-# The flags the benchmark reports next to its figures.
+# The command line's own code: benchmark, run-time estimate, bench JSON (also linked by the
+# unit tests), and the executable.
+add_library(slipsweep_cli STATIC src/bench.cpp src/bench_json.cpp)
+target_link_libraries(slipsweep_cli PUBLIC slipsweep_core)
+# The flags the benchmark reports next to its figures, and where it finds its default workload.
 string(TOUPPER "${CMAKE_BUILD_TYPE}" _build_type)
 get_directory_property(_compile_options COMPILE_OPTIONS)
 string(JOIN " " _flags_text ${_compile_options} ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_build_type}})
-target_compile_definitions(slipsweep PRIVATE SLIPSWEEP_CXX_FLAGS="${_flags_text}")
+target_compile_definitions(slipsweep_cli PRIVATE SLIPSWEEP_CXX_FLAGS="${_flags_text}"
+  SLIPSWEEP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(slipsweep src/cli_main.cpp)
+target_link_libraries(slipsweep PRIVATE slipsweep_cli CLI11::CLI11)
 
 if(SLIPSWEEP_TESTS)
   enable_testing()

@@ -1,11 +1,15 @@
 #include "bench.hpp"
 
+#include <time.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numeric>
 #include <numbers>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <vector>
@@ -22,15 +26,12 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-struct Measurement {
-  std::string name;
-  int threads = 1;
-  double seconds = 0;
-  std::uint64_t runs = 0;
-  std::uint64_t steps = 0;  // RK4 lane-steps
-  double runs_per_s() const { return double(runs) / seconds; }
-  double steps_per_s() const { return double(steps) / seconds; }
-};
+/// CPU time of the calling thread [s].
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
 
 /// Every row is the best of `kRounds` measurements, taken in interleaved rounds (kernel,
 /// scalar 1 thread, scalar all, batch 1 thread, batch all; then again), so that a burst of
@@ -68,10 +69,9 @@ struct Kernel {
 };
 
 bool same_results(const std::vector<RunResult>& a, const std::vector<RunResult>& b) {
+  if (a.size() != b.size()) return false;
   for (std::size_t i = 0; i < a.size(); ++i)
-    if (a[i].reason != b[i].reason || a[i].strides != b[i].strides || a[i].steps != b[i].steps ||
-        std::memcmp(&a[i].apex_height, &b[i].apex_height, sizeof(double)) != 0)
-      return false;
+    if (!identical_results(a[i], b[i])) return false;
   return true;
 }
 
@@ -95,17 +95,54 @@ std::string cpu_model() {
 
 }  // namespace
 
+bool identical_results(const RunResult& a, const RunResult& b) {
+  const auto same_bits = [](double x, double y) { return std::memcmp(&x, &y, sizeof(double)) == 0; };
+  return a.outcome == b.outcome && a.reason == b.reason && a.period == b.period && a.strides == b.strides &&
+         same_bits(a.apex_height, b.apex_height) && same_bits(a.apex_speed, b.apex_speed) && a.steps == b.steps;
+}
+
+std::string default_bench_sweep() {
+  namespace fs = std::filesystem;
+  std::vector<fs::path> places;
+#ifdef SLIPSWEEP_SOURCE_DIR
+  places.push_back(fs::path(SLIPSWEEP_SOURCE_DIR) / "sweeps" / "bench.json");
+#endif
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    places.push_back(exe.parent_path() / "sweeps" / "bench.json");
+    places.push_back(exe.parent_path().parent_path() / "sweeps" / "bench.json");
+  }
+  std::string looked;
+  for (const fs::path& p : places) {
+    if (fs::is_regular_file(p, ec)) return p.string();
+    looked += (looked.empty() ? "" : ", ") + p.string();
+  }
+  throw InputError("bench: the default workload sweeps/bench.json is not at " + looked +
+                   "; give one with --sweep FILE");
+}
+
 int run_bench(const BenchOptions& options) {
-  const Sweep sweep = load_sweep(options.sweep_path);
+  const std::string sweep_path = options.sweep_path.empty() ? default_bench_sweep() : options.sweep_path;
+  const Sweep sweep = load_sweep(sweep_path);
   const int all = options.threads > 0 ? options.threads : default_threads();
-  std::printf("slipsweep bench: %s, %zu cells, dt %g s\n", options.sweep_path.c_str(), sweep.cell_count(),
+  BenchReport report;
+  report.sweep_path = sweep_path;
+  report.cells = sweep.cell_count();
+  report.cpu = cpu_model();
+  report.compiler = compiler();
+  report.flags = SLIPSWEEP_CXX_FLAGS;
+  report.simd_doubles = kSimdWidth;
+  report.lanes = kLanes;
+  report.rounds = kRounds;
+  std::printf("slipsweep bench: %s, %zu cells, dt %g s\n", sweep_path.c_str(), sweep.cell_count(),
               sweep.options.integrator.dt);
-  std::printf("CPU %s, %d threads, SIMD %d doubles, %d lanes per batch, %s, flags %s\n", cpu_model().c_str(), all,
-              kSimdWidth, kLanes,
-              compiler().c_str(), SLIPSWEEP_CXX_FLAGS);
+  std::printf("CPU %s, %d threads, SIMD %d doubles, %d lanes per batch, %s, flags %s\n", report.cpu.c_str(), all,
+              kSimdWidth, kLanes, report.compiler.c_str(), report.flags.c_str());
   std::fflush(stdout);
 
-  std::vector<Measurement> rows(5);
+  std::vector<BenchRow>& rows = report.rows;
+  rows.resize(5);
   Kernel kernel(sweep);
   const EngineKind engines[] = {EngineKind::scalar, EngineKind::scalar, EngineKind::batch, EngineKind::batch};
   const int threads[] = {1, all, 1, all};
@@ -115,83 +152,139 @@ int run_bench(const BenchOptions& options) {
     const double t = kernel.time();
     rows[0] = {"bare stance kernel", 1, round == 0 ? t : std::min(rows[0].seconds, t), 0, kernel.steps * kLanes};
     for (int i = 0; i < 4; ++i) {
-      std::vector<RunResult>& out = i == 0 ? reference : other;
+      // Every row is compared, every member of every cell, with the first (scalar, 1 thread).
+      std::vector<RunResult>& out = round == 0 && i == 0 ? reference : other;
       const double seconds = time_engine(sweep, engines[i], threads[i], out);
-      Measurement& m = rows[i + 1];
+      BenchRow& m = rows[i + 1];
       if (round == 0) {
         m = {engines[i] == EngineKind::batch ? "batch engine" : "scalar engine", threads[i], seconds, out.size(), 0};
         for (const RunResult& r : out) m.steps += r.steps;
       }
       m.seconds = std::min(m.seconds, seconds);
-      if (i > 0) identical = identical && same_results(reference, other);
+      if (&out != &reference) identical = identical && same_results(reference, out);
     }
   }
   if (kernel.checksum == 0.125) std::printf(" ");  // keep the kernel's result alive
 
+  const auto runs_per_s = [](const BenchRow& m) { return double(m.runs) / m.seconds; };
+  const auto steps_per_s = [](const BenchRow& m) { return double(m.steps) / m.seconds; };
   std::printf("\n%-20s %7s %10s %12s %14s   (best of %d)\n", "", "threads", "seconds", "runs/s",
               "RK4 steps/s", kRounds);
-  for (const Measurement& m : rows)
-    std::printf("%-20s %7d %10.3f %12.1f %14.4g\n", m.name.c_str(), m.threads, m.seconds,
-                m.runs ? m.runs_per_s() : 0.0, m.steps_per_s());
-  const double ceiling = rows[0].steps_per_s();
-  const double batch_of_ceiling = rows[3].steps_per_s() / ceiling;
-  const double speedup = rows[3].runs_per_s() / rows[1].runs_per_s();
-  const double scaling = rows[4].runs_per_s() / rows[3].runs_per_s();
-  const double scalar_scaling = rows[2].runs_per_s() / rows[1].runs_per_s();
-  std::printf("\nbatch engine, 1 thread: %.0f%% of the bare kernel's steps/s\n", 100.0 * batch_of_ceiling);
-  std::printf("batch over scalar, 1 thread: %.2fx\n", speedup);
-  std::printf("thread scaling 1 -> %d: batch %.2fx, scalar %.2fx\n", all, scaling, scalar_scaling);
-  std::printf("every cell identical across engines and thread counts: %s\n", identical ? "yes" : "NO");
-
-  if (!options.json_path.empty()) {
-    std::ofstream out(options.json_path);
-    out.precision(6);
-    out << "{\"sweep\": \"" << options.sweep_path << "\", \"cells\": " << sweep.cell_count()
-        << ", \"cpu\": \"" << cpu_model() << "\", \"simd_doubles\": " << kSimdWidth << ", \"lanes\": " << kLanes << ", \"compiler\": \"" << compiler()
-        << "\", \"flags\": \"" << SLIPSWEEP_CXX_FLAGS << "\", \"rows\": [";
-    for (std::size_t i = 0; i < rows.size(); ++i)
-      out << (i ? ", " : "") << "{\"name\": \"" << rows[i].name << "\", \"threads\": " << rows[i].threads
-          << ", \"seconds\": " << rows[i].seconds << ", \"runs\": " << rows[i].runs
-          << ", \"rk4_steps\": " << rows[i].steps << "}";
-    out << "], \"batch_fraction_of_kernel\": " << batch_of_ceiling << ", \"batch_speedup_over_scalar\": " << speedup
-        << ", \"batch_thread_scaling\": " << scaling << ", \"identical\": " << (identical ? "true" : "false")
-        << "}\n";
-    if (!out) throw RuntimeError(options.json_path + ": cannot write");
+  for (const BenchRow& m : rows) {
+    char runs[32] = "-";  // runs/s does not apply to the bare kernel
+    if (m.runs) std::snprintf(runs, sizeof runs, "%.1f", runs_per_s(m));
+    std::printf("%-20s %7d %10.3f %12s %14.4g\n", m.name.c_str(), m.threads, m.seconds, runs, steps_per_s(m));
   }
+  report.batch_fraction_of_kernel = steps_per_s(rows[3]) / steps_per_s(rows[0]);
+  report.batch_speedup_over_scalar = runs_per_s(rows[3]) / runs_per_s(rows[1]);
+  report.batch_thread_scaling = runs_per_s(rows[4]) / runs_per_s(rows[3]);
+  report.scalar_thread_scaling = runs_per_s(rows[2]) / runs_per_s(rows[1]);
+  report.identical = identical;
+  std::printf("\nbatch engine, 1 thread: %.0f%% of the bare kernel's steps/s\n",
+              100.0 * report.batch_fraction_of_kernel);
+  std::printf("batch over scalar, 1 thread: %.2fx\n", report.batch_speedup_over_scalar);
+  std::printf("thread scaling 1 -> %d: batch %.2fx, scalar %.2fx\n", all, report.batch_thread_scaling,
+              report.scalar_thread_scaling);
+  std::printf("every cell identical across engines and thread counts (all fields, bit for bit): %s\n",
+              identical ? "yes" : "NO");
+  if (!options.json_path.empty()) write_bench_json(options.json_path, report);
   return identical ? 0 : 1;
 }
 
-RunTimeEstimate estimate_run_time(const Sweep& sweep) {
-  // Keep the sample to about kBudgetSteps RK4 steps even for pathological sweeps (a tiny dt,
-  // a huge max_strides): fewer cells, then fewer strides per cell, scaled back up (an upper
-  // bound then, since runs that end early would have ended early anyway).
+namespace {
+
+/// The sample of estimate_run_time: the cells (N/2 + i s) mod N, i = 0, 1, ..., with a
+/// stride s near N / golden ratio and coprime to N, a low-discrepancy walk over the flat
+/// grid that visits every cell once, handed out in order until `max_cells` or until the
+/// finished ones have taken `budget_steps` RK4 steps. Results are kept in hand-out order.
+class SampleQueue final : public RunQueue {
+ public:
+  SampleQueue(const Sweep& sweep, std::size_t max_cells, double budget_steps)
+      : sweep_(sweep), cells_(sweep.cell_count()), max_cells_(max_cells), budget_(budget_steps) {
+    stride_ = std::max<std::size_t>(1, static_cast<std::size_t>(0.6180339887498949 * double(cells_)));
+    while (stride_ > 1 && std::gcd(stride_, cells_) != 1) --stride_;
+    cell_ = cells_ / 2;
+  }
+  bool next(std::size_t& id, ModelParams& params) override {
+    if (results_.size() >= max_cells_ || steps_done_ >= budget_) return false;
+    id = results_.size();
+    results_.emplace_back();
+    params = sweep_.cell_params(cell_);
+    cell_ = (cell_ + stride_) % cells_;  // stride_ < cells_: no overflow
+    return true;
+  }
+  void done(std::size_t id, const RunResult& result) override {
+    results_[id] = result;
+    steps_done_ += double(result.steps);
+  }
+  const std::vector<RunResult>& results() const { return results_; }
+
+ private:
+  const Sweep& sweep_;
+  std::size_t cells_, max_cells_, stride_ = 1, cell_ = 0;
+  double budget_, steps_done_ = 0;
+  std::vector<RunResult> results_;
+};
+
+}  // namespace
+
+RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads) {
+  // The sweep's work is the sum of its cells' RK4 steps; the batch engine does it kLanes cells
+  // at a time with every lane busy (a thread's lanes take the next cell as soon as one ends).
+  // So: (1) run a sample of cells on the batch engine on one thread, timed; (2) replay the
+  // sample's lane schedule from each cell's step count to get the step rate of busy lanes,
+  // free of the sample's tail where few lanes are still running; (3) extrapolate the mean
+  // steps per cell to the whole grid at that rate on `threads` threads.
+  // The sample is about kBudgetSteps RK4 steps whatever the sweep: it ends once its finished
+  // cells took that many, and for a pathological sweep (a tiny dt, a huge max_strides) runs
+  // are cut at a stride cap and the cut ones scaled up to max_strides (an upper bound then:
+  // such a run may end earlier).
   constexpr double kBudgetSteps = 2e7;
+  constexpr std::size_t kMaxSampleCells = 1024;
   const std::size_t cells = sweep.cell_count();
   const ModelParams mid = sweep.cell_params(cells / 2);
-  const double stance_steps = std::numbers::pi * std::sqrt(mid.m / mid.k) / sweep.options.integrator.dt;
-  const double strides = sweep.options.classify.max_strides;
-  std::size_t sample = std::min<std::size_t>(cells, 64);
-  sample = std::max<std::size_t>(1, std::min<std::size_t>(sample, kBudgetSteps / (strides * stance_steps)));
+  const double stance_steps =
+      std::max(1.0, std::numbers::pi * std::sqrt(mid.m / mid.k) / sweep.options.integrator.dt);
+  const double max_strides = sweep.options.classify.max_strides;
+  // The lanes' first cells alone must stay within the budget. Computed in double and clamped
+  // before the conversion to an integer.
+  const double cap = std::clamp(std::floor(kBudgetSteps / (double(kLanes) * stance_steps)), 1.0, max_strides);
   RunOptions options = sweep.options;
-  options.classify.max_strides =
-      static_cast<std::uint32_t>(std::clamp(kBudgetSteps / (double(sample) * stance_steps), 1.0, strides));
-  const double stride_scale = strides / options.classify.max_strides;
+  options.classify.max_strides = static_cast<std::uint32_t>(cap);
 
-  std::vector<RunResult> out(sample);
-  const auto t0 = Clock::now();
-  // Cells spread over the grid by the golden-ratio sequence (an even stride would alias with
-  // the grid's rows and sample one column only).
-  const auto cell = [&](std::size_t i) {
-    const double u = std::fmod(0.5 + double(i) * 0.6180339887498949, 1.0);
-    return std::min(cells - 1, static_cast<std::size_t>(u * double(cells)));
-  };
-  run_batch(options, sample, [&](std::size_t i) { return sweep.cell_params(cell(i)); }, out.data());
+  // Timed in this thread's CPU time: the estimate is for the machine, not for the other
+  // processes that share its cores at this moment.
+  SampleQueue queue(sweep, std::min(cells, kMaxSampleCells), kBudgetSteps);
+  const double cpu0 = thread_cpu_seconds();
+  run_batch(options, queue);
+  const double seconds = std::max(thread_cpu_seconds() - cpu0, 1e-9);
+
+  // Replay the lanes: the sample's cells in order, each to the lane that frees first.
+  const std::vector<RunResult>& out = queue.results();
+  std::vector<double> lane(kLanes, 0.0);
+  double scaled_steps = 0;
+  bool capped = false;
+  for (const RunResult& r : out) {
+    const double steps = double(r.steps);
+    *std::min_element(lane.begin(), lane.end()) += steps;
+    const bool cut = cap < max_strides && r.reason == Reason::budget;
+    capped = capped || cut;
+    scaled_steps += cut ? steps * max_strides / cap : steps;
+  }
+  const double makespan = *std::max_element(lane.begin(), lane.end());
+  const double sample = double(out.size());
   RunTimeEstimate est;
-  est.threads = default_threads();
-  est.sampled_cells = sample;
-  est.seconds = seconds_since(t0) * stride_scale / double(sample) * double(cells) / est.threads;
+  est.threads = threads > 0 ? threads : default_threads();
+  est.sampled_cells = out.size();
+  if (makespan > 0) {
+    const double lane_steps_per_s = makespan / seconds;  // per lane, all lanes busy
+    est.seconds = scaled_steps / sample * double(cells) / (lane_steps_per_s * kLanes * est.threads);
+  } else {  // every sampled run ended at its start apex: the sample's time is all overhead
+    est.seconds = seconds / sample * double(cells) / est.threads;
+  }
+  est.upper_bound = capped;
   est.run_class = est.seconds < 60 ? "seconds" : est.seconds < 3600 ? "minutes" : est.seconds < 86400 ? "hours" : "days";
-  if (stride_scale > 1.0) est.run_class += " (upper bound)";
+  if (capped) est.run_class += " (upper bound)";
   return est;
 }
 

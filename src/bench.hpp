@@ -1,31 +1,70 @@
 #pragma once
 // The throughput benchmark and the run-time estimate of `validate` (internal to the CLI).
 
+#include <cstdint>
 #include <string>
+#include <vector>
 
+#include "slipsweep/outcome.hpp"
 #include "slipsweep/sweep.hpp"
 
 namespace slipsweep {
 
 struct BenchOptions {
-  std::string sweep_path = "sweeps/bench.json";
-  std::string json_path;  ///< also write the table as JSON when not empty
-  int threads = 0;        ///< 0: all cores
+  std::string sweep_path;  ///< the workload; empty: default_bench_sweep()
+  std::string json_path;   ///< also write the table as JSON when not empty
+  int threads = 0;         ///< 0: all cores
 };
+
+/// The default workload, sweeps/bench.json of the source tree this binary was built from
+/// (SLIPSWEEP_SOURCE_DIR), else sweeps/bench.json or ../sweeps/bench.json next to the
+/// executable. InputError naming the places looked at when none exists.
+std::string default_bench_sweep();
 
 /// Measure and print: the bare stance kernel (ceiling), scalar and batch engines on the
-/// workload at 1 thread and at all threads, ratios. Returns the exit code.
+/// workload at 1 thread and at all threads, ratios. Returns the exit code (1 when the engines
+/// or thread counts gave different results).
 int run_bench(const BenchOptions& options);
 
-struct RunTimeEstimate {
-  double seconds = 0;        ///< estimated wall time of the whole sweep [s]
+/// One row of the benchmark table.
+struct BenchRow {
+  std::string name;
   int threads = 1;
-  std::size_t sampled_cells = 0;
-  std::string run_class;     ///< "seconds", "minutes", "hours" or "days"
+  double seconds = 0;      ///< best of the rounds [s]
+  std::uint64_t runs = 0;  ///< cells run (0 for the bare kernel: runs/s does not apply)
+  std::uint64_t steps = 0; ///< RK4 lane-steps
 };
 
-/// Time the batch engine on an evenly strided sample of the sweep's cells (at most 64) and
-/// extrapolate to the whole grid on all cores.
-RunTimeEstimate estimate_run_time(const Sweep& sweep);
+/// Everything `bench` prints, for --json.
+struct BenchReport {
+  std::string sweep_path, cpu, compiler, flags;
+  std::size_t cells = 0;
+  int simd_doubles = 0, lanes = 0, rounds = 0;
+  std::vector<BenchRow> rows;
+  double batch_fraction_of_kernel = 0, batch_speedup_over_scalar = 0, batch_thread_scaling = 0,
+         scalar_thread_scaling = 0;
+  bool identical = false;
+};
+
+/// Write the report as JSON (nlohmann; bench_json.cpp): via a temporary file renamed into
+/// place, RuntimeError when it cannot be written.
+void write_bench_json(const std::string& path, const BenchReport& report);
+
+/// True when every member of the two results is equal, the doubles bit for bit (a NaN equals
+/// the same NaN).
+bool identical_results(const RunResult& a, const RunResult& b);
+
+struct RunTimeEstimate {
+  double seconds = 0;        ///< estimated computing time of the whole sweep [s]
+  int threads = 1;
+  std::size_t sampled_cells = 0;
+  bool upper_bound = false;  ///< sampled runs were cut at a stride cap and scaled up
+  std::string run_class;     ///< "seconds", "minutes", "hours" or "days" (+ " (upper bound)")
+};
+
+/// Time the batch engine on a sample of the sweep's cells (at most 1024, spread over the
+/// grid) in CPU time and extrapolate: mean RK4 steps per cell x cells, at the step rate of
+/// full lanes, on `threads` threads (0: all cores). About 2e7 RK4 steps of work whatever the sweep.
+RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads = 0);
 
 }  // namespace slipsweep

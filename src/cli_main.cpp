@@ -5,9 +5,15 @@
 #include <malloc.h>
 #endif
 
+#include <signal.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <sstream>
@@ -23,8 +29,62 @@ using namespace slipsweep;
 
 namespace {
 
+// SIGINT / SIGTERM during `run`: the first one stops the sweep at the next unit boundary
+// (chunks in flight finish and are written); a second one, or the end of the grace period
+// after the first (SIGALRM), ends the process at once with _exit, like SIGKILL: the file
+// keeps every chunk whose done flag reached the disk at a checkpoint (a flag on disk always
+// follows its data), and --resume recomputes the rest.
 std::atomic<int> g_signal{0};
-extern "C" void on_signal(int sig) { g_signal.store(sig); }
+unsigned g_grace_seconds = 20;
+char g_first_message[512], g_second_message[8192], g_grace_message[8192];
+
+void write_message(const char* text) {
+  std::size_t n = std::strlen(text);
+  while (n > 0) {
+    const ssize_t w = ::write(STDERR_FILENO, text, n);
+    if (w <= 0) return;
+    text += w, n -= std::size_t(w);
+  }
+}
+
+extern "C" void on_signal(int sig) {  // async-signal-safe only: atomics, alarm, write, _exit
+  if (sig == SIGALRM) {
+    write_message(g_grace_message);
+    _exit(128 + g_signal.load());
+  }
+  int none = 0;
+  if (g_signal.compare_exchange_strong(none, sig)) {
+    write_message(g_first_message);
+    if (g_grace_seconds > 0) alarm(g_grace_seconds);
+    return;
+  }
+  write_message(g_second_message);
+  _exit(128 + sig);
+}
+
+void install_signal_handlers(const std::string& sweep_path, const std::string& out, unsigned grace_seconds) {
+  g_grace_seconds = grace_seconds;
+  const std::string limit =
+      grace_seconds > 0 ? "at most " + std::to_string(grace_seconds) + " s, see --grace-seconds" : "no time limit";
+  const std::string resume = "; chunks flushed at the last checkpoint stay in " + out +
+                             ".partial: resume with: slipsweep run " + sweep_path + " -o " + out + " --resume\n";
+  std::snprintf(g_first_message, sizeof g_first_message,
+                "slipsweep: signal received: stopping after the chunks in flight (%s); a second signal stops at "
+                "once\n",
+                limit.c_str());
+  std::snprintf(g_second_message, sizeof g_second_message, "slipsweep: second signal: stopped at once%s",
+                resume.c_str());
+  std::snprintf(g_grace_message, sizeof g_grace_message,
+                "slipsweep: the chunks in flight did not finish within %u s of the signal: stopped at once%s",
+                grace_seconds, resume.c_str());
+  struct sigaction action {};
+  action.sa_handler = on_signal;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = SA_RESTART;
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+  sigaction(SIGALRM, &action, nullptr);
+}
 
 /// "k=20000,gamma_td_deg=22" -> pairs; InputError naming the bad piece.
 std::vector<std::pair<std::string, double>> parse_at(const std::string& text) {
@@ -71,13 +131,12 @@ std::string describe_cell(const Sweep& sweep, std::size_t cell) {
 }
 
 int cmd_run(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force, bool resume,
-            const std::string& engine, double checkpoint_seconds) {
+            const std::string& engine, double checkpoint_seconds, unsigned grace_seconds) {
   const Sweep sweep = load_sweep(sweep_path);
   if (out.empty()) out = sweep.output;
   check_output_fits(sweep, out);
   // Before opening: a signal while resume() verifies the file stops the run cleanly.
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  install_signal_handlers(sweep_path, out, grace_seconds);
   ResultFile file = resume ? ResultFile::resume(out, sweep) : ResultFile::create(out, sweep, force);
   if (resume && file.units_rejected() > 0)
     std::fprintf(stderr, "slipsweep: %zu chunks of %s.partial failed verification and will be recomputed\n",
@@ -89,13 +148,20 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
   options.engine = engine == "scalar" ? EngineKind::scalar : EngineKind::batch;
   options.stop = &g_signal;
   options.checkpoint_seconds = checkpoint_seconds;
+  // The progress line starts with validate's estimate as its ETA (costs about 2e7 RK4 steps).
+  if (!quiet) options.estimated_seconds = estimate_run_time(sweep, threads).seconds;
   SweepSummary summary;
+  const std::string keep = "; the chunks of earlier checkpoints stay in " + out +
+                           ".partial unless the failed write damaged it: resume with slipsweep run " + sweep_path +
+                           " -o " + out + " --resume";
   try {
     summary = run_sweep(sweep, file, options);
-  } catch (const RuntimeError& e) {  // e.g. a full disk: the file keeps the finished chunks
-    throw RuntimeError(std::string(e.what()) + "; the chunks of earlier checkpoints stay in " + out +
-                       ".partial unless the failed write damaged it: resume with slipsweep run " + sweep_path +
-                       " -o " + out + " --resume");
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::bad_alloc&) {  // from any thread of the run, reported like a failed write
+    throw RuntimeError("out of memory during the sweep" + keep);
+  } catch (const std::exception& e) {  // e.g. a full disk: the file keeps the finished chunks
+    throw RuntimeError(std::string(e.what()) + keep);
   }
   if (summary.low_disk) {
     const FileStatus status = read_status(out + ".partial");
@@ -120,7 +186,7 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
   return 0;
 }
 
-int cmd_validate(const std::string& sweep_path) {
+int cmd_validate(const std::string& sweep_path, int threads) {
   const Sweep sweep = load_sweep(sweep_path);
   check_output_fits(sweep, sweep.output);
   std::printf("%s: valid\n  grid:", sweep_path.c_str());
@@ -129,9 +195,10 @@ int cmd_validate(const std::string& sweep_path) {
     std::printf("%s %s[%zu]", i ? " x" : "", sweep.axes[i].name.c_str(), sweep.axes[i].values.size());
   std::printf(" = %zu cells\n  output: %s, about %.3g MB before compression\n", sweep.cell_count(),
               sweep.output.c_str(), double(estimated_output_bytes(sweep)) / 1e6);
-  const RunTimeEstimate est = estimate_run_time(sweep);
-  std::printf("  expected run time: %s (about %.3g s on %d threads, from %zu sampled cells)\n", est.run_class.c_str(),
-              est.seconds, est.threads, est.sampled_cells);
+  const RunTimeEstimate est = estimate_run_time(sweep, threads);
+  std::printf("  expected run time: %s (about %.3g s on %d threads, the ETA that run starts with; from %zu sampled "
+              "cells)\n",
+              est.run_class.c_str(), est.seconds, est.threads, est.sampled_cells);
   return 0;
 }
 
@@ -144,43 +211,119 @@ int cmd_status(const std::string& path) {
   return 0;
 }
 
-int cmd_trace(const std::string& sweep_path, const std::string& at, const std::string& out, double flight_dt,
-              std::uint32_t strides) {
-  const Sweep sweep = load_sweep(sweep_path);
-  if (!(flight_dt > 0)) throw InputError("--flight-dt " + std::to_string(flight_dt) + ": must be > 0");
-  const std::size_t cell = sweep.nearest_cell(parse_at(at));
-  const Trace trace = trace_run(sweep.cell_params(cell), sweep.options, flight_dt, strides);
-  std::vector<Column> cols{{"t", "s", "time since the start apex", {}},
-                           {"x", "m", "body forward position", {}},
-                           {"y", "m", "body height", {}},
-                           {"vx", "m s-1", "forward velocity", {}},
-                           {"vy", "m s-1", "vertical velocity", {}},
-                           {"phase", "1", "0 flight, 1 stance", {}},
-                           {"leg_length", "m", "leg length", {}},
-                           {"grf_x", "N", "horizontal ground reaction force", {}},
-                           {"grf_y", "N", "vertical ground reaction force", {}},
-                           {"foot_x", "m", "foot position in stance (NaN in flight)", {}}};
-  for (const TraceSample& s : trace.samples) {
-    const double row[] = {s.t, s.x, s.y, s.vx, s.vy, double(s.phase), s.leg_length, s.grf_x, s.grf_y, s.foot_x};
-    for (std::size_t c = 0; c < cols.size(); ++c) cols[c].values.push_back(row[c]);
+std::string format_number(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.12g", v);
+  return text;
+}
+
+/// The cell that --at names. Each value must lie within half a grid step of its axis's range
+/// (half the step between the two lowest, or the two highest, values); an axis with a single
+/// value takes only that value (to 1e-9 relative). The nearest grid point is taken and, when
+/// it differs from the values given, printed: "--at k=20000 -> k=20079.3650794 (cell 1040)".
+std::size_t resolve_at(const Sweep& sweep, const std::string& text) {
+  const auto at = parse_at(text);
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    const auto& [name, v] = at[i];
+    for (std::size_t j = 0; j < i; ++j)
+      if (at[j].first == name) throw InputError("--at " + name + ": given twice");
+    const auto axis = std::find_if(sweep.axes.begin(), sweep.axes.end(), [&](const Axis& a) { return a.name == name; });
+    if (axis == sweep.axes.end()) continue;  // nearest_cell names the unknown axis
+    std::vector<double> sorted = axis->values;
+    std::sort(sorted.begin(), sorted.end());
+    const std::size_t n = sorted.size();
+    const std::string given = "--at " + name + "=" + format_number(v);
+    if (n == 1) {
+      if (std::abs(v - sorted[0]) > 1e-9 * std::abs(sorted[0]))
+        throw InputError(given + ": the axis " + name + " has the single value " + format_number(sorted[0]));
+      continue;
+    }
+    const double below = 0.5 * (sorted[1] - sorted[0]), above = 0.5 * (sorted[n - 1] - sorted[n - 2]);
+    if (v < sorted[0] - below || v > sorted[n - 1] + above)
+      throw InputError(given + ": outside the axis " + name + ", whose " + std::to_string(n) + " values run from " +
+                       format_number(sorted[0]) + " to " + format_number(sorted[n - 1]) + " " + axis->units +
+                       " (values within half a grid step of that range are taken)");
   }
+  const std::size_t cell = sweep.nearest_cell(at);
+  // The grid values of the cell (C order: the last axis varies fastest).
+  std::vector<double> value(sweep.axes.size());
+  std::size_t rest = cell;
+  for (std::size_t i = sweep.axes.size(); i-- > 0;) {
+    value[i] = sweep.axes[i].values[rest % sweep.axes[i].values.size()];
+    rest /= sweep.axes[i].values.size();
+  }
+  std::string given, taken;
+  bool snapped = false;
+  for (const auto& [name, v] : at) {
+    const std::size_t i = std::size_t(
+        std::find_if(sweep.axes.begin(), sweep.axes.end(), [&](const Axis& a) { return a.name == name; }) -
+        sweep.axes.begin());
+    snapped = snapped || value[i] != v;
+    given += (given.empty() ? "" : ",") + name + "=" + format_number(v);
+    taken += (taken.empty() ? "" : ",") + name + "=" + format_number(value[i]);
+  }
+  if (snapped) std::printf("--at %s -> %s (cell %zu)\n", given.c_str(), taken.c_str(), cell);
+  return cell;
+}
+
+int cmd_trace(const std::string& sweep_path, const std::string& at, const std::string& out, const TraceOptions& options) {
+  const Sweep sweep = load_sweep(sweep_path);
+  const std::size_t cell = resolve_at(sweep, at);
+  const Trace trace = trace_run(sweep.cell_params(cell), sweep.options, options);
+  std::vector<Column> cols;
+  if (options.samples) {
+    cols = {{"t", "s", "time since the start apex", {}},
+            {"x", "m", "body forward position", {}},
+            {"y", "m", "body height", {}},
+            {"vx", "m s-1", "forward velocity", {}},
+            {"vy", "m s-1", "vertical velocity", {}},
+            {"phase", "1", "0 flight, 1 stance", {}},
+            {"leg_length", "m", "leg length", {}},
+            {"grf_x", "N", "horizontal ground reaction force", {}},
+            {"grf_y", "N", "vertical ground reaction force", {}},
+            {"foot_x", "m", "foot position in stance (NaN in flight)", {}}};
+    for (Column& c : cols) c.values.reserve(trace.samples.size());
+    for (const TraceSample& s : trace.samples) {
+      const double row[] = {s.t, s.x, s.y, s.vx, s.vy, double(s.phase), s.leg_length, s.grf_x, s.grf_y, s.foot_x};
+      for (std::size_t c = 0; c < cols.size(); ++c) cols[c].values.push_back(row[c]);
+    }
+  } else {
+    cols = {{"stride", "1", "stride that ends at this apex (0: the start apex)", {}},
+            {"t", "s", "time since the start apex", {}},
+            {"x", "m", "body forward position", {}},
+            {"apex_height", "m", "apex height", {}},
+            {"apex_speed", "m s-1", "forward speed at the apex", {}},
+            {"energy", "J", "mechanical energy m g y + m vx^2/2 at the apex", {}}};
+    for (const ApexRecord& a : trace.apexes) {
+      const double row[] = {double(a.index), a.t, a.x, a.height, a.speed, a.energy};
+      for (std::size_t c = 0; c < cols.size(); ++c) cols[c].values.push_back(row[c]);
+    }
+  }
+  const std::string where = describe_cell(sweep, cell);
+  const std::string_view outcome = kOutcomeNames[std::size_t(trace.result.outcome)];
+  const std::string_view reason = kReasonNames[std::size_t(trace.result.reason)];
   std::vector<Attribute> attrs = param_attributes(trace.params);
-  attrs.push_back({"kind", 0, "slipsweep trace"});
-  attrs.push_back({"cell", 0, describe_cell(sweep, cell)});
-  attrs.push_back({"outcome", 0, std::string(kOutcomeNames[std::size_t(trace.result.outcome)])});
-  attrs.push_back({"reason", 0, std::string(kReasonNames[std::size_t(trace.result.reason)])});
+  attrs.push_back({"kind", 0, options.samples ? "slipsweep trace" : "slipsweep apex trace"});
+  attrs.push_back({"cell", 0, where});
+  attrs.push_back({"outcome", 0, std::string(outcome)});
+  attrs.push_back({"reason", 0, std::string(reason)});
   attrs.push_back({"strides", double(trace.result.strides), ""});
+  attrs.push_back({"strides_recorded", double(trace.strides_recorded), ""});
   write_series(out, cols, attrs);
-  std::printf("%s: %zu samples of the run at %s (%s, %s after %u strides)\n", out.c_str(), trace.samples.size(),
-              describe_cell(sweep, cell).c_str(), kOutcomeNames[std::size_t(trace.result.outcome)].data(),
-              kReasonNames[std::size_t(trace.result.reason)].data(), trace.result.strides);
+  const std::size_t rows = options.samples ? trace.samples.size() : trace.apexes.size();
+  std::string recorded;
+  if (trace.strides_recorded < trace.result.strides)
+    recorded = "; the first " + std::to_string(trace.strides_recorded) + " strides recorded";
+  std::printf("%s: %zu %s of the run at %s (%s, %s after %u strides%s)\n", out.c_str(), rows,
+              options.samples ? "samples" : "apexes", where.c_str(), outcome.data(), reason.data(),
+              trace.result.strides, recorded.c_str());
   return 0;
 }
 
 int cmd_returnmap(const std::string& sweep_path, const std::string& at, const std::string& out, std::size_t samples) {
   const Sweep sweep = load_sweep(sweep_path);
   if (samples < 2) throw InputError("--samples " + std::to_string(samples) + ": must be >= 2");
-  const std::size_t cell = sweep.nearest_cell(parse_at(at));
+  const std::size_t cell = resolve_at(sweep, at);
   const ReturnMap map = sample_return_map(sweep.cell_params(cell), sweep.options, samples);
   std::vector<Column> cols{{"apex_height_in", "m", "apex height y_i", map.apex_height_in},
                            {"apex_height_out", "m", "next apex height y_i+1 (NaN: no liftoff)", map.apex_height_out},
@@ -213,14 +356,17 @@ int main(int argc, char** argv) {
   std::string sweep_path, out, engine = "batch", at, file;
   int threads = 0;
   bool quiet = false, force = false, resume = false;
-  double flight_dt = 2e-3, checkpoint_seconds = 5.0;
-  std::uint32_t strides = 0;
+  double checkpoint_seconds = 5.0;
+  unsigned grace_seconds = 20;
+  TraceOptions trace_options;
+  bool apexes = false;
   std::size_t samples = 400;
   BenchOptions bench;
 
   auto* run = app.add_subcommand("run", "Run a sweep and write its HDF5 basin maps");
   run->add_option("sweep", sweep_path, "Sweep JSON file")->required();
-  run->add_option("-o,--output", out, "Output HDF5 file (default: the sweep's \"output\")");
+  run->add_option("-o,--output", out,
+                  "Output HDF5 file (default: the sweep's \"output\"); missing directories are created");
   run->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 4096));
   run->add_flag("--quiet", quiet, "No progress line");
   run->add_flag("--force", force, "Overwrite an existing output (or an interrupted .partial)");
@@ -230,10 +376,16 @@ int main(int argc, char** argv) {
   run->add_option("--checkpoint-seconds", checkpoint_seconds,
                   "Flush finished chunks to disk at least this often (default 5)")
       ->check(CLI::PositiveNumber);
+  run->add_option("--grace-seconds", grace_seconds,
+                  "After a first SIGINT/SIGTERM, wait at most this long for the chunks in flight, then stop at "
+                  "once (default 20; 0: no limit). A second signal always stops at once")
+      ->check(CLI::Range(0u, 86400u));
   run->get_option("--force")->excludes("--resume");
 
   auto* validate = app.add_subcommand("validate", "Check a sweep file; print grid size, output size, run time");
   validate->add_option("sweep", sweep_path, "Sweep JSON file")->required();
+  validate->add_option("--threads", threads, "Threads the run-time estimate is for (default: all cores)")
+      ->check(CLI::Range(1, 4096));
 
   auto* status = app.add_subcommand("status", "Print the progress of a result file (complete or .partial)");
   status->add_option("file", file, "Result HDF5 file")->required();
@@ -242,8 +394,14 @@ int main(int argc, char** argv) {
   trace->add_option("sweep", sweep_path, "Sweep JSON file")->required();
   trace->add_option("--at", at, "Grid point, e.g. k=20000,gamma_td_deg=22 (nearest cell; axes with one value may be left out)");
   trace->add_option("-o,--output", out, "Output .h5 or .csv")->required();
-  trace->add_option("--flight-dt", flight_dt, "Flight sampling interval [s] (default 2e-3)");
-  trace->add_option("--strides", strides, "Stop after this many strides (default: the run's end)");
+  trace->add_option("--flight-dt", trace_options.flight_dt,
+                    "Flight sampling interval [s] (default 2e-3; at most 1e6 samples per flight)");
+  trace->add_option("--strides", trace_options.strides,
+                    "Record only the first N strides; the run still goes to its end, so outcome, reason and strides "
+                    "are the cell's own (default: record all)");
+  trace->add_flag("--apexes", apexes,
+                  "Write one row per apex (stride, t, x, apex_height, apex_speed, energy) instead of the time "
+                  "series (cheap for long runs; full traces stop at 5e6 samples)");
 
   auto* returnmap = app.add_subcommand("returnmap", "Sample the apex return map of one grid point");
   returnmap->add_option("sweep", sweep_path, "Sweep JSON file")->required();
@@ -252,7 +410,8 @@ int main(int argc, char** argv) {
   returnmap->add_option("--samples", samples, "Apex heights sampled (default 400)");
 
   auto* benchcmd = app.add_subcommand("bench", "Throughput benchmark: kernel ceiling, scalar vs batch, threads");
-  benchcmd->add_option("--sweep", bench.sweep_path, "Workload (default sweeps/bench.json)");
+  benchcmd->add_option("--sweep", bench.sweep_path,
+                       "Workload (default: sweeps/bench.json of the source tree the binary was built from)");
   benchcmd->add_option("--json", bench.json_path, "Also write the results as JSON here");
   benchcmd->add_option("--threads", bench.threads, "Threads for the parallel runs (default: all cores)")
       ->check(CLI::Range(1, 4096));
@@ -271,10 +430,13 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (*run) return cmd_run(sweep_path, out, threads, quiet, force, resume, engine, checkpoint_seconds);
-    if (*validate) return cmd_validate(sweep_path);
+    if (*run) return cmd_run(sweep_path, out, threads, quiet, force, resume, engine, checkpoint_seconds, grace_seconds);
+    if (*validate) return cmd_validate(sweep_path, threads);
     if (*status) return cmd_status(file);
-    if (*trace) return cmd_trace(sweep_path, at, out, flight_dt, strides);
+    if (*trace) {
+      trace_options.samples = !apexes;
+      return cmd_trace(sweep_path, at, out, trace_options);
+    }
     if (*returnmap) return cmd_returnmap(sweep_path, at, out, samples);
     if (*benchcmd) return run_bench(bench);
   } catch (const InputError& e) {

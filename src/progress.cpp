@@ -6,9 +6,11 @@
 
 namespace slipsweep {
 
-Progress::Progress(std::uint64_t total, std::uint64_t already_done, bool quiet)
+Progress::Progress(std::uint64_t total, std::uint64_t already_done, bool quiet, double eta_seconds)
     : total_(total), done_(already_done), start_done_(already_done), quiet_(quiet),
-      tty_(isatty(STDERR_FILENO) != 0), start_(Clock::now()), last_draw_(start_) {}
+      tty_(isatty(STDERR_FILENO) != 0), eta_estimate_(eta_seconds), start_(Clock::now()), last_draw_(start_) {
+  if (!quiet_ && eta_estimate_ >= 0 && done_ < total_) draw(false);
+}
 
 void Progress::advance(std::uint64_t cells) {
   done_ += cells;
@@ -28,7 +30,10 @@ void Progress::finish() {
 void Progress::draw(bool final_line) {
   const double seconds = std::chrono::duration<double>(Clock::now() - start_).count();
   const double rate = seconds > 0 ? static_cast<double>(done_ - start_done_) / seconds : 0.0;
-  const double eta = rate > 0 ? static_cast<double>(total_ - done_) / rate : 0.0;
+  // The measured rate once cells were done, the estimate before.
+  const double eta = done_ == start_done_ && eta_estimate_ >= 0 ? eta_estimate_
+                     : rate > 0                                  ? static_cast<double>(total_ - done_) / rate
+                                                                 : 0.0;
   const double fraction = total_ ? static_cast<double>(done_) / static_cast<double>(total_) : 1.0;
   if (tty_) {
     constexpr int width = 30;

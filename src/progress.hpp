@@ -9,7 +9,9 @@ namespace slipsweep {
 
 class Progress {
  public:
-  Progress(std::uint64_t total, std::uint64_t already_done, bool quiet);
+  /// `eta_seconds` >= 0: an estimate of the time the remaining cells take, shown at once (as
+  /// the ETA of a first line) until cells have been done this run; < 0: none.
+  Progress(std::uint64_t total, std::uint64_t already_done, bool quiet, double eta_seconds = -1.0);
   /// Report that `cells` more cells are done (call from one thread at a time).
   void advance(std::uint64_t cells);
   /// Final line (ends the redrawn bar).
@@ -20,6 +22,7 @@ class Progress {
   using Clock = std::chrono::steady_clock;
   std::uint64_t total_, done_, start_done_;
   bool quiet_, tty_;
+  double eta_estimate_;
   Clock::time_point start_, last_draw_;
 };
 

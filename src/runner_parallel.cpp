@@ -27,7 +27,7 @@ namespace {
 /// once all of its cells are done. At most a few units per thread are in flight.
 class UnitQueue final : public RunQueue {
  public:
-  using Sink = std::function<void(std::size_t unit, std::span<const RunResult>)>;
+  using Sink = UnitSink;
   UnitQueue(const Sweep& sweep, const ChunkLayout& layout, const std::vector<std::size_t>& todo,
             std::atomic<std::size_t>& next_unit, const std::function<bool()>& stop, const Sink& sink)
       : sweep_(sweep), layout_(layout), todo_(todo), next_unit_(next_unit), stop_(stop), sink_(sink) {}
@@ -86,38 +86,48 @@ class UnitQueue final : public RunQueue {
   std::vector<std::vector<RunResult>> spare_;
 };
 
-/// Run the units `todo` of `layout` on `threads` threads; `sink` is called for each finished
-/// unit inside one critical section (one caller at a time).
+}  // namespace
+
 void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLayout& layout,
-               const std::vector<std::size_t>& todo, const std::function<bool()>& stop,
-               const UnitQueue::Sink& sink) {
+               const std::vector<std::size_t>& todo, const std::function<bool()>& stop, const UnitSink& sink) {
   std::atomic<std::size_t> next_unit{0};
-  std::exception_ptr failure;
+  std::exception_ptr failure;  // the first exception of any thread, rethrown after the region
   std::atomic<bool> failed{false};
+  const auto record_failure = [&] {
+#pragma omp critical(slipsweep_failure)
+    {
+      if (!failure) failure = std::current_exception();
+    }
+    failed.store(true);
+  };
   const std::function<bool()> halt = [&] { return failed.load(std::memory_order_relaxed) || stop(); };
-  const UnitQueue::Sink locked_sink = [&](std::size_t unit, std::span<const RunResult> results) {
+  const UnitSink locked_sink = [&](std::size_t unit, std::span<const RunResult> results) {
 #pragma omp critical(slipsweep_writer)
     {
       if (!failed.load()) {
         try {
           sink(unit, results);
         } catch (...) {
-          failure = std::current_exception();
-          failed.store(true);
+          record_failure();
         }
       }
     }
   };
+  // No exception may leave the parallel region (that would be std::terminate): an exception of
+  // the engine or of the queue (e.g. bad_alloc opening a unit) stops this thread, and the
+  // others at their next unit boundary, like a failing sink.
 #pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
   {
-    UnitQueue queue(sweep, layout, todo, next_unit, halt, locked_sink);
-    if (engine == EngineKind::batch) run_batch(sweep.options, queue);
-    else run_scalar(sweep.options, queue);
+    try {
+      UnitQueue queue(sweep, layout, todo, next_unit, halt, locked_sink);
+      if (engine == EngineKind::batch) run_batch(sweep.options, queue);
+      else run_scalar(sweep.options, queue);
+    } catch (...) {
+      record_failure();
+    }
   }
   if (failure) std::rethrow_exception(failure);
 }
-
-}  // namespace
 
 int default_threads() { return omp_get_max_threads(); }
 
@@ -144,7 +154,12 @@ SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions
 
   SweepSummary summary;
   summary.cells_total = sweep.cell_count();
-  Progress progress(summary.cells_total, done_cells, options.quiet);
+  summary.cells_before = done_cells;
+  const double eta = options.estimated_seconds < 0 || summary.cells_total == 0
+                         ? -1.0
+                         : options.estimated_seconds * double(summary.cells_total - done_cells) /
+                               double(summary.cells_total);
+  Progress progress(summary.cells_total, done_cells, options.quiet, eta);
   auto last_flush = Clock::now();
   // A disk about to fill up stops the sweep at a checkpoint, like a signal, so that the file
   // stays consistent (HDF5 cannot recover from a failed metadata write).
@@ -182,8 +197,14 @@ std::string SweepSummary::report() const {
   const double rate = wall_seconds > 0 ? static_cast<double>(cells) / wall_seconds : 0.0;
   const double step_rate = wall_seconds > 0 ? static_cast<double>(rk4_steps) / wall_seconds : 0.0;
   s << (interrupted ? "interrupted: " : "") << cells << " cells computed";
-  if (cells != cells_total) s << " (" << cells_total << " in the sweep)";
+  if (cells_before > 0) s << " in this session";
+  else if (cells != cells_total) s << " (" << cells_total << " in the sweep)";
   s << " in " << wall_seconds << " s: " << rate << " runs/s, " << step_rate << " RK4 steps/s\n";
+  if (cells_before > 0) {
+    s << "the file has " << cells_before + cells << " of " << cells_total << " cells: " << cells
+      << " from this session, " << cells_before << " from earlier ones\n";
+    s << "outcomes of this session's " << cells << " cells:\n";
+  }
   for (std::size_t i = 0; i < outcome_counts.size(); ++i)
     s << "  " << kOutcomeNames[i] << ": " << outcome_counts[i] << "\n";
   return s.str();

@@ -7,7 +7,10 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <functional>
+#include <span>
 #include <string>
+#include <vector>
 
 #include "slipsweep/output.hpp"
 #include "slipsweep/sweep.hpp"
@@ -21,13 +24,17 @@ struct RunnerOptions {
   EngineKind engine = EngineKind::batch;
   bool quiet = false;              ///< no progress line
   double checkpoint_seconds = 5.0; ///< flush the file at least this often
+  /// Estimated time of the whole sweep [s] (e.g. `validate`'s estimate): the progress line
+  /// shows it, scaled to the cells left, as its ETA at start; < 0: no estimate.
+  double estimated_seconds = -1.0;
   /// Set (from a signal handler) to stop at the next unit boundary; nullptr: never.
   const std::atomic<int>* stop = nullptr;
 };
 
 struct SweepSummary {
   std::array<std::uint64_t, 4> outcome_counts{};  ///< cells per Outcome computed in this run
-  std::uint64_t cells = 0;      ///< cells computed in this run
+  std::uint64_t cells = 0;      ///< cells computed in this run (this session)
+  std::uint64_t cells_before = 0;  ///< cells already in the file when this run started (--resume)
   std::uint64_t cells_total = 0;
   std::uint64_t rk4_steps = 0;
   double wall_seconds = 0.0;
@@ -40,6 +47,18 @@ struct SweepSummary {
 /// Compute every work unit of `file` not yet done and write it. Thread count never changes a
 /// cell's result.
 SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions& options);
+
+/// Receives the results of one finished work unit (in the unit's cell order).
+using UnitSink = std::function<void(std::size_t unit, std::span<const RunResult> results)>;
+
+/// Compute the units `todo` of `layout` on `threads` OpenMP threads (0: all), each thread
+/// drawing units from the shared list; `sink` is called once per finished unit, by one thread
+/// at a time. `stop()` is polled before each unit is opened: once it is true no new unit
+/// starts (the units in flight finish). The first exception thrown anywhere in the parallel
+/// region -- by `sink`, by the engine, or while opening a unit (e.g. std::bad_alloc) -- stops
+/// every thread at its next unit boundary and is rethrown here once they have stopped.
+void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLayout& layout,
+               const std::vector<std::size_t>& todo, const std::function<bool()>& stop, const UnitSink& sink);
 
 /// Run every cell of the sweep into out[0 .. cell_count) with `threads` threads (0: all),
 /// in memory (for benchmarks and tests; sweeps go through run_sweep).

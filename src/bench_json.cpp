@@ -1,0 +1,58 @@
+// The JSON form of the benchmark report (`slipsweep bench --json`).
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "bench.hpp"
+#include "slipsweep/output.hpp"
+
+namespace slipsweep {
+
+void write_bench_json(const std::string& path, const BenchReport& r) {
+  using nlohmann::json;
+  json rows = json::array();
+  for (const BenchRow& row : r.rows) {
+    json j = {{"name", row.name},   {"threads", row.threads},  {"seconds", row.seconds},
+              {"runs", row.runs},   {"rk4_steps", row.steps}};
+    // runs/s does not apply to the bare kernel (no runs): null there.
+    j["runs_per_s"] = row.runs ? json(double(row.runs) / row.seconds) : json(nullptr);
+    j["rk4_steps_per_s"] = double(row.steps) / row.seconds;
+    rows.push_back(std::move(j));
+  }
+  const json doc = {{"sweep", r.sweep_path},
+                    {"cells", r.cells},
+                    {"cpu", r.cpu},
+                    {"simd_doubles", r.simd_doubles},
+                    {"lanes", r.lanes},
+                    {"compiler", r.compiler},
+                    {"flags", r.flags},
+                    {"rounds", r.rounds},
+                    {"rows", rows},
+                    {"batch_fraction_of_kernel", r.batch_fraction_of_kernel},
+                    {"batch_speedup_over_scalar", r.batch_speedup_over_scalar},
+                    {"batch_thread_scaling", r.batch_thread_scaling},
+                    {"scalar_thread_scaling", r.scalar_thread_scaling},
+                    {"identical", r.identical}};
+  const std::string tmp = path + ".partial";
+  {
+    std::ofstream out(tmp);
+    // Invalid UTF-8 (e.g. in a CPU name) is replaced, never a throw.
+    out << doc.dump(2, ' ', false, json::error_handler_t::replace) << "\n";
+    out.close();
+    if (!out) {
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      throw RuntimeError(path + ": cannot write the benchmark JSON");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    const std::string why = ec.message();
+    std::filesystem::remove(tmp, ec);
+    throw RuntimeError(path + ": cannot write the benchmark JSON: " + why);
+  }
+}
+
+}  // namespace slipsweep
