@@ -236,20 +236,26 @@ RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads) {
   // free of the sample's tail where few lanes are still running; (3) extrapolate the mean
   // steps per cell to the whole grid at that rate on `threads` threads.
   // The sample is about kBudgetSteps RK4 steps whatever the sweep: it ends once its finished
-  // cells took that many, and for a pathological sweep (a tiny dt, a huge max_strides) runs
-  // are cut at a stride cap and the cut ones scaled up to max_strides (an upper bound then:
-  // such a run may end earlier).
-  constexpr double kBudgetSteps = 2e7;
+  // cells took that many. When max_strides strides of one cell per lane would exceed it (a
+  // tiny dt), the sample runs at a coarser step dt f, its step counts scaled back by f (RK4
+  // keeps the strides of a stance sampled by >= kMinStanceSteps steps nearly the same); when
+  // that is not enough (a huge max_strides), runs are also cut at a stride cap and the cut
+  // ones scaled up to max_strides (an upper bound then: such a run may end earlier).
+  // Everything is computed in double and clamped before a conversion to an integer.
+  constexpr double kBudgetSteps = 2e7, kMinStanceSteps = 64;
   constexpr std::size_t kMaxSampleCells = 1024;
   const std::size_t cells = sweep.cell_count();
   const ModelParams mid = sweep.cell_params(cells / 2);
-  const double stance_steps =
-      std::max(1.0, std::numbers::pi * std::sqrt(mid.m / mid.k) / sweep.options.integrator.dt);
+  const double dt = sweep.options.integrator.dt;
+  const double stance_steps = std::max(1.0, std::numbers::pi * std::sqrt(mid.m / mid.k) / dt);
   const double max_strides = sweep.options.classify.max_strides;
-  // The lanes' first cells alone must stay within the budget. Computed in double and clamped
-  // before the conversion to an integer.
-  const double cap = std::clamp(std::floor(kBudgetSteps / (double(kLanes) * stance_steps)), 1.0, max_strides);
+  const double want = double(kLanes) * max_strides * stance_steps / kBudgetSteps;
+  const double coarsen = std::clamp(want, 1.0, std::max(1.0, stance_steps / kMinStanceSteps));
+  const double sample_stance_steps = stance_steps / coarsen;
+  const double cap =
+      std::clamp(std::floor(kBudgetSteps / (double(kLanes) * sample_stance_steps)), 1.0, max_strides);
   RunOptions options = sweep.options;
+  options.integrator.dt = dt * coarsen;
   options.classify.max_strides = static_cast<std::uint32_t>(cap);
 
   // Timed in this thread's CPU time: the estimate is for the machine, not for the other
@@ -265,11 +271,11 @@ RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads) {
   double scaled_steps = 0;
   bool capped = false;
   for (const RunResult& r : out) {
-    const double steps = double(r.steps);
+    const double steps = double(r.steps);  // at the sample's dt
     *std::min_element(lane.begin(), lane.end()) += steps;
     const bool cut = cap < max_strides && r.reason == Reason::budget;
     capped = capped || cut;
-    scaled_steps += cut ? steps * max_strides / cap : steps;
+    scaled_steps += (cut ? steps * max_strides / cap : steps) * coarsen;  // at the sweep's dt
   }
   const double makespan = *std::max_element(lane.begin(), lane.end());
   const double sample = double(out.size());
@@ -283,6 +289,7 @@ RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads) {
     est.seconds = seconds / sample * double(cells) / est.threads;
   }
   est.upper_bound = capped;
+  est.coarsened = coarsen;
   est.run_class = est.seconds < 60 ? "seconds" : est.seconds < 3600 ? "minutes" : est.seconds < 86400 ? "hours" : "days";
   if (capped) est.run_class += " (upper bound)";
   return est;

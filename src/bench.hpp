@@ -59,6 +59,7 @@ struct RunTimeEstimate {
   int threads = 1;
   std::size_t sampled_cells = 0;
   bool upper_bound = false;  ///< sampled runs were cut at a stride cap and scaled up
+  double coarsened = 1;      ///< the sample ran at integrator.dt times this (> 1 for a tiny dt)
   std::string run_class;     ///< "seconds", "minutes", "hours" or "days" (+ " (upper bound)")
 };
 

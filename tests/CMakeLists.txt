@@ -8,9 +8,10 @@ add_executable(slipsweep_tests
   test_sweep_json.cpp
   test_batch.cpp
   test_fields_doc.cpp
+  test_cli_units.cpp
 )
 target_include_directories(slipsweep_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(slipsweep_tests PRIVATE slipsweep_core Catch2::Catch2)
+target_link_libraries(slipsweep_tests PRIVATE slipsweep_core slipsweep_cli Catch2::Catch2)
 # test_h5_output.cpp reads the result files back with the HDF5 C API.
 target_include_directories(slipsweep_tests PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(slipsweep_tests PRIVATE ${HDF5_LIBRARIES} ${HDF5_HL_LIBRARIES})
@@ -31,7 +32,7 @@ else()
   message(STATUS "No /usr/bin/python3: the xarray check of the HDF5 layout is not registered")
 endif()
 
-# analysis/ scripts (issue #5): synthetic result, trace and return-map files; needs numpy,
+# analysis/ scripts: synthetic result, trace and return-map files; needs numpy,
 # h5py and matplotlib for /usr/bin/python3 (Debian packages), skipped (77) without them.
 if(NOT SLIPSWEEP_PYTHON)
   find_program(SLIPSWEEP_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
@@ -50,7 +51,7 @@ if(SLIPSWEEP_PYTHON)
   set_tests_properties(cli PROPERTIES SKIP_RETURN_CODE 77 LABELS python)
 endif()
 
-# Interrupted sweeps and --resume (issue #6).
+# Interrupted sweeps and --resume.
 if(SLIPSWEEP_PYTHON)
   add_test(NAME resume COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_resume.py $<TARGET_FILE:slipsweep>)
   set_tests_properties(resume PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS python)
