@@ -234,7 +234,8 @@ RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads) {
   // So: (1) run a sample of cells on the batch engine on one thread, timed; (2) replay the
   // sample's lane schedule from each cell's step count to get the step rate of busy lanes,
   // free of the sample's tail where few lanes are still running; (3) extrapolate the mean
-  // steps per cell to the whole grid at that rate on `threads` threads.
+  // steps per cell to the whole grid at that rate on `threads` threads; (4) scale by the
+  // share of a core the sample got (its wall over its CPU time) for the machine's current load.
   // The sample is about kBudgetSteps RK4 steps whatever the sweep: it ends once its finished
   // cells took that many. When max_strides strides of one cell per lane would exceed it (a
   // tiny dt), the sample runs at a coarser step dt f, its step counts scaled back by f (RK4
@@ -258,12 +259,14 @@ RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads) {
   options.integrator.dt = dt * coarsen;
   options.classify.max_strides = static_cast<std::uint32_t>(cap);
 
-  // Timed in this thread's CPU time: the estimate is for the machine, not for the other
-  // processes that share its cores at this moment.
+  // Timed in this thread's CPU time, the machine's speed, and in wall time: their ratio is the
+  // share of a core that other processes leave us at the moment.
   SampleQueue queue(sweep, std::min(cells, kMaxSampleCells), kBudgetSteps);
+  const auto t0 = Clock::now();
   const double cpu0 = thread_cpu_seconds();
   run_batch(options, queue);
   const double seconds = std::max(thread_cpu_seconds() - cpu0, 1e-9);
+  const double load = std::max(1.0, seconds_since(t0) / seconds);
 
   // Replay the lanes: the sample's cells in order, each to the lane that frees first.
   const std::vector<RunResult>& out = queue.results();
@@ -284,13 +287,18 @@ RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads) {
   est.sampled_cells = out.size();
   if (makespan > 0) {
     const double lane_steps_per_s = makespan / seconds;  // per lane, all lanes busy
-    est.seconds = scaled_steps / sample * double(cells) / (lane_steps_per_s * kLanes * est.threads);
+    est.idle_seconds = scaled_steps / sample * double(cells) / (lane_steps_per_s * kLanes * est.threads);
   } else {  // every sampled run ended at its start apex: the sample's time is all overhead
-    est.seconds = seconds / sample * double(cells) / est.threads;
+    est.idle_seconds = seconds / sample * double(cells) / est.threads;
   }
+  est.load_factor = load;
+  est.seconds = est.idle_seconds * load;
   est.upper_bound = capped;
   est.coarsened = coarsen;
-  est.run_class = est.seconds < 60 ? "seconds" : est.seconds < 3600 ? "minutes" : est.seconds < 86400 ? "hours" : "days";
+  est.run_class = est.idle_seconds < 60     ? "seconds"
+                  : est.idle_seconds < 3600 ? "minutes"
+                  : est.idle_seconds < 86400 ? "hours"
+                                             : "days";
   if (capped) est.run_class += " (upper bound)";
   return est;
 }

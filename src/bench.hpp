@@ -55,17 +55,20 @@ void write_bench_json(const std::string& path, const BenchReport& report);
 bool identical_results(const RunResult& a, const RunResult& b);
 
 struct RunTimeEstimate {
-  double seconds = 0;        ///< estimated computing time of the whole sweep [s]
+  double seconds = 0;        ///< estimated computing time of the whole sweep at the current load [s]
+  double idle_seconds = 0;   ///< the same on otherwise idle cores (from CPU time) [s]
+  double load_factor = 1;    ///< seconds / idle_seconds: wall over CPU time of the sample (>= 1)
   int threads = 1;
   std::size_t sampled_cells = 0;
   bool upper_bound = false;  ///< sampled runs were cut at a stride cap and scaled up
   double coarsened = 1;      ///< the sample ran at integrator.dt times this (> 1 for a tiny dt)
-  std::string run_class;     ///< "seconds", "minutes", "hours" or "days" (+ " (upper bound)")
+  std::string run_class;     ///< of idle_seconds: "seconds", "minutes", "hours" or "days" (+ " (upper bound)")
 };
 
 /// Time the batch engine on a sample of the sweep's cells (at most 1024, spread over the
-/// grid) in CPU time and extrapolate: mean RK4 steps per cell x cells, at the step rate of
-/// full lanes, on `threads` threads (0: all cores). About 2e7 RK4 steps of work whatever the sweep.
+/// grid) and extrapolate: mean RK4 steps per cell x cells, at the step rate of full lanes
+/// (from CPU time), on `threads` threads (0: all cores), times the load factor. About 2e7
+/// RK4 steps of work whatever the sweep.
 RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads = 0);
 
 }  // namespace slipsweep

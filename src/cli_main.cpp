@@ -19,6 +19,7 @@
 #include <sstream>
 
 #include "bench.hpp"
+#include "progress.hpp"
 #include "slipsweep/batch.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/runner.hpp"
@@ -196,9 +197,10 @@ int cmd_validate(const std::string& sweep_path, int threads) {
   std::printf(" = %zu cells\n  output: %s, about %.3g MB before compression\n", sweep.cell_count(),
               sweep.output.c_str(), double(estimated_output_bytes(sweep)) / 1e6);
   const RunTimeEstimate est = estimate_run_time(sweep, threads);
-  std::printf("  expected run time: %s (about %.3g s on %d threads, the ETA that run starts with; from %zu sampled "
-              "cells)\n",
-              est.run_class.c_str(), est.seconds, est.threads, est.sampled_cells);
+  std::printf("  expected run time: %s (about %s on %d idle cores; %s at the machine's current load, the ETA that "
+              "run starts with; from %zu sampled cells)\n",
+              est.run_class.c_str(), format_duration(est.idle_seconds).c_str(), est.threads,
+              format_duration(est.seconds).c_str(), est.sampled_cells);
   return 0;
 }
 

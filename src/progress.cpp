@@ -3,8 +3,20 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <string>
 
 namespace slipsweep {
+
+std::string format_duration(double seconds) {
+  char text[48];
+  if (!(seconds < 1e9)) return "more than 30 years";
+  if (seconds < 10) std::snprintf(text, sizeof text, "%.2g s", seconds);
+  else if (seconds < 120) std::snprintf(text, sizeof text, "%.0f s", seconds);
+  else if (seconds < 7200) std::snprintf(text, sizeof text, "%.0f min", seconds / 60);
+  else if (seconds < 172800) std::snprintf(text, sizeof text, "%.1f h", seconds / 3600);
+  else std::snprintf(text, sizeof text, "%.1f days", seconds / 86400);
+  return text;
+}
 
 Progress::Progress(std::uint64_t total, std::uint64_t already_done, bool quiet, double eta_seconds)
     : total_(total), done_(already_done), start_done_(already_done), quiet_(quiet),
@@ -41,13 +53,13 @@ void Progress::draw(bool final_line) {
     const int filled = static_cast<int>(fraction * width);
     for (int i = 0; i < width; ++i) bar[i] = i < filled ? '#' : '.';
     bar[width] = '\0';
-    std::fprintf(stderr, "\r[%s] %llu/%llu cells  %.0f runs/s  ETA %.0f s   %s", bar,
-                 static_cast<unsigned long long>(done_), static_cast<unsigned long long>(total_), rate, eta,
-                 final_line ? "\n" : "");
+    std::fprintf(stderr, "\r[%s] %llu/%llu cells  %.0f runs/s  ETA %s   %s", bar,
+                 static_cast<unsigned long long>(done_), static_cast<unsigned long long>(total_), rate,
+                 format_duration(eta).c_str(), final_line ? "\n" : "");
   } else {
-    std::fprintf(stderr, "progress: %llu/%llu cells (%.1f%%), %.0f runs/s, ETA %.0f s\n",
+    std::fprintf(stderr, "progress: %llu/%llu cells (%.1f%%), %.0f runs/s, ETA %s\n",
                  static_cast<unsigned long long>(done_), static_cast<unsigned long long>(total_),
-                 100.0 * fraction, rate, eta);
+                 100.0 * fraction, rate, format_duration(eta).c_str());
   }
   std::fflush(stderr);
 }

@@ -4,8 +4,12 @@
 
 #include <chrono>
 #include <cstdint>
+#include <string>
 
 namespace slipsweep {
+
+/// "0.15 s", "42 s", "17 min", "3.2 h", "4.5 days": the ETA of the progress line and of validate.
+std::string format_duration(double seconds);
 
 class Progress {
  public:

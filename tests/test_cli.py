@@ -5,9 +5,11 @@ output, and per-cell results that do not depend on threads or engine.
 Usage: test_cli.py SLIPSWEEP_BINARY   (run by ctest with an interpreter that has h5py)."""
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
+import time
 import unittest
 
 try:
@@ -18,6 +20,7 @@ except ImportError as e:  # reported as skipped by ctest (SKIP_RETURN_CODE 77)
     sys.exit(77)
 
 BIN = None
+SOURCE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FIELDS = ["outcome", "reason", "period", "strides", "apex_height", "apex_speed", "steps"]
 
 
@@ -33,8 +36,31 @@ def sweep_doc(**extra):
     return doc
 
 
-def run(*args, timeout=300):
-    return subprocess.run([BIN, *map(str, args)], capture_output=True, text=True, timeout=timeout)
+def run(*args, timeout=300, cwd=None):
+    return subprocess.run([BIN, *map(str, args)], capture_output=True, text=True, timeout=timeout, cwd=cwd)
+
+
+def read_csv(path):
+    """(attributes, header, rows) of a series CSV."""
+    attrs, lines = {}, []
+    with open(path) as f:
+        for line in f:
+            if line.startswith("# "):
+                k, v = line[2:].rstrip("\n").split(" = ", 1)
+                attrs[k] = v
+            else:
+                lines.append(line.strip())
+    rows = np.array([[float(v) for v in l.split(",")] for l in lines[1:]])
+    return attrs, lines[0].split(","), rows
+
+
+def slow_sweep():
+    """Two chunks that end at once (energy below m g y0: no start) and one whose cells take
+    minutes (dt = 1e-8 s: 2e7 RK4 steps per stance)."""
+    return {"name": "slow", "model": {"m": 80, "l0": 1.0, "g": 9.81, "k": 20000, "apex_height": 1.0},
+            "axes": [{"param": "energy", "values": [100, 200, 1860]},
+                     {"param": "gamma_td_deg", "linspace": [20, 24, 64]}],
+            "integrator": {"dt": 1e-8, "stance_timeout_periods": 1000}}
 
 
 class Cli(unittest.TestCase):
@@ -127,6 +153,20 @@ class Cli(unittest.TestCase):
         r = run("run", path, "-o", os.path.join(blocker, "out.h5"), "--quiet")
         self.assertEqual(r.returncode, 1, r.stderr)
         self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
+        r = run("trace", path, "--at", "k=20000,gamma_td_deg=22", "-o", os.path.join(blocker, "t.csv"))
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
+
+    def test_missing_output_directories_are_created(self):
+        path = self.write_sweep(sweep_doc(classify={"max_strides": 5}))
+        out = os.path.join(self.dir, "new", "sub", "out.h5")
+        r = run("run", path, "-o", out, "--quiet")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertTrue(os.path.isfile(out))
+        t = os.path.join(self.dir, "new2", "t.csv")
+        r = run("trace", path, "--at", "k=20000,gamma_td_deg=23", "-o", t)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertTrue(os.path.isfile(t))
 
     def test_results_do_not_depend_on_threads_or_engine(self):
         path = self.write_sweep(sweep_doc())
@@ -204,6 +244,187 @@ class Cli(unittest.TestCase):
         self.assert_input_error(run("trace", path, "--at", "k=20000,gamma_td_deg=22", "-o", out + ".txt"), ".txt")
 
 
+    def test_at_range_and_snap(self):
+        path = self.write_sweep(sweep_doc())  # k: 8000..40000 in 9 values (step 4000)
+        out = os.path.join(self.dir, "t.csv")
+        r = run("trace", path, "--at", "k=200000,gamma_td_deg=22", "-o", out)
+        self.assert_input_error(r, "--at k=200000", "axis k", "8000", "40000")
+        self.assertFalse(os.path.exists(out))
+        self.assert_input_error(run("trace", path, "--at", "k=42001,gamma_td_deg=23", "-o", out), "k=42001")
+        self.assert_input_error(run("trace", path, "--at", "k=20000,k=24000,gamma_td_deg=23", "-o", out), "twice")
+        # Within half a step of the range: snapped, and the cell taken is printed.
+        r = run("trace", path, "--at", "k=41999,gamma_td_deg=23", "-o", out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        # k index 8, gamma_td_deg = 23 is index 3 of 14..32 in 7: flat 8 * 7 + 3 = 59
+        self.assertIn("--at k=41999,gamma_td_deg=23 -> k=40000,gamma_td_deg=23 (cell 59)", r.stdout)
+        r = run("trace", path, "--at", "k=20000,gamma_td_deg=23", "-o", out)  # on the grid: nothing to say
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertNotIn("->", r.stdout)
+
+    def test_trace_strides_cap_reports_the_full_run(self):
+        path = self.write_sweep(sweep_doc())
+        res = os.path.join(self.dir, "r.h5")
+        self.assertEqual(run("run", path, "-o", res, "--quiet").returncode, 0)
+        with h5py.File(res, "r") as f:
+            strides, outcome = f["strides"][()], f["outcome"][()]
+        i, j = 3, 3  # k = 20000, gamma_td_deg = 23
+        self.assertGreater(strides[i, j], 5)
+        out = os.path.join(self.dir, "t.h5")
+        r = run("trace", path, "--at", "k=20000,gamma_td_deg=23", "-o", out, "--strides", 2)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        names = ["periodic", "fall", "diverging", "invalid"]
+        self.assertIn(f"after {strides[i, j]} strides; the first 2 strides recorded", r.stdout)
+        with h5py.File(out, "r") as f:
+            a = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+            self.assertEqual(a["outcome"], names[outcome[i, j]])
+            self.assertEqual(int(a["strides"]), strides[i, j])
+            self.assertEqual(int(a["strides_recorded"]), 2)
+            self.assertEqual(int(np.count_nonzero(np.diff(f["phase"][()]) == 1)), 2)  # two touchdowns
+
+    def test_trace_flight_dt_is_bounded(self):
+        path = self.write_sweep(sweep_doc())
+        out = os.path.join(self.dir, "t.csv")
+        for bad in ("0", "-1e-3", "nan", "1e-9"):
+            self.assert_input_error(run("trace", path, "--at", "k=20000,gamma_td_deg=23", "-o", out,
+                                        "--flight-dt", bad), "--flight-dt")
+            self.assertFalse(os.path.exists(out))
+        # Flight samples at i * dt: the first flight's times are exact multiples.
+        r = run("trace", path, "--at", "k=20000,gamma_td_deg=23", "-o", out, "--flight-dt", "1e-3", "--strides", 1)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        _, _, rows = read_csv(out)
+        first = rows[:np.argmax(rows[:, 5] == 1), 0]
+        np.testing.assert_array_equal(first, np.arange(len(first)) * 1e-3)
+
+    def test_apex_trace_matches_the_sweep(self):
+        sweep = os.path.join(SOURCE_DIR, "sweeps", "quickstart.json")
+        res = os.path.join(self.dir, "q.h5")
+        r = run("run", sweep, "-o", res, "--quiet")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with h5py.File(res, "r") as f:
+            k, g = f["k"][()], f["gamma_td_deg"][()]
+            fields = {n: f[n][()] for n in FIELDS}
+        reasons = ["periodic", "flight_ground", "stance_ground", "backward", "budget", "unbounded",
+                   "stance_timeout", "no_start"]
+        checked = set()
+        for i, j in zip(*np.nonzero(np.ones_like(fields["outcome"]))):
+            reason = int(fields["reason"][i, j])
+            if reason in checked:
+                continue
+            checked.add(reason)
+            out = os.path.join(self.dir, f"apex{reason}.csv")
+            r = run("trace", sweep, "--at", f"k={k[i]!r},gamma_td_deg={g[j]!r}", "-o", out, "--apexes")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertNotIn("->", r.stdout)  # exact grid values: no snapping
+            attrs, header, rows = read_csv(out)
+            self.assertEqual(header, ["stride", "t", "x", "apex_height", "apex_speed", "energy"])
+            self.assertEqual(attrs["kind"], "slipsweep apex trace")
+            self.assertEqual(attrs["reason"], reasons[reason])
+            strides = int(fields["strides"][i, j])
+            self.assertEqual(int(attrs["strides"]), strides)
+            # One row per apex 0..n; the run ends in stride n (at apex n) or in stride n + 1.
+            n = rows[-1, 0]
+            np.testing.assert_array_equal(rows[:, 0], np.arange(len(rows)))
+            self.assertEqual(n, strides - (0 if reasons[reason] in ("periodic", "budget", "unbounded",
+                                                                     "backward") else 1))
+            # The last apex is the sweep's apex, bit for bit (CSV keeps 17 digits; NaN equals NaN).
+            np.testing.assert_array_equal(rows[-1, 3:5], [fields["apex_height"][i, j], fields["apex_speed"][i, j]])
+            # Passive model: the energy at every apex is the sweep's energy (RK4 error only).
+            finite = np.isfinite(rows[:, 5])
+            np.testing.assert_allclose(rows[finite, 5], 1860.0, rtol=1e-9)
+            self.assertTrue(np.all(np.diff(rows[:, 1]) > 0))
+        self.assertGreaterEqual(len(checked), 3, checked)
+
+    def test_signals_stop_a_chunk_that_never_ends(self):
+        path = self.write_sweep(slow_sweep())
+        out = os.path.join(self.dir, "slow.h5")
+
+        def start(*extra):
+            p = subprocess.Popen([BIN, "run", path, "-o", out, "--quiet", "--threads", "1",
+                                  "--checkpoint-seconds", "1e-9", *extra],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            time.sleep(1.5)  # the two quick chunks are done and flushed, the slow one runs
+            self.assertIsNone(p.poll(), p.stderr.read() if p.poll() is not None else "")
+            return p
+
+        p = start("--force")
+        p.send_signal(signal.SIGTERM)
+        time.sleep(1.0)
+        self.assertIsNone(p.poll(), "the first SIGTERM stopped a chunk in flight")
+        t0 = time.monotonic()
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=30)
+        self.assertLess(time.monotonic() - t0, 1.0)
+        self.assertEqual(p.returncode, 143, err)
+        self.assertIn("second signal: stopped at once", err)
+        r = run("status", out)
+        self.assertIn("128 of 192 cells", r.stdout)
+        # --resume accepts the file (both quick chunks verified); a grace period of 1 s ends it.
+        p = start("--resume", "--grace-seconds", "1")
+        t0 = time.monotonic()
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=30)
+        self.assertLess(time.monotonic() - t0, 2.5)
+        self.assertGreater(time.monotonic() - t0, 0.9)
+        self.assertEqual(p.returncode, 143, err)
+        self.assertNotIn("failed verification", err)
+        self.assertIn("did not finish within 1 s", err)
+        self.assertIn("128 of 192 cells", run("status", out).stdout)
+
+    def test_resume_summary_counts_session_and_file(self):
+        doc = {"name": "resume_summary", "model": {"m": 80, "l0": 1.0, "g": 9.81, "energy": 1860, "apex_height": 1.0},
+               "axes": [{"param": "k", "linspace": [5000, 50000, 256]},
+                        {"param": "gamma_td_deg", "linspace": [10, 40, 64]}]}
+        path = self.write_sweep(doc)
+        out = os.path.join(self.dir, "r.h5")
+        p = subprocess.Popen([BIN, "run", path, "-o", out, "--quiet", "--threads", "1", "--checkpoint-seconds", "0.01"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        done = 0
+        deadline = time.monotonic() + 120
+        while done == 0 and p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+            st = run("status", out)
+            if st.returncode == 0:
+                done = int(st.stdout.split(", ")[1].split()[0])
+        p.send_signal(signal.SIGINT)
+        p.communicate(timeout=120)
+        self.assertEqual(p.returncode, 130, "the run ended before it could be interrupted")
+        before = int(run("status", out).stdout.split(", ")[1].split()[0])
+        self.assertGreater(before, 0)
+        self.assertLess(before, 16384)
+        r = run("run", path, "-o", out, "--quiet", "--resume")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        session = 16384 - before
+        self.assertIn(f"{session} cells computed in this session", r.stdout)
+        self.assertIn(f"the file has 16384 of 16384 cells: {session} from this session, {before} from earlier ones",
+                      r.stdout)
+        counts = [int(l.split(": ")[1]) for l in r.stdout.splitlines() if l.startswith("  ")]
+        self.assertEqual(sum(counts), session)
+
+    def test_bench_json_and_default_workload(self):
+        weird = os.path.join(self.dir, 'we"ird\\name.json')
+        with open(weird, "w") as f:
+            json.dump(sweep_doc(axes=[{"param": "k", "linspace": [15000, 25000, 4]},
+                                      {"param": "gamma_td_deg", "linspace": [20, 24, 4]}],
+                                classify={"max_strides": 10}), f)
+        out = os.path.join(self.dir, "b.json")
+        r = run("bench", "--sweep", weird, "--json", out, "--threads", 2)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(out) as f:
+            doc = json.load(f)
+        self.assertEqual(doc["sweep"], weird)
+        self.assertTrue(doc["identical"])
+        self.assertIsNone(doc["rows"][0]["runs_per_s"])
+        self.assertEqual([row["runs"] for row in doc["rows"][1:]], [16] * 4)
+        kernel = [l for l in r.stdout.splitlines() if l.startswith("bare stance kernel")][0]
+        self.assertEqual(kernel.split()[5], "-")  # runs/s does not apply
+        # Outside the repository the default workload is still found.
+        p = subprocess.Popen([BIN, "bench"], cwd=self.dir, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        first = p.stdout.readline()
+        p.kill()
+        p.communicate()
+        self.assertIn(os.path.join(SOURCE_DIR, "sweeps", "bench.json"), first)
+
+
 if __name__ == "__main__":
-    BIN = sys.argv.pop(1)
+    BIN = os.path.abspath(sys.argv.pop(1))
     unittest.main(verbosity=1)

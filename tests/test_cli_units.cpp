@@ -238,24 +238,26 @@ TEST_CASE("run-time estimate: within 1.5x of a measured run, bounded for patholo
     best = std::min(best, thread_cpu_seconds() - c0);
   }
   const RunTimeEstimate est = estimate_run_time(sweep, 1);
-  INFO("estimated " << est.seconds << " s, measured " << best << " s");
+  INFO("estimated " << est.idle_seconds << " s, measured " << best << " s");
   CHECK(est.threads == 1);
   CHECK_FALSE(est.upper_bound);
-  CHECK(est.seconds < 1.5 * best);
-  CHECK(est.seconds > best / 1.5);
-  CHECK(estimate_run_time(sweep, 4).seconds < est.seconds / 2);
+  CHECK(est.idle_seconds < 1.5 * best);
+  CHECK(est.idle_seconds > best / 1.5);
+  CHECK(est.load_factor >= 1);
+  CHECK(est.seconds == est.idle_seconds * est.load_factor);
+  CHECK(estimate_run_time(sweep, 4).idle_seconds < est.idle_seconds / 2);
 
   // A tiny dt: the sample runs coarser and scales back (cheap, and about 1e4 x the dt = 1e-5 figure).
   Sweep fine = test::passive_plane(8, 8);
   fine.options.integrator.dt = 1e-5;
-  const double coarse = estimate_run_time(fine, 1).seconds;
+  const double coarse = estimate_run_time(fine, 1).idle_seconds;
   fine.options.integrator.dt = 1e-9;
   const double c0 = thread_cpu_seconds();
   const RunTimeEstimate tiny = estimate_run_time(fine, 1);
   CHECK(thread_cpu_seconds() - c0 < 3.0);
   CHECK(tiny.coarsened > 1000);
-  CHECK(tiny.seconds / coarse > 1e4 / 3);
-  CHECK(tiny.seconds / coarse < 1e4 * 3);
+  CHECK(tiny.idle_seconds / coarse > 1e4 / 3);
+  CHECK(tiny.idle_seconds / coarse < 1e4 * 3);
   // A huge stride budget: finite, flagged as an upper bound, no overflow on the way.
   fine.options.classify.max_strides = std::numeric_limits<std::uint32_t>::max();
   fine.options.classify.periodic_tol = 0;  // no run ends as periodic: the stable ones hit the cap
