@@ -1,7 +1,5 @@
 #include "bench.hpp"
 
-#include <time.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -26,12 +24,6 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-/// CPU time of the calling thread [s].
-double thread_cpu_seconds() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
-}
 
 /// Every row is the best of `kRounds` measurements, taken in interleaved rounds (kernel,
 /// scalar 1 thread, scalar all, batch 1 thread, batch all; then again), so that a burst of
@@ -195,15 +187,20 @@ namespace {
 
 /// The sample of estimate_run_time: the cells (N/2 + i s) mod N, i = 0, 1, ..., with a
 /// stride s near N / golden ratio and coprime to N, a low-discrepancy walk over the flat
-/// grid that visits every cell once, handed out in order until `max_cells` or until the
-/// finished ones have taken `budget_steps` RK4 steps. Results are kept in hand-out order.
+/// grid that visits every cell once, shared out among threads; each thread's cells are
+/// handed out in order until `max_cells` or until its finished ones have taken
+/// `budget_steps` RK4 steps. Results are kept in hand-out order.
 class SampleQueue final : public RunQueue {
  public:
-  SampleQueue(const Sweep& sweep, std::size_t max_cells, double budget_steps)
+  /// Thread `part` of `parts` takes the steps part, part + parts, ... of the walk.
+  SampleQueue(const Sweep& sweep, std::size_t max_cells, double budget_steps, std::size_t part, std::size_t parts)
       : sweep_(sweep), cells_(sweep.cell_count()), max_cells_(max_cells), budget_(budget_steps) {
-    stride_ = std::max<std::size_t>(1, static_cast<std::size_t>(0.6180339887498949 * double(cells_)));
-    while (stride_ > 1 && std::gcd(stride_, cells_) != 1) --stride_;
-    cell_ = cells_ / 2;
+    std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(0.6180339887498949 * double(cells_)));
+    while (stride > 1 && std::gcd(stride, cells_) != 1) --stride;
+    // Positions modulo N (stride < N, parts small): no overflow.
+    cell_ = (cells_ / 2 + (part % cells_) * stride % cells_) % cells_;
+    stride_ = (parts % cells_) * stride % cells_;
+    if (stride_ == 0) stride_ = stride;  // parts a multiple of N: a tiny grid, repeats are fine
   }
   bool next(std::size_t& id, ModelParams& params) override {
     if (results_.size() >= max_cells_ || steps_done_ >= budget_) return false;
@@ -259,40 +256,54 @@ RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads) {
   options.integrator.dt = dt * coarsen;
   options.classify.max_strides = static_cast<std::uint32_t>(cap);
 
-  // Timed in this thread's CPU time, the machine's speed, and in wall time: their ratio is the
-  // share of a core that other processes leave us at the moment.
-  SampleQueue queue(sweep, std::min(cells, kMaxSampleCells), kBudgetSteps);
-  const auto t0 = Clock::now();
-  const double cpu0 = thread_cpu_seconds();
-  run_batch(options, queue);
-  const double seconds = std::max(thread_cpu_seconds() - cpu0, 1e-9);
-  const double load = std::max(1.0, seconds_since(t0) / seconds);
-
-  // Replay the lanes: the sample's cells in order, each to the lane that frees first.
-  const std::vector<RunResult>& out = queue.results();
-  std::vector<double> lane(kLanes, 0.0);
-  double scaled_steps = 0;
-  bool capped = false;
-  for (const RunResult& r : out) {
-    const double steps = double(r.steps);  // at the sample's dt
-    *std::min_element(lane.begin(), lane.end()) += steps;
-    const bool cut = cap < max_strides && r.reason == Reason::budget;
-    capped = capped || cut;
-    scaled_steps += (cut ? steps * max_strides / cap : steps) * coarsen;  // at the sweep's dt
-  }
-  const double makespan = *std::max_element(lane.begin(), lane.end());
-  const double sample = double(out.size());
+  // The sample runs on `threads` threads at once, as the sweep will, each timed in its CPU
+  // time (the machine's speed); wall over CPU time is the share of a core that other
+  // processes leave each thread at the moment (the load factor).
   RunTimeEstimate est;
   est.threads = threads > 0 ? threads : default_threads();
-  est.sampled_cells = out.size();
-  if (makespan > 0) {
-    const double lane_steps_per_s = makespan / seconds;  // per lane, all lanes busy
+  // (At most one sample thread per core: more threads than cores only share them.)
+  const std::size_t parts = static_cast<std::size_t>(std::max(1, std::min(est.threads, default_threads())));
+  std::vector<SampleQueue> queues;
+  std::vector<RunQueue*> handles;
+  queues.reserve(parts);
+  for (std::size_t t = 0; t < parts; ++t)
+    queues.emplace_back(sweep, std::max<std::size_t>(1, std::min(cells, kMaxSampleCells) / parts),
+                        kBudgetSteps / double(parts), t, parts);
+  for (SampleQueue& q : queues) handles.push_back(&q);
+  const auto t0 = Clock::now();
+  const std::vector<double> cpu = run_batch_threads(options, handles);
+  const double wall = seconds_since(t0);
+
+  // Per thread, replay the lanes: its cells in order, each to the lane that frees first; the
+  // busiest lane's steps over the thread's CPU time is the step rate of a busy lane.
+  double scaled_steps = 0, sample = 0, rate_sum = 0, cpu_sum = 0, overhead = 0;
+  int rated = 0;
+  bool capped = false;
+  for (std::size_t t = 0; t < parts; ++t) {
+    std::vector<double> lane(kLanes, 0.0);
+    for (const RunResult& r : queues[t].results()) {
+      const double steps = double(r.steps);  // at the sample's dt
+      *std::min_element(lane.begin(), lane.end()) += steps;
+      const bool cut = cap < max_strides && r.reason == Reason::budget;
+      capped = capped || cut;
+      scaled_steps += (cut ? steps * max_strides / cap : steps) * coarsen;  // at the sweep's dt
+    }
+    sample += double(queues[t].results().size());
+    const double seconds = std::max(cpu[t], 1e-9);
+    cpu_sum += seconds;
+    const double makespan = *std::max_element(lane.begin(), lane.end());
+    if (makespan > 0) rate_sum += makespan / seconds, ++rated;
+    else overhead += seconds;
+  }
+  est.sampled_cells = static_cast<std::size_t>(sample);
+  if (rated > 0) {
+    const double lane_steps_per_s = rate_sum / rated;  // per lane, all lanes busy
     est.idle_seconds = scaled_steps / sample * double(cells) / (lane_steps_per_s * kLanes * est.threads);
   } else {  // every sampled run ended at its start apex: the sample's time is all overhead
-    est.idle_seconds = seconds / sample * double(cells) / est.threads;
+    est.idle_seconds = overhead / sample * double(cells) / est.threads;
   }
-  est.load_factor = load;
-  est.seconds = est.idle_seconds * load;
+  est.load_factor = std::max(1.0, wall / (cpu_sum / double(parts)));
+  est.seconds = est.idle_seconds * est.load_factor;
   est.upper_bound = capped;
   est.coarsened = coarsen;
   est.run_class = est.idle_seconds < 60     ? "seconds"

@@ -1,5 +1,6 @@
 // The only file that includes omp.h: work units handed to threads, one writer at a time.
 #include <omp.h>
+#include <time.h>
 
 #include <algorithm>
 #include <chrono>
@@ -130,6 +131,30 @@ void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLa
 }
 
 int default_threads() { return omp_get_max_threads(); }
+
+std::vector<double> run_batch_threads(const RunOptions& options, const std::vector<RunQueue*>& queues) {
+  std::vector<double> cpu(queues.size(), 0.0);
+  std::exception_ptr failure;
+  const int n = static_cast<int>(queues.size());
+#pragma omp parallel num_threads(n)
+  {
+    const int t = omp_get_thread_num();
+    try {
+      timespec a{}, b{};
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &a);
+      run_batch(options, *queues[static_cast<std::size_t>(t)]);
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &b);
+      cpu[static_cast<std::size_t>(t)] = double(b.tv_sec - a.tv_sec) + 1e-9 * double(b.tv_nsec - a.tv_nsec);
+    } catch (...) {
+#pragma omp critical(slipsweep_failure)
+      {
+        if (!failure) failure = std::current_exception();
+      }
+    }
+  }
+  if (failure) std::rethrow_exception(failure);
+  return cpu;
+}
 
 void run_cells_parallel(const Sweep& sweep, EngineKind engine, int threads, RunResult* out) {
   const ChunkLayout layout = chunk_layout(sweep.shape(), default_chunk_target(sweep.cell_count()));

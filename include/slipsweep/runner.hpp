@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "slipsweep/batch.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/sweep.hpp"
 
@@ -63,6 +64,11 @@ void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLa
 /// Run every cell of the sweep into out[0 .. cell_count) with `threads` threads (0: all),
 /// in memory (for benchmarks and tests; sweeps go through run_sweep).
 void run_cells_parallel(const Sweep& sweep, EngineKind engine, int threads, RunResult* out);
+
+/// Run queues[t] on the batch engine on OpenMP thread t, all at once (one thread per queue,
+/// whether or not the machine has that many free cores). Returns each thread's CPU time [s].
+/// The first exception of any thread is rethrown once all have finished.
+std::vector<double> run_batch_threads(const RunOptions& options, const std::vector<RunQueue*>& queues);
 
 /// Threads used when 0 is asked for.
 int default_threads();
