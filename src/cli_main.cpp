@@ -394,7 +394,8 @@ int main(int argc, char** argv) {
 
   auto* trace = app.add_subcommand("trace", "Write one run's time series (HDF5 or CSV by extension)");
   trace->add_option("sweep", sweep_path, "Sweep JSON file")->required();
-  trace->add_option("--at", at, "Grid point, e.g. k=20000,gamma_td_deg=22 (nearest cell; axes with one value may be left out)");
+  trace->add_option("--at", at, "Grid point, e.g. k=20000,gamma_td_deg=22: the nearest cell, printed when it differs; a value more "
+                  "than half a grid step outside an axis is an error; axes with one value may be left out");
   trace->add_option("-o,--output", out, "Output .h5 or .csv")->required();
   trace->add_option("--flight-dt", trace_options.flight_dt,
                     "Flight sampling interval [s] (default 2e-3; at most 1e6 samples per flight)");
@@ -407,7 +408,8 @@ int main(int argc, char** argv) {
 
   auto* returnmap = app.add_subcommand("returnmap", "Sample the apex return map of one grid point");
   returnmap->add_option("sweep", sweep_path, "Sweep JSON file")->required();
-  returnmap->add_option("--at", at, "Grid point, e.g. k=20000,gamma_td_deg=22 (nearest cell; axes with one value may be left out)");
+  returnmap->add_option("--at", at, "Grid point, e.g. k=20000,gamma_td_deg=22: the nearest cell, printed when it differs; a value more "
+                  "than half a grid step outside an axis is an error; axes with one value may be left out");
   returnmap->add_option("-o,--output", out, "Output .h5 or .csv")->required();
   returnmap->add_option("--samples", samples, "Apex heights sampled (default 400)");
 

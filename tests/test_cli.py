@@ -89,6 +89,8 @@ class Cli(unittest.TestCase):
             r = run(*cmd, "--help")
             self.assertEqual(r.returncode, 0, cmd)
             self.assertIn("Usage", r.stdout)
+        self.assertIn("--grace-seconds", run("run", "--help").stdout)
+        self.assertIn("--apexes", run("trace", "--help").stdout)
         r = run("--version")
         self.assertEqual(r.returncode, 0)
         self.assertRegex(r.stdout, r"slipsweep \d+\.\d+\.\d+")
