@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numeric>
 #include <numbers>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <vector>
@@ -22,15 +24,6 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-struct Measurement {
-  std::string name;
-  int threads = 1;
-  double seconds = 0;
-  std::uint64_t runs = 0;
-  std::uint64_t steps = 0;  // RK4 lane-steps
-  double runs_per_s() const { return double(runs) / seconds; }
-  double steps_per_s() const { return double(steps) / seconds; }
-};
 
 /// Every row is the best of `kRounds` measurements, taken in interleaved rounds (kernel,
 /// scalar 1 thread, scalar all, batch 1 thread, batch all; then again), so that a burst of
@@ -68,10 +61,9 @@ struct Kernel {
 };
 
 bool same_results(const std::vector<RunResult>& a, const std::vector<RunResult>& b) {
+  if (a.size() != b.size()) return false;
   for (std::size_t i = 0; i < a.size(); ++i)
-    if (a[i].reason != b[i].reason || a[i].strides != b[i].strides || a[i].steps != b[i].steps ||
-        std::memcmp(&a[i].apex_height, &b[i].apex_height, sizeof(double)) != 0)
-      return false;
+    if (!identical_results(a[i], b[i])) return false;
   return true;
 }
 
@@ -95,17 +87,54 @@ std::string cpu_model() {
 
 }  // namespace
 
+bool identical_results(const RunResult& a, const RunResult& b) {
+  const auto same_bits = [](double x, double y) { return std::memcmp(&x, &y, sizeof(double)) == 0; };
+  return a.outcome == b.outcome && a.reason == b.reason && a.period == b.period && a.strides == b.strides &&
+         same_bits(a.apex_height, b.apex_height) && same_bits(a.apex_speed, b.apex_speed) && a.steps == b.steps;
+}
+
+std::string default_bench_sweep() {
+  namespace fs = std::filesystem;
+  std::vector<fs::path> places;
+#ifdef SLIPSWEEP_SOURCE_DIR
+  places.push_back(fs::path(SLIPSWEEP_SOURCE_DIR) / "sweeps" / "bench.json");
+#endif
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    places.push_back(exe.parent_path() / "sweeps" / "bench.json");
+    places.push_back(exe.parent_path().parent_path() / "sweeps" / "bench.json");
+  }
+  std::string looked;
+  for (const fs::path& p : places) {
+    if (fs::is_regular_file(p, ec)) return p.string();
+    looked += (looked.empty() ? "" : ", ") + p.string();
+  }
+  throw InputError("bench: the default workload sweeps/bench.json is not at " + looked +
+                   "; give one with --sweep FILE");
+}
+
 int run_bench(const BenchOptions& options) {
-  const Sweep sweep = load_sweep(options.sweep_path);
+  const std::string sweep_path = options.sweep_path.empty() ? default_bench_sweep() : options.sweep_path;
+  const Sweep sweep = load_sweep(sweep_path);
   const int all = options.threads > 0 ? options.threads : default_threads();
-  std::printf("slipsweep bench: %s, %zu cells, dt %g s\n", options.sweep_path.c_str(), sweep.cell_count(),
+  BenchReport report;
+  report.sweep_path = sweep_path;
+  report.cells = sweep.cell_count();
+  report.cpu = cpu_model();
+  report.compiler = compiler();
+  report.flags = SLIPSWEEP_CXX_FLAGS;
+  report.simd_doubles = kSimdWidth;
+  report.lanes = kLanes;
+  report.rounds = kRounds;
+  std::printf("slipsweep bench: %s, %zu cells, dt %g s\n", sweep_path.c_str(), sweep.cell_count(),
               sweep.options.integrator.dt);
-  std::printf("CPU %s, %d threads, SIMD %d doubles, %d lanes per batch, %s, flags %s\n", cpu_model().c_str(), all,
-              kSimdWidth, kLanes,
-              compiler().c_str(), SLIPSWEEP_CXX_FLAGS);
+  std::printf("CPU %s, %d threads, SIMD %d doubles, %d lanes per batch, %s, flags %s\n", report.cpu.c_str(), all,
+              kSimdWidth, kLanes, report.compiler.c_str(), report.flags.c_str());
   std::fflush(stdout);
 
-  std::vector<Measurement> rows(5);
+  std::vector<BenchRow>& rows = report.rows;
+  rows.resize(5);
   Kernel kernel(sweep);
   const EngineKind engines[] = {EngineKind::scalar, EngineKind::scalar, EngineKind::batch, EngineKind::batch};
   const int threads[] = {1, all, 1, all};
@@ -115,83 +144,173 @@ int run_bench(const BenchOptions& options) {
     const double t = kernel.time();
     rows[0] = {"bare stance kernel", 1, round == 0 ? t : std::min(rows[0].seconds, t), 0, kernel.steps * kLanes};
     for (int i = 0; i < 4; ++i) {
-      std::vector<RunResult>& out = i == 0 ? reference : other;
+      // Every row is compared, every member of every cell, with the first (scalar, 1 thread).
+      std::vector<RunResult>& out = round == 0 && i == 0 ? reference : other;
       const double seconds = time_engine(sweep, engines[i], threads[i], out);
-      Measurement& m = rows[i + 1];
+      BenchRow& m = rows[i + 1];
       if (round == 0) {
         m = {engines[i] == EngineKind::batch ? "batch engine" : "scalar engine", threads[i], seconds, out.size(), 0};
         for (const RunResult& r : out) m.steps += r.steps;
       }
       m.seconds = std::min(m.seconds, seconds);
-      if (i > 0) identical = identical && same_results(reference, other);
+      if (&out != &reference) identical = identical && same_results(reference, out);
     }
   }
   if (kernel.checksum == 0.125) std::printf(" ");  // keep the kernel's result alive
 
+  const auto runs_per_s = [](const BenchRow& m) { return double(m.runs) / m.seconds; };
+  const auto steps_per_s = [](const BenchRow& m) { return double(m.steps) / m.seconds; };
   std::printf("\n%-20s %7s %10s %12s %14s   (best of %d)\n", "", "threads", "seconds", "runs/s",
               "RK4 steps/s", kRounds);
-  for (const Measurement& m : rows)
-    std::printf("%-20s %7d %10.3f %12.1f %14.4g\n", m.name.c_str(), m.threads, m.seconds,
-                m.runs ? m.runs_per_s() : 0.0, m.steps_per_s());
-  const double ceiling = rows[0].steps_per_s();
-  const double batch_of_ceiling = rows[3].steps_per_s() / ceiling;
-  const double speedup = rows[3].runs_per_s() / rows[1].runs_per_s();
-  const double scaling = rows[4].runs_per_s() / rows[3].runs_per_s();
-  const double scalar_scaling = rows[2].runs_per_s() / rows[1].runs_per_s();
-  std::printf("\nbatch engine, 1 thread: %.0f%% of the bare kernel's steps/s\n", 100.0 * batch_of_ceiling);
-  std::printf("batch over scalar, 1 thread: %.2fx\n", speedup);
-  std::printf("thread scaling 1 -> %d: batch %.2fx, scalar %.2fx\n", all, scaling, scalar_scaling);
-  std::printf("every cell identical across engines and thread counts: %s\n", identical ? "yes" : "NO");
-
-  if (!options.json_path.empty()) {
-    std::ofstream out(options.json_path);
-    out.precision(6);
-    out << "{\"sweep\": \"" << options.sweep_path << "\", \"cells\": " << sweep.cell_count()
-        << ", \"cpu\": \"" << cpu_model() << "\", \"simd_doubles\": " << kSimdWidth << ", \"lanes\": " << kLanes << ", \"compiler\": \"" << compiler()
-        << "\", \"flags\": \"" << SLIPSWEEP_CXX_FLAGS << "\", \"rows\": [";
-    for (std::size_t i = 0; i < rows.size(); ++i)
-      out << (i ? ", " : "") << "{\"name\": \"" << rows[i].name << "\", \"threads\": " << rows[i].threads
-          << ", \"seconds\": " << rows[i].seconds << ", \"runs\": " << rows[i].runs
-          << ", \"rk4_steps\": " << rows[i].steps << "}";
-    out << "], \"batch_fraction_of_kernel\": " << batch_of_ceiling << ", \"batch_speedup_over_scalar\": " << speedup
-        << ", \"batch_thread_scaling\": " << scaling << ", \"identical\": " << (identical ? "true" : "false")
-        << "}\n";
-    if (!out) throw RuntimeError(options.json_path + ": cannot write");
+  for (const BenchRow& m : rows) {
+    char runs[32] = "-";  // runs/s does not apply to the bare kernel
+    if (m.runs) std::snprintf(runs, sizeof runs, "%.1f", runs_per_s(m));
+    std::printf("%-20s %7d %10.3f %12s %14.4g\n", m.name.c_str(), m.threads, m.seconds, runs, steps_per_s(m));
   }
+  report.batch_fraction_of_kernel = steps_per_s(rows[3]) / steps_per_s(rows[0]);
+  report.batch_speedup_over_scalar = runs_per_s(rows[3]) / runs_per_s(rows[1]);
+  report.batch_thread_scaling = runs_per_s(rows[4]) / runs_per_s(rows[3]);
+  report.scalar_thread_scaling = runs_per_s(rows[2]) / runs_per_s(rows[1]);
+  report.identical = identical;
+  std::printf("\nbatch engine, 1 thread: %.0f%% of the bare kernel's steps/s\n",
+              100.0 * report.batch_fraction_of_kernel);
+  std::printf("batch over scalar, 1 thread: %.2fx\n", report.batch_speedup_over_scalar);
+  std::printf("thread scaling 1 -> %d: batch %.2fx, scalar %.2fx\n", all, report.batch_thread_scaling,
+              report.scalar_thread_scaling);
+  std::printf("every cell identical across engines and thread counts (all fields, bit for bit): %s\n",
+              identical ? "yes" : "NO");
+  if (!options.json_path.empty()) write_bench_json(options.json_path, report);
   return identical ? 0 : 1;
 }
 
-RunTimeEstimate estimate_run_time(const Sweep& sweep) {
-  // Keep the sample to about kBudgetSteps RK4 steps even for pathological sweeps (a tiny dt,
-  // a huge max_strides): fewer cells, then fewer strides per cell, scaled back up (an upper
-  // bound then, since runs that end early would have ended early anyway).
-  constexpr double kBudgetSteps = 2e7;
+namespace {
+
+/// The sample of estimate_run_time: the cells (N/2 + i s) mod N, i = 0, 1, ..., with a
+/// stride s near N / golden ratio and coprime to N, a low-discrepancy walk over the flat
+/// grid that visits every cell once, shared out among threads; each thread's cells are
+/// handed out in order until `max_cells` or until its finished ones have taken
+/// `budget_steps` RK4 steps. Results are kept in hand-out order.
+class SampleQueue final : public RunQueue {
+ public:
+  /// Thread `part` of `parts` takes the steps part, part + parts, ... of the walk.
+  SampleQueue(const Sweep& sweep, std::size_t max_cells, double budget_steps, std::size_t part, std::size_t parts)
+      : sweep_(sweep), cells_(sweep.cell_count()), max_cells_(max_cells), budget_(budget_steps) {
+    std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(0.6180339887498949 * double(cells_)));
+    while (stride > 1 && std::gcd(stride, cells_) != 1) --stride;
+    // Positions modulo N (stride < N, parts small): no overflow.
+    cell_ = (cells_ / 2 + (part % cells_) * stride % cells_) % cells_;
+    stride_ = (parts % cells_) * stride % cells_;
+    if (stride_ == 0) stride_ = stride;  // parts a multiple of N: a tiny grid, repeats are fine
+  }
+  bool next(std::size_t& id, ModelParams& params) override {
+    if (results_.size() >= max_cells_ || steps_done_ >= budget_) return false;
+    id = results_.size();
+    results_.emplace_back();
+    params = sweep_.cell_params(cell_);
+    cell_ = (cell_ + stride_) % cells_;  // stride_ < cells_: no overflow
+    return true;
+  }
+  void done(std::size_t id, const RunResult& result) override {
+    results_[id] = result;
+    steps_done_ += double(result.steps);
+  }
+  const std::vector<RunResult>& results() const { return results_; }
+
+ private:
+  const Sweep& sweep_;
+  std::size_t cells_, max_cells_, stride_ = 1, cell_ = 0;
+  double budget_, steps_done_ = 0;
+  std::vector<RunResult> results_;
+};
+
+}  // namespace
+
+RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads) {
+  // The sweep's work is the sum of its cells' RK4 steps; the batch engine does it kLanes cells
+  // at a time with every lane busy (a thread's lanes take the next cell as soon as one ends).
+  // So: (1) run a sample of cells on the batch engine on one thread, timed; (2) replay the
+  // sample's lane schedule from each cell's step count to get the step rate of busy lanes,
+  // free of the sample's tail where few lanes are still running; (3) extrapolate the mean
+  // steps per cell to the whole grid at that rate on `threads` threads; (4) scale by the
+  // share of a core the sample got (its wall over its CPU time) for the machine's current load.
+  // The sample is about kBudgetSteps RK4 steps whatever the sweep: it ends once its finished
+  // cells took that many. When max_strides strides of one cell per lane would exceed it (a
+  // tiny dt), the sample runs at a coarser step dt f, its step counts scaled back by f (RK4
+  // keeps the strides of a stance sampled by >= kMinStanceSteps steps nearly the same); when
+  // that is not enough (a huge max_strides), runs are also cut at a stride cap and the cut
+  // ones scaled up to max_strides (an upper bound then: such a run may end earlier).
+  // Everything is computed in double and clamped before a conversion to an integer.
+  constexpr double kBudgetSteps = 2e7, kMinStanceSteps = 64;
+  constexpr std::size_t kMaxSampleCells = 1024;
   const std::size_t cells = sweep.cell_count();
   const ModelParams mid = sweep.cell_params(cells / 2);
-  const double stance_steps = std::numbers::pi * std::sqrt(mid.m / mid.k) / sweep.options.integrator.dt;
-  const double strides = sweep.options.classify.max_strides;
-  std::size_t sample = std::min<std::size_t>(cells, 64);
-  sample = std::max<std::size_t>(1, std::min<std::size_t>(sample, kBudgetSteps / (strides * stance_steps)));
+  const double dt = sweep.options.integrator.dt;
+  const double stance_steps = std::max(1.0, std::numbers::pi * std::sqrt(mid.m / mid.k) / dt);
+  const double max_strides = sweep.options.classify.max_strides;
+  const double want = double(kLanes) * max_strides * stance_steps / kBudgetSteps;
+  const double coarsen = std::clamp(want, 1.0, std::max(1.0, stance_steps / kMinStanceSteps));
+  const double sample_stance_steps = stance_steps / coarsen;
+  const double cap =
+      std::clamp(std::floor(kBudgetSteps / (double(kLanes) * sample_stance_steps)), 1.0, max_strides);
   RunOptions options = sweep.options;
-  options.classify.max_strides =
-      static_cast<std::uint32_t>(std::clamp(kBudgetSteps / (double(sample) * stance_steps), 1.0, strides));
-  const double stride_scale = strides / options.classify.max_strides;
+  options.integrator.dt = dt * coarsen;
+  options.classify.max_strides = static_cast<std::uint32_t>(cap);
 
-  std::vector<RunResult> out(sample);
-  const auto t0 = Clock::now();
-  // Cells spread over the grid by the golden-ratio sequence (an even stride would alias with
-  // the grid's rows and sample one column only).
-  const auto cell = [&](std::size_t i) {
-    const double u = std::fmod(0.5 + double(i) * 0.6180339887498949, 1.0);
-    return std::min(cells - 1, static_cast<std::size_t>(u * double(cells)));
-  };
-  run_batch(options, sample, [&](std::size_t i) { return sweep.cell_params(cell(i)); }, out.data());
+  // The sample runs on `threads` threads at once, as the sweep will, each timed in its CPU
+  // time (the machine's speed); wall over CPU time is the share of a core that other
+  // processes leave each thread at the moment (the load factor).
   RunTimeEstimate est;
-  est.threads = default_threads();
-  est.sampled_cells = sample;
-  est.seconds = seconds_since(t0) * stride_scale / double(sample) * double(cells) / est.threads;
-  est.run_class = est.seconds < 60 ? "seconds" : est.seconds < 3600 ? "minutes" : est.seconds < 86400 ? "hours" : "days";
-  if (stride_scale > 1.0) est.run_class += " (upper bound)";
+  est.threads = threads > 0 ? threads : default_threads();
+  // (At most one sample thread per core: more threads than cores only share them.)
+  const std::size_t parts = static_cast<std::size_t>(std::max(1, std::min(est.threads, default_threads())));
+  std::vector<SampleQueue> queues;
+  std::vector<RunQueue*> handles;
+  queues.reserve(parts);
+  for (std::size_t t = 0; t < parts; ++t)
+    queues.emplace_back(sweep, std::max<std::size_t>(1, std::min(cells, kMaxSampleCells) / parts),
+                        kBudgetSteps / double(parts), t, parts);
+  for (SampleQueue& q : queues) handles.push_back(&q);
+  const auto t0 = Clock::now();
+  const std::vector<double> cpu = run_batch_threads(options, handles);
+  const double wall = seconds_since(t0);
+
+  // Per thread, replay the lanes: its cells in order, each to the lane that frees first; the
+  // busiest lane's steps over the thread's CPU time is the step rate of a busy lane.
+  double scaled_steps = 0, sample = 0, rate_sum = 0, cpu_sum = 0, overhead = 0;
+  int rated = 0;
+  bool capped = false;
+  for (std::size_t t = 0; t < parts; ++t) {
+    std::vector<double> lane(kLanes, 0.0);
+    for (const RunResult& r : queues[t].results()) {
+      const double steps = double(r.steps);  // at the sample's dt
+      *std::min_element(lane.begin(), lane.end()) += steps;
+      const bool cut = cap < max_strides && r.reason == Reason::budget;
+      capped = capped || cut;
+      scaled_steps += (cut ? steps * max_strides / cap : steps) * coarsen;  // at the sweep's dt
+    }
+    sample += double(queues[t].results().size());
+    const double seconds = std::max(cpu[t], 1e-9);
+    cpu_sum += seconds;
+    const double makespan = *std::max_element(lane.begin(), lane.end());
+    if (makespan > 0) rate_sum += makespan / seconds, ++rated;
+    else overhead += seconds;
+  }
+  est.sampled_cells = static_cast<std::size_t>(sample);
+  if (rated > 0) {
+    const double lane_steps_per_s = rate_sum / rated;  // per lane, all lanes busy
+    est.idle_seconds = scaled_steps / sample * double(cells) / (lane_steps_per_s * kLanes * est.threads);
+  } else {  // every sampled run ended at its start apex: the sample's time is all overhead
+    est.idle_seconds = overhead / sample * double(cells) / est.threads;
+  }
+  est.load_factor = std::max(1.0, wall / (cpu_sum / double(parts)));
+  est.seconds = est.idle_seconds * est.load_factor;
+  est.upper_bound = capped;
+  est.coarsened = coarsen;
+  est.run_class = est.idle_seconds < 60     ? "seconds"
+                  : est.idle_seconds < 3600 ? "minutes"
+                  : est.idle_seconds < 86400 ? "hours"
+                                             : "days";
+  if (capped) est.run_class += " (upper bound)";
   return est;
 }
 
