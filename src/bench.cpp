@@ -63,7 +63,7 @@ struct Kernel {
 bool same_results(const std::vector<RunResult>& a, const std::vector<RunResult>& b) {
   if (a.size() != b.size()) return false;
   for (std::size_t i = 0; i < a.size(); ++i)
-    if (!identical_results(a[i], b[i])) return false;
+    if (!identical(a[i], b[i])) return false;
   return true;
 }
 
@@ -87,11 +87,6 @@ std::string cpu_model() {
 
 }  // namespace
 
-bool identical_results(const RunResult& a, const RunResult& b) {
-  const auto same_bits = [](double x, double y) { return std::memcmp(&x, &y, sizeof(double)) == 0; };
-  return a.outcome == b.outcome && a.reason == b.reason && a.period == b.period && a.strides == b.strides &&
-         same_bits(a.apex_height, b.apex_height) && same_bits(a.apex_speed, b.apex_speed) && a.steps == b.steps;
-}
 
 std::string default_bench_sweep() {
   namespace fs = std::filesystem;

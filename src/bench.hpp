@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "slipsweep/outcome.hpp"
+#include "slipsweep/fields.hpp"
 #include "slipsweep/sweep.hpp"
 
 namespace slipsweep {
@@ -49,10 +49,6 @@ struct BenchReport {
 /// Write the report as JSON (nlohmann; bench_json.cpp): via a temporary file renamed into
 /// place, RuntimeError when it cannot be written.
 void write_bench_json(const std::string& path, const BenchReport& report);
-
-/// True when every member of the two results is equal, the doubles bit for bit (a NaN equals
-/// the same NaN).
-bool identical_results(const RunResult& a, const RunResult& b);
 
 struct RunTimeEstimate {
   double seconds = 0;        ///< estimated computing time of the whole sweep at the current load [s]

@@ -51,7 +51,7 @@ void run_with_bogus_unit(EngineKind engine, std::size_t bogus_cells) {
     const WorkUnit& u = layout.units[unit];
     REQUIRE(results.size() == u.end - u.begin);
     for (std::size_t i = 0; i < results.size(); ++i)
-      REQUIRE(identical_results(results[i], simulate(sweep.cell_params(u.begin + i), sweep.options)));
+      REQUIRE(identical(results[i], simulate(sweep.cell_params(u.begin + i), sweep.options)));
   };
   for (const int threads : {1, 2}) {
     received.clear();
@@ -97,7 +97,7 @@ TEST_CASE("run_units: a failing sink stops the run and is rethrown", "[runner]")
   CHECK(calls == 2);  // no sink call after the failure
 }
 
-TEST_CASE("identical_results compares every member, doubles bit for bit", "[bench]") {
+TEST_CASE("identical() compares every member, doubles bit for bit", "[bench]") {
   RunResult a;
   a.outcome = Outcome::periodic;
   a.reason = Reason::periodic;
@@ -106,7 +106,7 @@ TEST_CASE("identical_results compares every member, doubles bit for bit", "[benc
   a.apex_height = 0.93;
   a.apex_speed = 5.3;
   a.steps = 123456;
-  CHECK(identical_results(a, a));
+  CHECK(identical(a, a));
   const std::vector<void (*)(RunResult&)> changes{
       [](RunResult& r) { r.outcome = Outcome::fall; },
       [](RunResult& r) { r.reason = Reason::budget; },
@@ -120,14 +120,14 @@ TEST_CASE("identical_results compares every member, doubles bit for bit", "[benc
     RunResult b = a;
     changes[i](b);
     INFO("change " << i);
-    CHECK_FALSE(identical_results(a, b));
-    CHECK_FALSE(identical_results(b, a));
+    CHECK_FALSE(identical(a, b));
+    CHECK_FALSE(identical(b, a));
   }
   RunResult n = a, m = a;
   n.apex_speed = m.apex_speed = std::nan("");
-  CHECK(identical_results(n, m));  // the same NaN
+  CHECK(identical(n, m));  // the same NaN
   m.apex_height = -0.0, n.apex_height = 0.0;
-  CHECK_FALSE(identical_results(n, m));  // equal as numbers, not as bits
+  CHECK_FALSE(identical(n, m));  // equal as numbers, not as bits
 }
 
 TEST_CASE("bench JSON: any string round-trips, runs/s is null for the kernel", "[bench]") {
@@ -173,14 +173,14 @@ TEST_CASE("trace: the recorded strides are capped, the result is the cell's own"
       o.samples = samples;
       const Trace t = trace_run(p, sweep.options, o);
       INFO("cell " << cell << " samples " << samples);
-      REQUIRE(identical_results(t.result, ref));
+      REQUIRE(identical(t.result, ref));
       CHECK(t.strides_recorded == std::min<std::uint32_t>(3, ref.strides));
       CHECK(t.apexes.size() <= 4);
       CHECK(samples == !t.samples.empty());
       cut += ref.strides > 3;
       // Uncapped: the last apex recorded is the one the run ended with.
       const Trace full = trace_run(p, sweep.options, TraceOptions{2e-3, 0, false});
-      REQUIRE(identical_results(full.result, ref));
+      REQUIRE(identical(full.result, ref));
       if (ref.reason != Reason::no_start) {
         REQUIRE(!full.apexes.empty());
         CHECK(same_bits(full.apexes.back().height, ref.apex_height));

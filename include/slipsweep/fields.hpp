@@ -8,6 +8,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <span>
 #include <string_view>
 #include <type_traits>
@@ -116,6 +117,17 @@ constexpr void for_each_field(F&& f) {
   f(kFields[i++], FieldAccess<&RunResult::name, FieldType::stored>{});
   SLIPSWEEP_RESULT_FIELDS(SLIPSWEEP_FIELD_VISIT)
 #undef SLIPSWEEP_FIELD_VISIT
+}
+
+/// Whether two results are the same in every field, bit for bit (doubles compared as their bytes,
+/// so NaN equals NaN and -0 differs from +0): the check behind "identical across engines".
+inline bool identical(const RunResult& a, const RunResult& b) {
+  bool same = true;
+  for_each_field([&](const FieldInfo&, auto field) {
+    const auto x = field.get(a), y = field.get(b);
+    same = same && std::memcmp(&x, &y, sizeof x) == 0;
+  });
+  return same;
 }
 
 /// Stored bytes of one cell: the sum over the fields (31 today).
