@@ -37,8 +37,8 @@ StanceCoeffs<double> lane_coeffs(const StanceCoeffs<Lanes>& c, int l) {
 
 /// locate_event for one lane, with the other lanes used to look ahead: one vector RK4 step
 /// evaluates the next kTreeLevels levels of the bisection tree (node n of the heap-ordered
-/// tree in lane n-1), then the walk down the tree takes exactly the decisions, midpoints and
-/// event state of locate_event, in kTreeLevels times fewer sequential steps.
+/// tree in lane n), and bisect_event's walk down the tree takes exactly the decisions,
+/// midpoints and event state of locate_event, in kTreeLevels times fewer sequential steps.
 constexpr int kTreeLevels = std::bit_width(static_cast<unsigned>(kLanes)) - 1;  // 2^levels - 1 nodes <= lanes
 
 EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const StanceState<double>& start,
@@ -46,40 +46,16 @@ EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const Stance
   const StanceCoeffs<Lanes> c = broadcast(p);
   const StanceState<Lanes> y = broadcast(start);
   const auto f = [&c](const StanceState<Lanes>& z) { return stance_rhs(c, z); };
-  constexpr int nodes = (1 << kTreeLevels) - 1;
-  EventLocation ev{end, dt, 0, false};
-  double lo = 0.0;
-  while (ev.s - lo > event_tol) {
-    // Midpoints of the subtree under the bracket [lo, hi], as locate_event computes them.
-    std::array<double, nodes + 1> node_lo{}, node_hi{}, mid{};
-    node_lo[1] = lo;
-    node_hi[1] = ev.s;
-    Lanes h = Lanes::Constant(0.5 * (lo + ev.s));
-    for (int n = 1; n <= nodes; ++n) {
-      mid[n] = 0.5 * (node_lo[n] + node_hi[n]);
-      h[n - 1] = mid[n];
-      if (2 * n + 1 <= nodes) {
-        node_lo[2 * n] = node_lo[n], node_hi[2 * n] = mid[n];          // predicate true: [lo, mid]
-        node_lo[2 * n + 1] = mid[n], node_hi[2 * n + 1] = node_hi[n];  // false: [mid, hi]
-      }
-    }
+  return bisect_event<kTreeLevels>(end, loaded, dt, event_tol, [&](const auto& mid, auto& out) {
+    Lanes h = Lanes::Constant(mid[0]);  // lanes beyond the tree repeat the root
+    for (std::size_t n = 0; n < mid.size(); ++n) h[static_cast<int>(n)] = mid[n];
     const StanceState<Lanes> trial = rk4_step(f, y, h);
     const Lanes grf_y = ground_reaction_y(c, trial);
-    // Walk down: the same test as locate_event at every level.
-    for (int n = 1; n <= nodes && ev.s - lo > event_tol;) {
-      ++ev.steps;
-      if (trial.y[n - 1] <= 0.0 || (loaded && grf_y[n - 1] <= 0.0)) {  // event_predicate
-        ev.s = mid[n];
-        ev.state = lane_state(trial, n - 1);
-        n = 2 * n;
-      } else {
-        lo = mid[n];
-        n = 2 * n + 1;
-      }
+    for (std::size_t n = 0; n < mid.size(); ++n) {
+      const int l = static_cast<int>(n);
+      out[n] = {lane_state(trial, l), grf_y[l]};
     }
-  }
-  ev.ground = ev.state.y <= 0.0;
-  return ev;
+  });
 }
 
 /// The lanes of one thread and the cell queue [next, end) they draw from.
@@ -119,7 +95,7 @@ class Batch {
         if (!std::isfinite(sum[l])) {
           end_stance(l, StanceEndKind::nonfinite, {});
           changed = true;
-        } else if (state_.y[l] <= 0.0 || (loaded && grf_y[l] <= 0.0)) {  // event_predicate
+        } else if (event_holds(state_.y[l], grf_y[l], loaded)) {
           const EventLocation ev = locate_event_lookahead(lane_coeffs(coeffs_, l), lane_state(start, l),
                                                 lane_state(state_, l), loaded, dt, options_.integrator.event_tol);
           steps_[l] += ev.steps;

@@ -7,23 +7,10 @@ namespace slipsweep {
 EventLocation locate_event(const StanceCoeffs<double>& p, const StanceState<double>& start,
                            const StanceState<double>& end, bool loaded, double dt, double event_tol) {
   const auto f = [&p](const StanceState<double>& y) { return stance_rhs(p, y); };
-  // Invariant: the predicate is false at s = lo (lo = 0 is the accepted step start) and
-  // true at s = hi, whose state is `at_hi`.
-  EventLocation ev{end, dt, 0, false};
-  double lo = 0.0;
-  while (ev.s - lo > event_tol) {
-    const double mid = 0.5 * (lo + ev.s);
-    const StanceState<double> trial = rk4_step(f, start, mid);
-    ++ev.steps;
-    if (event_predicate(p, trial, loaded)) {
-      ev.s = mid;
-      ev.state = trial;
-    } else {
-      lo = mid;
-    }
-  }
-  ev.ground = ev.state.y <= 0.0;
-  return ev;
+  return bisect_event<1>(end, loaded, dt, event_tol, [&](const auto& mid, auto& out) {
+    const StanceState<double> trial = rk4_step(f, start, mid[0]);
+    out[0] = {trial, ground_reaction_y(p, trial)};
+  });
 }
 
 bool RunTracker::start(const ModelParams& p, const RunOptions& o) {
@@ -31,13 +18,11 @@ bool RunTracker::start(const ModelParams& p, const RunOptions& o) {
   classify_ = o.classify;
   g_ = p.g;
   l0_ = p.l0;
-  y_td_ = p.l0 * std::cos(p.gamma_td);
-  x_td_ = -p.l0 * std::sin(p.gamma_td);
+  y_td_ = touchdown_height(p);
+  x_td_ = touchdown_offset(p);
   max_apex_ = o.classify.max_apex_height * p.l0;
   speed_scale_ = 1.0 / std::sqrt(p.g * p.l0);
-  const double half_period = std::numbers::pi * std::sqrt(p.m / p.k);
-  timeout_steps_ = static_cast<std::uint64_t>(std::ceil(o.integrator.stance_timeout_periods * half_period /
-                                                        o.integrator.dt));
+  timeout_steps_ = slipsweep::timeout_steps(o.integrator, half_period(p.m, p.k));
   loaded_td_ = ground_reaction_y(coeffs_, stance_state(x_td_, y_td_, 0.0, 0.0)) > 0.0;
   apex_index_ = 0;
   result_ = RunResult{};

@@ -1,74 +1,96 @@
 #include "slipsweep/model.hpp"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
-
-#include "slipsweep/engine.hpp"
+#include <vector>
 
 namespace slipsweep {
 
-double& param_ref(ModelParams& p, Param which) {
-  switch (which) {
-    case Param::m: return p.m;
-    case Param::l0: return p.l0;
-    case Param::g: return p.g;
-    case Param::k: return p.k;
-    case Param::c: return p.c;
-    case Param::tau: return p.tau;
-    case Param::gamma_td: return p.gamma_td;
-    case Param::energy: return p.energy;
-    case Param::apex_height: return p.apex_height;
-  }
-  throw std::logic_error("param_ref: unknown parameter");
-}
-
-double param_value(const ModelParams& p, Param which) {
-  return param_ref(const_cast<ModelParams&>(p), which);
-}
-
-const ParamInfo& param_info(Param which) { return kParams[static_cast<std::size_t>(which)]; }
-
 namespace {
+
 std::string fmt(double v) {
   std::ostringstream s;
   s.precision(17);
   s << v;
   return s.str();
 }
-void require(bool ok, std::string_view name, double v, std::string_view rule) {
-  if (!ok) throw InputError(std::string(name) + " = " + fmt(v) + ": " + std::string(rule));
+
+/// Every accepted input name: identity forms of kParams, then kParamForms.
+const std::vector<ParamForm>& all_forms() {
+  static const std::vector<ParamForm> forms = [] {
+    std::vector<ParamForm> f;
+    for (const ParamInfo& info : kParams) f.push_back({info.name, info.param, info.units, info.long_name, 1.0, 1.0, info.rule});
+    f.insert(f.end(), kParamForms.begin(), kParamForms.end());
+    return f;
+  }();
+  return forms;
 }
+
+/// Check every option of a block against its table row.
+template <class Block>
+void validate_block(const Block& block) {
+  for (const OptionInfo<Block>& opt : option_table(&block)) {
+    const std::string bad = rule_violation(opt.key, opt.rule, opt.get(block));
+    if (!bad.empty()) throw OptionError(block_name(&block), opt.key, bad);
+  }
+}
+
 }  // namespace
 
+std::string rule_violation(std::string_view name, const Rule& rule, double v) {
+  if (!std::isfinite(v)) return std::string(name) + " = " + fmt(v) + ": must be a finite number";
+  if (!satisfies(rule, v)) return std::string(name) + " = " + fmt(v) + ": " + std::string(rule.text);
+  return "";
+}
+
+std::span<const ParamForm> param_forms() { return all_forms(); }
+
+const ParamForm* find_param_form(std::string_view name) {
+  for (const ParamForm& f : all_forms())
+    if (f.name == name) return &f;
+  return nullptr;
+}
+
+std::string form_violation(const ParamForm& form, double written) {
+  if (std::string bad = rule_violation(form.name, form.rule, written); !bad.empty()) return bad;
+  const ParamInfo& info = param_info(form.param);
+  return rule_violation(info.name, info.rule, form_to_si(form, written));
+}
+
 void validate(const ModelParams& p) {
-  for (const ParamInfo& info : kParams) {
-    const double v = param_value(p, info.param);
-    require(std::isfinite(v), info.name, v, "must be a finite number");
-  }
-  require(p.m > 0, "m", p.m, "must be > 0");
-  require(p.l0 > 0, "l0", p.l0, "must be > 0");
-  require(p.g > 0, "g", p.g, "must be > 0");
-  require(p.k > 0, "k", p.k, "must be > 0");
-  require(p.c >= 0, "c", p.c, "must be >= 0");
-  require(std::abs(p.gamma_td) < 0.5 * std::numbers::pi, "gamma_td", p.gamma_td,
-          "must satisfy |gamma_td| < pi/2 (90 deg)");
-  require(p.apex_height > 0, "apex_height", p.apex_height, "must be > 0");
+  // all finite first, then the rules in table order
+  for (const ParamInfo& info : kParams)
+    if (!std::isfinite(p.*info.member)) throw InputError(rule_violation(info.name, kAny, p.*info.member));
+  for (const ParamInfo& info : kParams)
+    if (std::string bad = rule_violation(info.name, info.rule, p.*info.member); !bad.empty()) throw InputError(bad);
 }
 
 void validate(const RunOptions& o) {
+  validate_block(o.integrator);
   const IntegratorOptions& i = o.integrator;
-  const ClassifyOptions& c = o.classify;
-  require(std::isfinite(i.dt) && i.dt > 0, "dt", i.dt, "must be > 0");
-  require(std::isfinite(i.event_tol) && i.event_tol > 0, "event_tol", i.event_tol, "must be > 0");
-  require(i.event_tol < i.dt, "event_tol", i.event_tol, "must be < dt");
-  require(std::isfinite(i.stance_timeout_periods) && i.stance_timeout_periods > 0, "stance_timeout_periods",
-          i.stance_timeout_periods, "must be > 0");
-  require(c.max_strides >= 1, "max_strides", c.max_strides, "must be >= 1");
-  require(c.max_period >= 1 && c.max_period <= kMaxPeriodLimit, "max_period", c.max_period,
-          "must be in 1..64");
-  require(std::isfinite(c.periodic_tol) && c.periodic_tol >= 0, "periodic_tol", c.periodic_tol, "must be >= 0");
-  require(std::isfinite(c.max_apex_height) && c.max_apex_height > 0, "max_apex_height", c.max_apex_height,
-          "must be > 0");
+  if (!(i.event_tol < i.dt))
+    throw OptionError(block_name(&i), "event_tol", "event_tol = " + fmt(i.event_tol) + ": must be < dt");
+  validate_block(o.classify);
+}
+
+std::uint64_t timeout_steps(const IntegratorOptions& o, double half_period) {
+  const double steps = std::ceil(o.stance_timeout_periods * half_period / o.dt);
+  constexpr double two64 = 18446744073709551616.0;  // 2^64: the first value a uint64 cannot hold
+  if (!(steps < two64)) return std::numeric_limits<std::uint64_t>::max();  // also NaN
+  return steps > 0.0 ? static_cast<std::uint64_t>(steps) : 0;
+}
+
+void validate_timeout(const IntegratorOptions& o, double max_half_period) {
+  const double steps = std::ceil(o.stance_timeout_periods * max_half_period / o.dt);
+  if (steps <= kMaxTimeoutSteps) return;
+  const double min_dt = o.stance_timeout_periods * max_half_period / kMaxTimeoutSteps;
+  std::ostringstream s;
+  s.precision(3);
+  s << "dt = " << fmt(o.dt) << ": a stance timeout of " << steps << " steps (stance_timeout_periods = "
+    << fmt(o.stance_timeout_periods) << " spring half-periods of up to " << max_half_period
+    << " s); dt must be >= " << min_dt << " (at most 2^53 steps)";
+  throw OptionError(block_name(&o), "dt", s.str());
 }
 
 double start_speed(const ModelParams& p) {

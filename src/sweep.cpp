@@ -19,15 +19,15 @@ std::size_t Sweep::cell_count() const {
   return n;
 }
 
+std::vector<std::size_t> Sweep::unravel(std::size_t flat) const {
+  std::vector<std::size_t> index(axes.size());
+  for_each_index(flat, [&](std::size_t axis, std::size_t j) { index[axis] = j; });
+  return index;
+}
+
 ModelParams Sweep::cell_params(std::size_t flat) const {
   ModelParams p = base;
-  // C order: the last axis varies fastest.
-  for (std::size_t i = axes.size(); i-- > 0;) {
-    const Axis& a = axes[i];
-    const std::size_t n = a.values.size();
-    param_ref(p, a.param) = a.values[flat % n] * a.to_si;
-    flat /= n;
-  }
+  for_each_index(flat, [&](std::size_t axis, std::size_t j) { param_ref(p, axes[axis].param) = axes[axis].param_at(j); });
   return p;
 }
 

@@ -31,7 +31,6 @@ using json = nlohmann::json;
 
 constexpr std::uint64_t kMaxCells = std::uint64_t{1} << 40;       // grid limit
 constexpr std::uint64_t kMaxAxisValues = std::uint64_t{1} << 27;  // one axis' coordinates in memory
-constexpr std::string_view kDeg = "gamma_td_deg";
 
 // ---- formatting ---------------------------------------------------------------------------
 
@@ -78,13 +77,14 @@ std::size_t edit_distance(std::string_view a, std::string_view b) {
   return row[b.size()];
 }
 
-/// A word a user may write for a valid name (the name itself, or a synonym).
+/// A word a user may write for a valid name (the name itself, or a synonym), for suggestions
+/// only (the accepted input forms are kParamForms).
 struct Alias {
   std::string_view word;
   std::string_view name;
 };
 
-/// Parameter synonyms (MODEL.md symbols and plain words), so 'stifness' suggests 'k'.
+/// Parameter synonyms (symbols of docs/model.md and plain words), so 'stifness' suggests 'k'.
 constexpr Alias kParamAliases[] = {
     {"mass", "m"},           {"body_mass", "m"},       {"length", "l0"},         {"leg_length", "l0"},
     {"rest_length", "l0"},   {"gravity", "g"},         {"stiffness", "k"},       {"spring", "k"},
@@ -109,10 +109,10 @@ std::string_view closest(std::string_view key, const std::vector<std::string_vie
   return best;
 }
 
+/// Every accepted parameter input name (the parameters and their forms).
 std::vector<std::string_view> param_names() {
   std::vector<std::string_view> n;
-  for (const ParamInfo& p : kParams) n.push_back(p.name);
-  n.push_back(kDeg);
+  for (const ParamForm& f : param_forms()) n.push_back(f.name);
   return n;
 }
 
@@ -163,21 +163,11 @@ struct Reader {
         fail(path, "unknown key '" + key + "'; did you mean '" + std::string(closest(key, names, aliases)) + "'?");
   }
 
-  /// A parameter value as written (gamma_td_deg in degrees), checked by the model rules; returns SI.
-  double param(const std::string& path, std::string_view written, Param which, double v) const {
-    double si = v;
-    if (written == kDeg) {
-      if (!(std::abs(v) < 90.0)) fail(path, "gamma_td_deg = " + fmt(v) + ": must satisfy |gamma_td_deg| < 90");
-      si = v * std::numbers::pi / 180.0;
-    }
-    ModelParams p;  // defaults are valid: only `which` can fail
-    param_ref(p, which) = si;
-    try {
-      validate(p);
-    } catch (const InputError& e) {
-      fail(path, e.what());
-    }
-    return si;
+  /// A parameter value as written in `form`, checked by the form's and the parameter's
+  /// rules; returns SI.
+  double param(const std::string& path, const ParamForm& form, double v) const {
+    if (const std::string bad = form_violation(form, v); !bad.empty()) fail(path, bad);
+    return form_to_si(form, v);
   }
 };
 
@@ -236,7 +226,7 @@ json parse_text(const std::string& text, const Reader& rd) {
 
 /// A parameter set in "model".
 struct Fixed {
-  std::string key;  // as written ("gamma_td_deg" or a kParams name)
+  std::string key;  // as written (a form name)
   Param param;
   double value;     // as written
   double si;
@@ -245,18 +235,12 @@ struct Fixed {
 /// An axis before expansion.
 struct PendingAxis {
   Axis axis;
+  const ParamForm* form = nullptr;
   std::string path;   // "axes[i]"
   std::string kind;   // "values", "linspace" or "logspace"
   double start = 0, stop = 0;
   std::uint64_t count = 0;
 };
-
-std::optional<Param> lookup_param(std::string_view name) {
-  if (name == kDeg) return Param::gamma_td;
-  for (const ParamInfo& p : kParams)
-    if (p.name == name) return p.param;
-  return std::nullopt;
-}
 
 /// Product of the axis lengths, or a message when it overflows 64 bits or exceeds kMaxCells.
 std::optional<std::string> grid_too_large(const std::vector<std::uint64_t>& counts, std::uint64_t& cells) {
@@ -282,14 +266,15 @@ PendingAxis read_axis(const Reader& rd, const json& a, const std::string& path) 
   PendingAxis pa;
   pa.path = path;
   const std::string name = rd.string(a["param"], child(path, "param"));
-  const auto which = lookup_param(name);
-  if (!which)
+  const ParamForm* form = find_param_form(name);
+  if (!form)
     rd.fail(child(path, "param"), "unknown parameter '" + name + "'; did you mean '" +
                                       std::string(closest(name, param_names(), param_aliases())) + "'?");
+  pa.form = form;
   pa.axis.name = name;
-  pa.axis.param = *which;
-  pa.axis.to_si = name == kDeg ? std::numbers::pi / 180.0 : 1.0;
-  pa.axis.units = name == kDeg ? "degree" : std::string(param_info(*which).units);
+  pa.axis.param = form->param;
+  pa.axis.to_si = form->num / form->den;
+  pa.axis.units = std::string(form->units);
 
   // exactly one of values / linspace / logspace
   std::vector<std::string> kinds;
@@ -327,12 +312,12 @@ void expand_axis(const Reader& rd, PendingAxis& pa) {
   Axis& ax = pa.axis;
   const std::string kp = child(pa.path, pa.kind);
   if (pa.kind == "values") {
-    for (std::size_t j = 0; j < ax.values.size(); ++j) rd.param(item(kp, j), ax.name, ax.param, ax.values[j]);
+    for (std::size_t j = 0; j < ax.values.size(); ++j) rd.param(item(kp, j), *pa.form, ax.values[j]);
     return;
   }
   // the endpoints as written, then every generated value
-  rd.param(item(kp, 0), ax.name, ax.param, pa.start);
-  rd.param(item(kp, 1), ax.name, ax.param, pa.stop);
+  rd.param(item(kp, 0), *pa.form, pa.start);
+  rd.param(item(kp, 1), *pa.form, pa.stop);
   const std::uint64_t n = pa.count;
   ax.values.resize(n);
   for (std::uint64_t i = 0; i < n; ++i) {
@@ -345,53 +330,62 @@ void expand_axis(const Reader& rd, PendingAxis& pa) {
     } else {
       ax.values[i] = pa.start * std::pow(pa.stop / pa.start, static_cast<double>(i) / static_cast<double>(n - 1));
     }
-    rd.param(kp + " value " + std::to_string(i), ax.name, ax.param, ax.values[i]);
+    rd.param(kp + " value " + std::to_string(i), *pa.form, ax.values[i]);
   }
+}
+
+/// Read one option block (its table: kIntegratorOptions or kClassifyOptions) into `block`
+/// and the normalized `norm`; unset options keep their defaults.
+template <class Block>
+void read_block(const Reader& rd, const json& root, Block& block, json& norm) {
+  const std::string name(block_name(&block));
+  const auto table = option_table(&block);
+  if (root.contains(name)) {
+    const json& j = rd.object(root[name], name);
+    std::vector<std::string_view> keys;
+    for (const OptionInfo<Block>& opt : table) keys.push_back(opt.key);
+    rd.known_keys(j, name, keys);
+    for (const OptionInfo<Block>& opt : table) {
+      const std::string key(opt.key);
+      if (!j.contains(key)) continue;
+      const std::string path = child(name, key);
+      if (opt.real) {
+        block.*opt.real = rd.number(j[key], path);
+      } else {
+        // unsigned 32-bit counts: out-of-range values get the table rule
+        const double v = rd.integer(j[key], path);
+        if (v < 0 || v > std::numeric_limits<std::uint32_t>::max())
+          rd.fail(path, key + " = " + fmt(v) + ": " + std::string(opt.rule.text));
+        block.*opt.count = static_cast<std::uint32_t>(v);
+      }
+    }
+  }
+  json out = json::object();
+  for (const OptionInfo<Block>& opt : table)
+    out[std::string(opt.key)] = opt.real ? json(block.*opt.real) : json(block.*opt.count);
+  norm[name] = std::move(out);
 }
 
 /// Read "integrator" and "classify" into `o` and the normalized `norm`; then validate(RunOptions).
 void read_options(const Reader& rd, const json& root, RunOptions& o, json& norm) {
-  IntegratorOptions& in = o.integrator;
-  ClassifyOptions& cl = o.classify;
-  if (root.contains("integrator")) {
-    const json& j = rd.object(root["integrator"], "integrator");
-    rd.known_keys(j, "integrator", {"dt", "event_tol", "stance_timeout_periods"});
-    if (j.contains("dt")) in.dt = rd.number(j["dt"], "integrator.dt");
-    if (j.contains("event_tol")) in.event_tol = rd.number(j["event_tol"], "integrator.event_tol");
-    if (j.contains("stance_timeout_periods"))
-      in.stance_timeout_periods = rd.number(j["stance_timeout_periods"], "integrator.stance_timeout_periods");
-  }
-  if (root.contains("classify")) {
-    const json& j = rd.object(root["classify"], "classify");
-    rd.known_keys(j, "classify", {"max_strides", "max_period", "periodic_tol", "max_apex_height"});
-    // unsigned 32-bit counts: out-of-range values get the rule validate() would state
-    auto count = [&](const char* key, const std::string& rule, std::uint32_t& out) {
-      if (!j.contains(key)) return;
-      const std::string path = child("classify", key);
-      const double v = rd.integer(j[key], path);
-      if (v < 0 || v > std::numeric_limits<std::uint32_t>::max())
-        rd.fail(path, std::string(key) + " = " + fmt(v) + ": " + rule);
-      out = static_cast<std::uint32_t>(v);
-    };
-    count("max_strides", "must be >= 1", cl.max_strides);
-    count("max_period", "must be in 1..64", cl.max_period);
-    if (j.contains("periodic_tol")) cl.periodic_tol = rd.number(j["periodic_tol"], "classify.periodic_tol");
-    if (j.contains("max_apex_height")) cl.max_apex_height = rd.number(j["max_apex_height"], "classify.max_apex_height");
-  }
+  read_block(rd, root, o.integrator, norm);
+  read_block(rd, root, o.classify, norm);
   try {
     validate(o);
-  } catch (const InputError& e) {
-    // the message starts with the option name: "dt = 0: must be > 0"
-    const std::string msg = e.what();
-    const std::string name = msg.substr(0, msg.find(" = "));
-    const bool integ = name == "dt" || name == "event_tol" || name == "stance_timeout_periods";
-    rd.fail(child(integ ? "integrator" : "classify", name), msg);
+  } catch (const OptionError& e) {
+    rd.fail(child(std::string(e.block), e.key), e.what());
   }
-  norm["integrator"] = {{"dt", in.dt}, {"event_tol", in.event_tol}, {"stance_timeout_periods", in.stance_timeout_periods}};
-  norm["classify"] = {{"max_strides", cl.max_strides},
-                      {"max_period", cl.max_period},
-                      {"periodic_tol", cl.periodic_tol},
-                      {"max_apex_height", cl.max_apex_height}};
+}
+
+/// The longest spring half-period pi sqrt(m/k) [s] of the grid: largest m over smallest k.
+double max_half_period(const ModelParams& base, const std::vector<Axis>& axes) {
+  double m = base.m, k = base.k;
+  for (const Axis& a : axes)
+    for (std::size_t j = 0; j < a.values.size(); ++j) {
+      if (a.param == Param::m) m = j == 0 ? a.param_at(j) : std::max(m, a.param_at(j));
+      if (a.param == Param::k) k = j == 0 ? a.param_at(j) : std::min(k, a.param_at(j));
+    }
+  return half_period(m, k);
 }
 
 std::string default_name(const std::string& source) {
@@ -458,12 +452,12 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
   std::vector<Fixed> fixed;
   for (const auto& [key, value] : model.items()) {
     const std::string path = child("model", key);
-    const Param which = *lookup_param(key);
+    const ParamForm& form = *find_param_form(key);
     for (const Fixed& f : fixed)
-      if (f.param == which)
+      if (f.param == form.param)
         rd.fail(path, "'" + key + "' and '" + f.key + "' are the same parameter; give only one");
     const double v = rd.number(value, path);
-    fixed.push_back({key, which, v, rd.param(path, key, which, v)});
+    fixed.push_back({key, form.param, v, rd.param(path, form, v)});
   }
   auto fixed_of = [&](Param which) -> const Fixed* {
     for (const Fixed& f : fixed)
@@ -492,11 +486,14 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
     return std::any_of(pending.begin(), pending.end(), [&](const PendingAxis& pa) { return pa.axis.param == which; });
   };
 
-  // every parameter but c and tau is required
+  // every parameter but the optional ones is required, in one of its forms
   for (const ParamInfo& info : kParams) {
-    if (info.param == Param::c || info.param == Param::tau || fixed_of(info.param) || swept(info.param)) continue;
+    if (info.optional || fixed_of(info.param) || swept(info.param)) continue;
     std::string what = "missing parameter '" + std::string(info.name) + "'";
-    if (info.param == Param::gamma_td) what += " (or gamma_td_deg)";
+    std::string others;
+    for (const ParamForm& f : kParamForms)
+      if (f.param == info.param) others += (others.empty() ? "" : " or ") + std::string(f.name);
+    if (!others.empty()) what += " (or " + others + ")";
     rd.fail("model", what + ": fix it in model or sweep it in axes");
   }
 
@@ -517,14 +514,22 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
     param_ref(s.base, f.param) = f.si;
     norm_model[f.key] = model[f.key];
   }
-  for (Param p : {Param::c, Param::tau})
-    if (!fixed_of(p) && !swept(p)) {
-      param_ref(s.base, p) = 0.0;
-      norm_model[std::string(param_info(p).name)] = 0;
+  for (const ParamInfo& info : kParams)
+    if (info.optional && !fixed_of(info.param) && !swept(info.param)) {
+      s.base.*info.member = info.default_value;
+      const double d = info.default_value;  // integral defaults are written as integers ("c": 0)
+      norm_model[std::string(info.name)] =
+          d == std::trunc(d) && std::abs(d) < 1e15 ? json(static_cast<std::int64_t>(d)) : json(d);
     }
   for (PendingAxis& pa : pending) {
-    param_ref(s.base, pa.axis.param) = pa.axis.values.front() * pa.axis.to_si;
+    param_ref(s.base, pa.axis.param) = pa.axis.param_at(0);
     s.axes.push_back(std::move(pa.axis));
+  }
+  // the stance timeout in steps must be representable for every cell
+  try {
+    validate_timeout(s.options.integrator, max_half_period(s.base, s.axes));
+  } catch (const OptionError& e) {
+    rd.fail(child(std::string(e.block), e.key), e.what());
   }
 
   norm["model"] = std::move(norm_model);

@@ -17,6 +17,7 @@
 /// final state, ground contact wins. Each re-taken step counts as one RK4 step.
 
 #include <array>
+#include <utility>
 #include <cmath>
 #include <cstdint>
 
@@ -26,9 +27,6 @@
 #include "slipsweep/stance.hpp"
 
 namespace slipsweep {
-
-/// Largest supported max_period (the apex history is a fixed ring of 2 p + 1 entries).
-inline constexpr std::uint32_t kMaxPeriodLimit = 64;
 
 /// How a stance ended.
 enum class StanceEndKind : std::uint8_t { liftoff, ground, timeout, nonfinite };
@@ -41,13 +39,68 @@ struct EventLocation {
   bool ground = false;          ///< true: y <= 0 at the event; false: liftoff
 };
 
-/// True when an event predicate holds in `s` (see the file comment).
+/// The event predicate (see the file comment) from a state's height y [m] and vertical
+/// ground reaction grf_y [N]: the one definition both engines use.
+inline bool event_holds(double y, double grf_y, bool loaded) { return y <= 0.0 || (loaded && grf_y <= 0.0); }
+
+/// True when an event predicate holds in `s`.
 inline bool event_predicate(const StanceCoeffs<double>& p, const StanceState<double>& s, bool loaded) {
-  return s.y <= 0.0 || (loaded && ground_reaction_y(p, s) <= 0.0);
+  return s.y <= 0.0 || (loaded && ground_reaction_y(p, s) <= 0.0);  // event_holds, grf_y only when needed
 }
 
-/// Bisection of an event inside the step [0, dt] that starts at `start`; `end` is the full
-/// step's state, where the predicate holds.
+/// The bisection bracket [lo, hi] of an event on the step length [s]: the predicate is
+/// false at lo (lo = 0 is the accepted step start) and true at hi.
+struct EventBracket {
+  double lo = 0.0;
+  double hi = 0.0;
+  /// Whether the bracket is still wider than event_tol [s].
+  bool open(double event_tol) const { return hi - lo > event_tol; }
+  /// The next trial step length.
+  double mid() const { return 0.5 * (lo + hi); }
+  /// The bracket after the trial at mid(): [lo, mid] when the predicate holds there, else [mid, hi].
+  EventBracket after(bool holds) const { return holds ? EventBracket{lo, mid()} : EventBracket{mid(), hi}; }
+};
+
+/// Bisection of an event inside the step [0, dt] whose full step's state `end` satisfies
+/// the predicate, evaluating `Levels` levels of the bisection tree per call of
+/// `trials(mid, out)`: mid[0 .. 2^Levels - 2] are the midpoints of the heap-ordered subtree
+/// under the current bracket (node n has children 2n+1 when the predicate holds, 2n+2 when
+/// not), and `trials` fills out[n] with the state at step length mid[n] and its vertical
+/// ground reaction. The walk down the tree takes the same midpoints and decisions for any
+/// Levels, so the scalar engine (Levels = 1) and the batch look-ahead give the same event.
+template <int Levels, class Trials>
+EventLocation bisect_event(const StanceState<double>& end, bool loaded, double dt, double event_tol,
+                           Trials&& trials) {
+  constexpr int nodes = (1 << Levels) - 1;
+  EventLocation ev{end, dt, 0, false};
+  EventBracket bracket{0.0, dt};
+  std::array<double, nodes> mid{};
+  std::array<std::pair<StanceState<double>, double>, nodes> out{};
+  while (bracket.open(event_tol)) {
+    // Midpoints of the subtree under the bracket.
+    std::array<EventBracket, nodes> node{};
+    node[0] = bracket;
+    for (int n = 0; n < nodes; ++n) {
+      mid[n] = node[n].mid();
+      if (2 * n + 2 < nodes) node[2 * n + 1] = node[n].after(true), node[2 * n + 2] = node[n].after(false);
+    }
+    trials(mid, out);
+    // Walk down: one decision per level while the bracket is open.
+    for (int n = 0; n < nodes && bracket.open(event_tol);) {
+      ++ev.steps;
+      const bool holds = event_holds(out[n].first.y, out[n].second, loaded);
+      bracket = bracket.after(holds);
+      if (holds) ev.state = out[n].first;
+      n = holds ? 2 * n + 1 : 2 * n + 2;
+    }
+  }
+  ev.s = bracket.hi;
+  ev.ground = ev.state.y <= 0.0;
+  return ev;
+}
+
+/// Scalar bisection of an event inside the step [0, dt] that starts at `start`; `end` is
+/// the full step's state, where the predicate holds.
 EventLocation locate_event(const StanceCoeffs<double>& p, const StanceState<double>& start,
                            const StanceState<double>& end, bool loaded, double dt, double event_tol);
 
@@ -120,7 +173,7 @@ StanceEndKind integrate_stance(const StanceCoeffs<double>& p, StanceState<double
       return StanceEndKind::nonfinite;
     }
     const double grf = ground_reaction_y(p, next);
-    if (next.y <= 0.0 || (loaded && grf <= 0.0)) {  // event_predicate, reusing grf
+    if (event_holds(next.y, grf, loaded)) {
       const EventLocation ev = locate_event(p, s, next, loaded, o.dt, o.event_tol);
       steps += ev.steps;
       end = ev.state;

@@ -1,11 +1,21 @@
 #pragma once
 /// @file model.hpp
 /// The SLIP model's parameters and the run options, as plain data with validation
-/// (conventions: ../shared/MODEL.md). No JSON, no HDF5 here.
+/// (conventions: docs/model.md). No JSON, no HDF5 here.
+///
+/// Each concept is declared once, in a table; everything else is generated from it:
+///  - SLIPSWEEP_PARAMS: the parameters (ModelParams members and defaults, enum Param, kParams
+///    with units, long_name and validation rule);
+///  - kParamForms: alternative input forms of a parameter (gamma_td_deg = gamma_td in degrees);
+///  - SLIPSWEEP_INTEGRATOR_OPTIONS / SLIPSWEEP_CLASSIFY_OPTIONS: the option blocks (struct
+///    members and defaults, kIntegratorOptions / kClassifyOptions with JSON key, rule and doc).
 
 #include <array>
+#include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <numbers>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -17,77 +27,257 @@ struct InputError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Physical parameters of one run. Defaults are the passive Seyfarth (2002) example.
+/// Largest supported max_period (the apex history is a fixed ring of 2 p + 1 entries).
+inline constexpr std::uint32_t kMaxPeriodLimit = 64;
+
+// ---- validation rules ---------------------------------------------------------------------
+
+/// What a value must satisfy besides being finite.
+enum class RuleKind : std::uint8_t {
+  any,        ///< any finite value
+  positive,   ///< v > 0
+  nonneg,     ///< v >= 0
+  abs_below,  ///< |v| < a
+  in_range,   ///< a <= v <= b
+};
+
+/// A validation rule and its text for messages ("must be > 0").
+struct Rule {
+  RuleKind kind = RuleKind::any;
+  double a = 0.0, b = 0.0;
+  std::string_view text;
+};
+
+/// Whether a finite value satisfies the rule.
+constexpr bool satisfies(const Rule& r, double v) {
+  switch (r.kind) {
+    case RuleKind::any: return true;
+    case RuleKind::positive: return v > 0.0;
+    case RuleKind::nonneg: return v >= 0.0;
+    case RuleKind::abs_below: return v < r.a && -v < r.a;
+    case RuleKind::in_range: return v >= r.a && v <= r.b;
+  }
+  return false;
+}
+
+inline constexpr Rule kAny{RuleKind::any, 0, 0, ""};
+inline constexpr Rule kPositive{RuleKind::positive, 0, 0, "must be > 0"};
+inline constexpr Rule kNonneg{RuleKind::nonneg, 0, 0, "must be >= 0"};
+
+/// "" when v is finite and satisfies the rule, else "<name> = <v>: <rule text>".
+std::string rule_violation(std::string_view name, const Rule& rule, double v);
+
+// ---- parameters ---------------------------------------------------------------------------
+
+/// X(name, default, units, long_name, rule, optional): the physical parameters of one run.
+/// Defaults are the passive Seyfarth (2002) example. `optional` parameters may be left out
+/// of a sweep (they then take their default, 0); the others are required.
+///  m [kg] body mass; l0 [m] leg rest length; g [m/s^2] gravity; k [N/m] leg stiffness;
+///  c [N s/m] leg damper; tau [N m] constant hip torque in stance, > 0 pushes forward;
+///  gamma_td [rad] touchdown leg angle from vertical; energy [J] system energy at the start
+///  apex; apex_height [m] height of the start apex.
+#define SLIPSWEEP_PARAMS(X)                                                                            \
+  X(m, 80.0, "kg", "body mass", ::slipsweep::kPositive, false)                                       \
+  X(l0, 1.0, "m", "leg rest length", ::slipsweep::kPositive, false)                                  \
+  X(g, 9.81, "m s-2", "gravitational acceleration", ::slipsweep::kPositive, false)                   \
+  X(k, 20000.0, "N m-1", "leg stiffness", ::slipsweep::kPositive, false)                             \
+  X(c, 0.0, "N s m-1", "leg damping coefficient", ::slipsweep::kNonneg, true)                        \
+  X(tau, 0.0, "N m", "hip torque during stance", ::slipsweep::kAny, true)                            \
+  X(gamma_td, 22.0 * std::numbers::pi / 180.0, "rad", "touchdown leg angle from vertical",           \
+    (::slipsweep::Rule{::slipsweep::RuleKind::abs_below, 0.5 * std::numbers::pi, 0,                  \
+                       "must satisfy |gamma_td| < pi/2 (90 deg)"}),                                  \
+    false)                                                                                           \
+  X(energy, 1860.0, "J", "system energy", ::slipsweep::kAny, false)                                  \
+  X(apex_height, 1.0, "m", "start apex height", ::slipsweep::kPositive, false)
+
+/// Physical parameters of one run (SI units; see SLIPSWEEP_PARAMS).
 struct ModelParams {
-  double m = 80.0;              ///< body mass [kg], > 0
-  double l0 = 1.0;              ///< leg rest length [m], > 0
-  double g = 9.81;              ///< gravity [m/s^2], > 0
-  double k = 20000.0;           ///< leg stiffness [N/m], > 0
-  double c = 0.0;               ///< leg damper [N s/m], >= 0
-  double tau = 0.0;             ///< constant hip torque in stance [N m]; > 0 pushes forward
-  double gamma_td = 22.0 * std::numbers::pi / 180.0;  ///< touchdown angle from vertical [rad], |.| < pi/2
-  double energy = 1860.0;       ///< system energy at the start apex [J]
-  double apex_height = 1.0;     ///< height of the start apex [m]
+#define SLIPSWEEP_MEMBER_ROW(name, def, ...) double name = def;
+  SLIPSWEEP_PARAMS(SLIPSWEEP_MEMBER_ROW)
+#undef SLIPSWEEP_MEMBER_ROW
 };
 
 /// The parameters by name, as sweeps and files name them.
-enum class Param : std::uint8_t { m, l0, g, k, c, tau, gamma_td, energy, apex_height };
+enum class Param : std::uint8_t {
+#define SLIPSWEEP_ENUM_ROW(name, ...) name,
+  SLIPSWEEP_PARAMS(SLIPSWEEP_ENUM_ROW)
+#undef SLIPSWEEP_ENUM_ROW
+};
 
-/// One row of the parameter table (MODEL.md, "Parameters").
+/// One row of the parameter table.
 struct ParamInfo {
   Param param;
   std::string_view name;       ///< JSON / HDF5 name
   std::string_view units;      ///< UDUNITS string
   std::string_view long_name;  ///< meaning, for plots
+  double ModelParams::*member;  ///< where it lives
+  double default_value;        ///< ModelParams default
+  Rule rule;                   ///< validation of the SI value
+  bool optional;               ///< may be left out of a sweep (then default_value)
 };
 
-inline constexpr std::array<ParamInfo, 9> kParams{{
-    {Param::m, "m", "kg", "body mass"},
-    {Param::l0, "l0", "m", "leg rest length"},
-    {Param::g, "g", "m s-2", "gravitational acceleration"},
-    {Param::k, "k", "N m-1", "leg stiffness"},
-    {Param::c, "c", "N s m-1", "leg damping coefficient"},
-    {Param::tau, "tau", "N m", "hip torque during stance"},
-    {Param::gamma_td, "gamma_td", "rad", "touchdown leg angle from vertical"},
-    {Param::energy, "energy", "J", "system energy"},
-    {Param::apex_height, "apex_height", "m", "start apex height"},
-}};
+inline constexpr std::array kParams{
+#define SLIPSWEEP_INFO_ROW(name, def, units, long_name, rule, optional) \
+  ParamInfo{Param::name, #name, units, long_name, &ModelParams::name, def, rule, optional},
+    SLIPSWEEP_PARAMS(SLIPSWEEP_INFO_ROW)
+#undef SLIPSWEEP_INFO_ROW
+};
 
-/// Mutable access to one parameter.
-double& param_ref(ModelParams& p, Param which);
-/// Read one parameter.
-double param_value(const ModelParams& p, Param which);
 /// The table row of a parameter.
-const ParamInfo& param_info(Param which);
+constexpr const ParamInfo& param_info(Param which) { return kParams[static_cast<std::size_t>(which)]; }
+/// Mutable access to one parameter.
+inline double& param_ref(ModelParams& p, Param which) { return p.*param_info(which).member; }
+/// Read one parameter.
+inline double param_value(const ModelParams& p, Param which) { return p.*param_info(which).member; }
 
-/// Fixed-step RK4 and event location in stance.
+/// An input form of a parameter: a name a sweep may give it under, in other units.
+/// SI value = written * num / den for a fixed value; an axis value v gives v * (num / den)
+/// (Axis::to_si = num / den). The two roundings are those of the files written so far and
+/// are kept; for a parameter's own name num = den = 1 and both are exact.
+struct ParamForm {
+  std::string_view name;       ///< as written in JSON, axes and --at
+  Param param;                 ///< the parameter it sets
+  std::string_view units;      ///< units of the written value
+  std::string_view long_name;  ///< meaning of the written value
+  double num = 1.0, den = 1.0;
+  Rule rule;                   ///< validation of the written value (then the parameter's rule applies to SI)
+};
+
+/// Alternative input forms; a sweep gives each parameter in exactly one form. A new form is
+/// one row here.
+inline constexpr std::array kParamForms{
+    ParamForm{"gamma_td_deg", Param::gamma_td, "degree", "touchdown leg angle from vertical (degrees)",
+              std::numbers::pi, 180.0,
+              Rule{RuleKind::abs_below, 90.0, 0, "must satisfy |gamma_td_deg| < 90"}},
+};
+
+/// The form named `name`: a parameter's own name (identity form) or a row of kParamForms;
+/// nullptr when unknown.
+const ParamForm* find_param_form(std::string_view name);
+/// Every accepted input name: the parameters, then kParamForms.
+std::span<const ParamForm> param_forms();
+/// SI value of a fixed (non-axis) value written in `form`.
+inline double form_to_si(const ParamForm& form, double written) { return written * form.num / form.den; }
+/// "" when `written` is valid in `form` and its SI value valid for the parameter; else the
+/// message ("gamma_td_deg = 95: must satisfy |gamma_td_deg| < 90").
+std::string form_violation(const ParamForm& form, double written);
+
+// ---- run options --------------------------------------------------------------------------
+
+/// X(type, name, default, rule, doc): fixed-step RK4 and event location in stance.
+/// The cross rules (event_tol < dt, a stance timeout of at most kMaxTimeoutSteps steps) are
+/// checked by validate() after the table rules.
+#define SLIPSWEEP_INTEGRATOR_OPTIONS(X)                                                                  \
+  X(double, dt, 1e-4, ::slipsweep::kPositive, "RK4 step [s]")                                          \
+  X(double, event_tol, 1e-12, ::slipsweep::kPositive,                                                  \
+    "width of the bisection bracket at an event [s], < dt")                                            \
+  X(double, stance_timeout_periods, 10.0, ::slipsweep::kPositive,                                      \
+    "a stance longer than this many spring half-periods pi sqrt(m/k) ends the run as "                 \
+    "diverging/stance_timeout (an undamped stance lasts less than about one)")
+
+/// X(type, name, default, rule, doc): outcome classification.
+#define SLIPSWEEP_CLASSIFY_OPTIONS(X)                                                                    \
+  X(std::uint32_t, max_strides, 100, (::slipsweep::Rule{::slipsweep::RuleKind::in_range, 1, 4294967295.0, \
+                                                        "must be >= 1"}),                              \
+    "apexes after the start before diverging/budget")                                                  \
+  X(std::uint32_t, max_period, 8,                                                                      \
+    (::slipsweep::Rule{::slipsweep::RuleKind::in_range, 1, ::slipsweep::kMaxPeriodLimit, "must be in 1..64"}), \
+    "largest period looked for")                                                                       \
+  X(double, periodic_tol, 1e-9, ::slipsweep::kNonneg, "apex match tolerance (dy/l0 and dvx/sqrt(g l0))") \
+  X(double, max_apex_height, 10.0, ::slipsweep::kPositive, "apex above this many l0 is diverging/unbounded")
+
+#define SLIPSWEEP_OPTION_MEMBER_ROW(type, name, def, rule, doc) type name = def;
+/// Fixed-step RK4 and event location in stance (see SLIPSWEEP_INTEGRATOR_OPTIONS).
 struct IntegratorOptions {
-  double dt = 1e-4;          ///< RK4 step [s], > 0
-  double event_tol = 1e-12;  ///< width of the bisection bracket at an event [s], > 0 and < dt
-  /// A stance longer than this many spring half-periods pi sqrt(m/k) ends the run as
-  /// diverging/stance_timeout (an undamped stance lasts less than about one).
-  double stance_timeout_periods = 10.0;
+  SLIPSWEEP_INTEGRATOR_OPTIONS(SLIPSWEEP_OPTION_MEMBER_ROW)
 };
-
-/// Outcome classification.
+/// Outcome classification (see SLIPSWEEP_CLASSIFY_OPTIONS).
 struct ClassifyOptions {
-  std::uint32_t max_strides = 100;  ///< apexes after the start before diverging/budget, >= 1
-  std::uint32_t max_period = 8;     ///< largest period looked for, 1..64 (kMaxPeriodLimit)
-  double periodic_tol = 1e-9;       ///< apex match tolerance (dy/l0 and dvx/sqrt(g l0)), >= 0
-  double max_apex_height = 10.0;    ///< apex above this many l0 is diverging/unbounded, > 0
+  SLIPSWEEP_CLASSIFY_OPTIONS(SLIPSWEEP_OPTION_MEMBER_ROW)
 };
+#undef SLIPSWEEP_OPTION_MEMBER_ROW
 
 struct RunOptions {
   IntegratorOptions integrator;
   ClassifyOptions classify;
 };
 
+/// One option of a block: a real (double member) or a count (uint32 member).
+template <class Block>
+struct OptionInfo {
+  std::string_view key;                       ///< JSON key in the block
+  double Block::*real = nullptr;              ///< set for a real option
+  std::uint32_t Block::*count = nullptr;      ///< set for a count option
+  Rule rule;
+  std::string_view doc;
+
+  constexpr OptionInfo(std::string_view k, double Block::*m, Rule r, std::string_view d)
+      : key(k), real(m), rule(r), doc(d) {}
+  constexpr OptionInfo(std::string_view k, std::uint32_t Block::*m, Rule r, std::string_view d)
+      : key(k), count(m), rule(r), doc(d) {}
+  /// The value as a double (counts are exact).
+  double get(const Block& b) const { return real ? b.*real : static_cast<double>(b.*count); }
+};
+
+#define SLIPSWEEP_OPTION_INFO_ROW(type, name, def, rule, doc) OptionInfo<Block>{#name, &Block::name, rule, doc},
+/// The integrator options' table.
+inline constexpr std::array kIntegratorOptions = [] {
+  using Block = IntegratorOptions;
+  return std::array{SLIPSWEEP_INTEGRATOR_OPTIONS(SLIPSWEEP_OPTION_INFO_ROW)};
+}();
+/// The classify options' table.
+inline constexpr std::array kClassifyOptions = [] {
+  using Block = ClassifyOptions;
+  return std::array{SLIPSWEEP_CLASSIFY_OPTIONS(SLIPSWEEP_OPTION_INFO_ROW)};
+}();
+#undef SLIPSWEEP_OPTION_INFO_ROW
+
+/// The table of an option block.
+constexpr std::span<const OptionInfo<IntegratorOptions>> option_table(const IntegratorOptions*) {
+  return kIntegratorOptions;
+}
+constexpr std::span<const OptionInfo<ClassifyOptions>> option_table(const ClassifyOptions*) {
+  return kClassifyOptions;
+}
+
+/// JSON name of an option block.
+constexpr std::string_view block_name(const IntegratorOptions*) { return "integrator"; }
+constexpr std::string_view block_name(const ClassifyOptions*) { return "classify"; }
+
+/// A bad option, naming its block and key (the JSON path is block.key); what() is
+/// "<key> = <value>: <rule>".
+struct OptionError : InputError {
+  OptionError(std::string_view block_, std::string_view key_, const std::string& what)
+      : InputError(what), block(block_), key(key_) {}
+  std::string_view block;  ///< "integrator" or "classify"
+  std::string_view key;    ///< the option's key
+};
+
+/// Stance timeouts longer than this many RK4 steps are refused: the batch engine counts
+/// steps in doubles, exact up to 2^53.
+inline constexpr double kMaxTimeoutSteps = 9007199254740992.0;  // 2^53
+
+/// Stance timeout in RK4 steps for a spring half-period pi sqrt(m/k) [s]:
+/// ceil(stance_timeout_periods * half_period / dt), saturated to [0, 2^64 - 1] (NaN gives the maximum).
+std::uint64_t timeout_steps(const IntegratorOptions& o, double half_period);
+
 /// Throws InputError naming the first bad value ("k = -3: must be > 0").
 void validate(const ModelParams& p);
-/// Throws InputError naming the first bad option.
+/// Throws OptionError naming the first bad option.
 void validate(const RunOptions& o);
+/// Throws OptionError (at integrator.dt) when a stance timeout for the longest spring
+/// half-period `max_half_period` [s] would exceed kMaxTimeoutSteps steps.
+void validate_timeout(const IntegratorOptions& o, double max_half_period);
+
+/// Spring half-period pi sqrt(m/k) [s].
+inline double half_period(double m, double k) { return std::numbers::pi * std::sqrt(m / k); }
 
 /// Forward speed at the start apex, sqrt(2 (E/m - g y0)) [m/s]; NaN when E < m g y0.
 double start_speed(const ModelParams& p);
+
+/// Touchdown height of the hip, l0 cos(gamma_td) [m] (both engines, traces and tests use this).
+inline double touchdown_height(const ModelParams& p) { return p.l0 * std::cos(p.gamma_td); }
+/// Horizontal hip position relative to the foot at touchdown, -l0 sin(gamma_td) [m].
+inline double touchdown_offset(const ModelParams& p) { return -p.l0 * std::sin(p.gamma_td); }
 
 }  // namespace slipsweep

@@ -1,6 +1,6 @@
 #pragma once
 /// @file stance.hpp
-/// Stance dynamics of the SLIP (MODEL.md, "Stance"), templated on the scalar/lane type T
+/// Stance dynamics of the SLIP (docs/model.md, "Stance"), templated on the scalar/lane type T
 /// (double, or Eigen::Array<double, W, 1>). Positions are relative to the foot.
 
 #include <cmath>
@@ -110,7 +110,7 @@ SLIPSWEEP_INLINE RhsAndReaction<T> stance_rhs_and_reaction(const StanceCoeffs<T>
   return {{s.vx, s.vy, p.inv_m * grf.x, p.inv_m * grf.y - p.g, -(dot * (s.u * s.u)) * s.u}, grf.y};
 }
 
-/// Time derivative of the stance state (MODEL.md, "Stance"):
+/// Time derivative of the stance state (docs/model.md, "Stance"):
 ///   m x'' = F x'/l + tau y/l^2,   m y'' = F y/l - tau x'/l^2 - m g,   u' = -l ldot u^3.
 template <class T>
 SLIPSWEEP_INLINE StanceState<T> stance_rhs(const StanceCoeffs<T>& p, const StanceState<T>& s) {

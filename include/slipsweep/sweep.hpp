@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "slipsweep/model.hpp"
@@ -14,11 +15,14 @@ namespace slipsweep {
 
 /// One axis of the grid.
 struct Axis {
-  std::string name;             ///< as written in the JSON: a parameter name or "gamma_td_deg"
+  std::string name;             ///< as written in the JSON: a parameter name or a kParamForms name
   Param param;                  ///< the model parameter it sets
-  double to_si = 1.0;           ///< factor from the axis values to the parameter (pi/180 for gamma_td_deg)
-  std::string units;            ///< units of the axis values ("degree" for gamma_td_deg)
+  double to_si = 1.0;           ///< factor from the axis values to the parameter (ParamForm num / den)
+  std::string units;            ///< units of the axis values (the form's units)
   std::vector<double> values;   ///< coordinate values, in the axis units
+
+  /// The parameter value [SI] at coordinate j: values[j] * to_si.
+  double param_at(std::size_t j) const { return values[j] * to_si; }
 };
 
 /// A contiguous range of flat (C-order) cell indices: one work unit and one HDF5 chunk.
@@ -45,6 +49,19 @@ struct Sweep {
   std::vector<std::size_t> shape() const;
   /// Number of cells (1 for a single run).
   std::size_t cell_count() const;
+  /// Calls index(axis, j) for every axis of the cell with flat C-order index `flat`, with j
+  /// its coordinate index on that axis (the last axis varies fastest), last axis first.
+  /// The one unravel of a flat index: cell_params, unravel and cell descriptions use it.
+  template <class IndexFn>
+  void for_each_index(std::size_t flat, IndexFn&& index) const {
+    for (std::size_t i = axes.size(); i-- > 0;) {
+      const std::size_t n = axes[i].values.size();
+      index(i, flat % n);
+      flat /= n;
+    }
+  }
+  /// Coordinate indices (one per axis, in axis order) of the cell with flat index `flat`.
+  std::vector<std::size_t> unravel(std::size_t flat) const;
   /// Parameters of the cell with flat C-order index `flat`.
   ModelParams cell_params(std::size_t flat) const;
   /// Flat index of the grid point nearest to the given (axis name, value) pairs, values in axis
