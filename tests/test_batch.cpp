@@ -82,7 +82,7 @@ TEST_CASE("batch engine equals the scalar engine on runs built for each reason",
   for (int repeat = 0; repeat < 5; ++repeat) params.insert(params.end(), runs.begin(), runs.end());
   std::vector<RunResult> batch(params.size());
   run_batch(o, params.size(), [&](std::size_t i) { return params[i]; }, batch.data());
-  std::array<bool, 8> seen{};
+  std::array<bool, kReasonCount> seen{};
   for (std::size_t i = 0; i < params.size(); ++i) {
     const RunResult scalar = simulate(params[i], o);
     INFO("run " << i << ", reason " << static_cast<int>(scalar.reason));

@@ -3,6 +3,8 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstring>
+#include <type_traits>
 #include <numbers>
 
 #include "slipsweep/engine.hpp"
@@ -243,4 +245,50 @@ TEST_CASE("bad parameters and options are refused with the value named", "[engin
   o = RunOptions{};
   o.classify.max_period = 65;
   CHECK_THROWS_WITH(validate(o), Catch::Contains("max_period = 65"));
+}
+
+TEST_CASE("the bisection walk takes the same midpoints for any look-ahead depth", "[engine]") {
+  // The first full step of a vertical hop's stance after which the leg has unloaded, then the
+  // event located with 1 (the scalar engine), 2, 3 and 4 tree levels per trial batch.
+  ModelParams p = seyfarth();
+  p.gamma_td = 0.0;
+  const double v0 = 2.5;
+  const StanceCoeffs<double> c = stance_coeffs(p);
+  const auto f = [&c](const StanceState<double>& y) { return stance_rhs(c, y); };
+  const IntegratorOptions o;
+  StanceState<double> s = stance_state(0.0, p.l0, 0.0, -v0), next{};
+  std::uint64_t n = 0;
+  bool loaded = false;
+  for (;; ++n) {
+    REQUIRE(n < 100000);
+    next = rk4_step(f, s, o.dt);
+    if (event_predicate(c, next, loaded)) break;
+    loaded = loaded || ground_reaction_y(c, next) > 0.0;
+    s = next;
+  }
+  const EventLocation scalar = locate_event(c, s, next, loaded, o.dt, o.event_tol);
+  // the event time agrees with the closed form to the RK4 error, the bracket to event_tol
+  const test::VerticalHop hop{p.m, p.k, p.g, p.l0, v0};
+  CHECK(std::abs(static_cast<double>(n) * o.dt + scalar.s - hop.stance_time()) < 1e-8);
+  CHECK_FALSE(scalar.ground);
+  CHECK(scalar.steps == static_cast<std::uint32_t>(std::ceil(std::log2(o.dt / o.event_tol))));  // 27 halvings
+  const auto with_levels = [&]<int L>(std::integral_constant<int, L>) {
+    std::uint64_t batches = 0;
+    const EventLocation ev = bisect_event<L>(next, loaded, o.dt, o.event_tol, [&](const auto& mid, auto& out) {
+      ++batches;
+      for (std::size_t i = 0; i < mid.size(); ++i) {
+        const StanceState<double> trial = rk4_step(f, s, mid[i]);
+        out[i] = {trial, ground_reaction_y(c, trial)};
+      }
+    });
+    INFO("levels " << L);
+    CHECK(ev.s == scalar.s);
+    CHECK(ev.steps == scalar.steps);
+    CHECK(ev.ground == scalar.ground);
+    CHECK(std::memcmp(&ev.state, &scalar.state, sizeof ev.state) == 0);
+    CHECK(batches == (scalar.steps + L - 1) / L);  // L decisions per batch
+  };
+  with_levels(std::integral_constant<int, 2>{});
+  with_levels(std::integral_constant<int, 3>{});
+  with_levels(std::integral_constant<int, 4>{});
 }

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <numbers>
 #include <string>
@@ -81,15 +82,14 @@ void require_same(const Sweep& a, const Sweep& b) {
     CHECK(a.axes[i].units == b.axes[i].units);
     CHECK(a.axes[i].values == b.axes[i].values);
   }
-  const IntegratorOptions &ia = a.options.integrator, &ib = b.options.integrator;
-  CHECK(ia.dt == ib.dt);
-  CHECK(ia.event_tol == ib.event_tol);
-  CHECK(ia.stance_timeout_periods == ib.stance_timeout_periods);
-  const ClassifyOptions &ca = a.options.classify, &cb = b.options.classify;
-  CHECK(ca.max_strides == cb.max_strides);
-  CHECK(ca.max_period == cb.max_period);
-  CHECK(ca.periodic_tol == cb.periodic_tol);
-  CHECK(ca.max_apex_height == cb.max_apex_height);
+  for (const auto& opt : kIntegratorOptions) {
+    INFO(opt.key);
+    CHECK(opt.get(a.options.integrator) == opt.get(b.options.integrator));
+  }
+  for (const auto& opt : kClassifyOptions) {
+    INFO(opt.key);
+    CHECK(opt.get(a.options.classify) == opt.get(b.options.classify));
+  }
 }
 
 std::filesystem::path sweeps_dir() { return std::filesystem::path(__FILE__).parent_path().parent_path() / "sweeps"; }
@@ -663,7 +663,7 @@ TEST_CASE("sweep json: every shipped sweep parses", "[sweep_json]") {
   CHECK(dt.base.k == 20000.0);
 
   const Sweep bench = load("bench.json");
-  // The issue's workload: k 5-50 kN/m x angle of attack 50-80 deg (gamma_td 10-40 deg).
+  // The benchmark workload: k 5-50 kN/m x angle of attack 50-80 deg (gamma_td 10-40 deg).
   CHECK(bench.shape() == std::vector<std::size_t>{128, 128});
   CHECK(bench.axes[0].param == Param::k);
   CHECK(bench.axes[0].values.front() == 5000.0);
@@ -672,4 +672,158 @@ TEST_CASE("sweep json: every shipped sweep parses", "[sweep_json]") {
   CHECK(bench.cell_params(bench.cell_count() - 1).gamma_td == Approx(40.0 * std::numbers::pi / 180.0));
   CHECK(bench.options.integrator.dt == 1e-4);
   CHECK(bench.output == "results/bench.h5");
+}
+
+// ---- the tables: options, forms, timeout bound, unravel ------------------------------------
+
+TEST_CASE("sweep json: every option of the tables is read, normalized and defaulted", "[sweep_json]") {
+  // Set every option to a valid non-default value (through its table row) and read it back.
+  auto text = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    return std::string(buf);
+  };
+  auto key_of = [](std::string_view key) {  // "key":
+    std::string q(1, '"');
+    q.append(key);
+    q.append("\":");
+    return q;
+  };
+  std::string integ, classify;
+  RunOptions want;
+  for (const auto& opt : kIntegratorOptions) {
+    const double v = opt.key == "event_tol" ? 3e-13 : 2.0 * opt.get(want.integrator);
+    want.integrator.*opt.real = v;
+    integ += (integ.empty() ? "" : ", ") + key_of(opt.key) + " " + text(v);
+  }
+  for (const auto& opt : kClassifyOptions) {
+    const double v = opt.real ? 0.5 * opt.get(want.classify) : opt.get(want.classify) - 1;
+    if (opt.real) want.classify.*opt.real = v; else want.classify.*opt.count = static_cast<std::uint32_t>(v);
+    classify += (classify.empty() ? "" : ", ") + key_of(opt.key) + " " + text(v);
+  }
+  const Sweep s = parse_sweep(doc(model(), "\"integrator\": {" + integ + "}, \"classify\": {" + classify + "}"), "t.json");
+  for (const auto& opt : kIntegratorOptions) {
+    INFO(opt.key);
+    CHECK(opt.get(s.options.integrator) == opt.get(want.integrator));
+    CHECK_THAT(s.normalized_json, Contains(key_of(opt.key)));
+  }
+  for (const auto& opt : kClassifyOptions) {
+    INFO(opt.key);
+    CHECK(opt.get(s.options.classify) == opt.get(want.classify));
+    CHECK_THAT(s.normalized_json, Contains(key_of(opt.key)));
+  }
+  // absent options take the struct defaults, which the table rules accept
+  const Sweep d = parse_sweep(doc(model()), "t.json");
+  const RunOptions defaults;
+  for (const auto& opt : kIntegratorOptions) CHECK(opt.get(d.options.integrator) == opt.get(defaults.integrator));
+  for (const auto& opt : kClassifyOptions) CHECK(opt.get(d.options.classify) == opt.get(defaults.classify));
+  for (const auto& opt : kIntegratorOptions) CHECK(satisfies(opt.rule, opt.get(defaults.integrator)));
+  for (const auto& opt : kClassifyOptions) CHECK(satisfies(opt.rule, opt.get(defaults.classify)));
+}
+
+TEST_CASE("validate(RunOptions) names the option by block and key", "[sweep_json]") {
+  RunOptions o;
+  o.classify.periodic_tol = -1;
+  try {
+    validate(o);
+    FAIL("no error");
+  } catch (const OptionError& e) {
+    CHECK(e.block == "classify");
+    CHECK(e.key == "periodic_tol");
+    CHECK_THAT(std::string(e.what()), StartsWith("periodic_tol = -1: must be >= 0"));
+  }
+  o = RunOptions{};
+  o.integrator.event_tol = o.integrator.dt;
+  try {
+    validate(o);
+    FAIL("no error");
+  } catch (const OptionError& e) {
+    CHECK(e.block == "integrator");
+    CHECK(e.key == "event_tol");
+  }
+}
+
+TEST_CASE("sweep json: a stance timeout beyond 2^53 steps is refused at integrator.dt", "[sweep_json]") {
+  // dt = 1e-300 at m = 80 kg, k = 20 kN/m: 10 * pi sqrt(80/20000) / 1e-300 = 1.99e+300 steps
+  require_error(doc(model(), R"("integrator": {"dt": 1e-300, "event_tol": 1e-301})"), "integrator.dt",
+                {"dt = 1e-300", "stance timeout of 1.99e+300 steps", "dt must be >= 2.21e-16"});
+  // The worst cell decides: dt = 1e-15 gives 1.99e15 steps at the base point, but the largest
+  // m over the smallest k of the grid gives more than 2^53 = 9.007e15 steps.
+  const std::string fine = R"("integrator": {"dt": 1e-15, "event_tol": 1e-16})";
+  const std::string m = model({{"m", "DROP"}});
+  CHECK_NOTHROW(parse_sweep(doc(m, fine + R"(, "axes": [{"param": "m", "values": [80, 800]}])"), "t.json"));
+  // m = 2000: 10 pi sqrt(2000/20000) / 1e-15 = 9.93e15 steps; dt >= 10 pi sqrt(0.1) / 2^53 = 1.103e-15
+  require_error(doc(m, fine + R"(, "axes": [{"param": "m", "values": [80, 2000, 800]}])"), "integrator.dt",
+                {"9.93e+15 steps", "dt must be >= 1.1e-15"});
+  // k = 500: 10 pi sqrt(80/500) / 1e-15 = 1.26e16 steps
+  require_error(doc(model({{"k", "DROP"}}), fine + R"(, "axes": [{"param": "k", "values": [20000, 500]}])"),
+                "integrator.dt", {"1.26e+16 steps"});
+}
+
+TEST_CASE("timeout_steps saturates instead of overflowing", "[sweep_json]") {
+  IntegratorOptions o;  // dt = 1e-4, 10 periods
+  const double hp = half_period(80, 20000);
+  CHECK(hp == Approx(std::numbers::pi * 0.063245553203367586));
+  CHECK(timeout_steps(o, hp) == static_cast<std::uint64_t>(std::ceil(10 * hp / 1e-4)));  // 19870
+  CHECK(timeout_steps(o, hp) == 19870);
+  o.dt = 1e-300;
+  CHECK(timeout_steps(o, hp) == std::numeric_limits<std::uint64_t>::max());
+  CHECK(timeout_steps(o, std::numeric_limits<double>::quiet_NaN()) == std::numeric_limits<std::uint64_t>::max());
+  o.dt = 1.0;
+  CHECK(timeout_steps(o, 0.0) == 0);
+  // 2^64 itself does not fit; the largest double below it does
+  o.stance_timeout_periods = 1.0;
+  CHECK(timeout_steps(o, 18446744073709551616.0) == std::numeric_limits<std::uint64_t>::max());
+  CHECK(timeout_steps(o, 18446744073709549568.0) == 18446744073709549568ull);
+}
+
+TEST_CASE("parameter table: members, names and forms", "[sweep_json]") {
+  // every row refers to its own member, in enum order
+  ModelParams p;
+  for (std::size_t i = 0; i < kParams.size(); ++i) {
+    INFO(kParams[i].name);
+    CHECK(static_cast<std::size_t>(kParams[i].param) == i);
+    CHECK(p.*kParams[i].member == kParams[i].default_value);
+    param_ref(p, kParams[i].param) = 1000.0 + static_cast<double>(i);
+  }
+  for (std::size_t i = 0; i < kParams.size(); ++i) CHECK(param_value(p, kParams[i].param) == 1000.0 + static_cast<double>(i));
+  CHECK(p.m == 1000.0);
+  CHECK(p.apex_height == 1008.0);
+  // every name is accepted, in model and as an axis; forms convert to SI
+  for (const ParamForm& f : param_forms()) {
+    INFO(f.name);
+    REQUIRE(find_param_form(f.name) == &f);
+  }
+  CHECK(find_param_form("gamma_td_degree") == nullptr);
+  const ParamForm& deg = *find_param_form("gamma_td_deg");
+  CHECK(deg.param == Param::gamma_td);
+  CHECK(form_to_si(deg, 22) == 22 * kPi / 180);
+  CHECK(form_violation(deg, 95) == "gamma_td_deg = 95: must satisfy |gamma_td_deg| < 90");
+  CHECK(form_violation(deg, 45).empty());
+  CHECK(form_violation(*find_param_form("k"), -3) == "k = -3: must be > 0");
+  CHECK(form_violation(*find_param_form("tau"), -3).empty());
+}
+
+TEST_CASE("Sweep::unravel is the C-order inverse of the flat index", "[sweep_json]") {
+  const Sweep s = parse_sweep(doc(model({{"k", "DROP"}, {"gamma_td_deg", "DROP"}, {"energy", "DROP"}}),
+                                  R"("axes": [{"param": "k", "values": [1000, 2000, 3000]},
+                                              {"param": "gamma_td_deg", "values": [10, 20]},
+                                              {"param": "energy", "values": [1000, 1100, 1200, 1300]}])"),
+                              "t.json");
+  REQUIRE(s.cell_count() == 24);
+  for (std::size_t flat = 0; flat < s.cell_count(); ++flat) {
+    const std::vector<std::size_t> ix = s.unravel(flat);
+    REQUIRE(ix.size() == 3);
+    CHECK((ix[0] * 2 + ix[1]) * 4 + ix[2] == flat);  // flat = (i_k n_g + i_g) n_E + i_E
+    CHECK(ix[0] < 3);
+    CHECK(ix[1] < 2);
+    CHECK(ix[2] < 4);
+    const ModelParams p = s.cell_params(flat);
+    CHECK(p.k == s.axes[0].values[ix[0]]);
+    CHECK(p.gamma_td == s.axes[1].values[ix[1]] * (kPi / 180));
+    CHECK(p.energy == s.axes[2].values[ix[2]]);
+    CHECK(s.nearest_cell({{"k", p.k}, {"gamma_td_deg", s.axes[1].values[ix[1]]}, {"energy", p.energy}}) == flat);
+  }
+  const Sweep single = parse_sweep(doc(model()), "t.json");
+  CHECK(single.unravel(0).empty());
 }

@@ -37,8 +37,8 @@ inline StanceEndKind one_stance(const ModelParams& p, const IntegratorOptions& o
 
 /// Touchdown state for an apex (height, speed) in the stance frame.
 inline StanceState<double> touchdown_from_apex(const ModelParams& p, double height, double speed) {
-  const double y = p.l0 * std::cos(p.gamma_td);
-  return stance_state(-p.l0 * std::sin(p.gamma_td), y, speed, -std::sqrt(2.0 * p.g * (height - y)));
+  const double y = touchdown_height(p);
+  return stance_state(touchdown_offset(p), y, speed, -std::sqrt(2.0 * p.g * (height - y)));
 }
 
 /// Apex map at fixed system energy: the next apex height from an apex at `height` with the
