@@ -20,7 +20,7 @@ std::string fmt(double v) {
 const std::vector<ParamForm>& all_forms() {
   static const std::vector<ParamForm> forms = [] {
     std::vector<ParamForm> f;
-    for (const ParamInfo& info : kParams) f.push_back({info.name, info.param, info.units, info.long_name, 1.0, 1.0, info.rule});
+    for (const ParamInfo& info : kParams) f.push_back({info.name, info.param, info.units, info.long_name, 1.0, 1.0, 0.0, info.rule});
     f.insert(f.end(), kParamForms.begin(), kParamForms.end());
     return f;
   }();

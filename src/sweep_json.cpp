@@ -90,7 +90,7 @@ constexpr Alias kParamAliases[] = {
     {"rest_length", "l0"},   {"gravity", "g"},         {"stiffness", "k"},       {"spring", "k"},
     {"damping", "c"},        {"damper", "c"},          {"torque", "tau"},        {"hip_torque", "tau"},
     {"gamma", "gamma_td"},   {"angle", "gamma_td_deg"}, {"angle_deg", "gamma_td_deg"},
-    {"alpha0", "gamma_td_deg"}, {"angle_of_attack", "gamma_td_deg"},
+    {"alpha", "alpha0"},     {"angle_of_attack", "alpha0_deg"}, {"attack", "alpha0_deg"},
     {"E", "energy"},         {"y0", "apex_height"},    {"height", "apex_height"}, {"apex", "apex_height"},
 };
 
@@ -274,6 +274,7 @@ PendingAxis read_axis(const Reader& rd, const json& a, const std::string& path) 
   pa.axis.name = name;
   pa.axis.param = form->param;
   pa.axis.to_si = form->num / form->den;
+  pa.axis.offset = form->offset;
   pa.axis.units = std::string(form->units);
 
   // exactly one of values / linspace / logspace

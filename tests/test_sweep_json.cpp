@@ -79,6 +79,7 @@ void require_same(const Sweep& a, const Sweep& b) {
     CHECK(a.axes[i].name == b.axes[i].name);
     CHECK(a.axes[i].param == b.axes[i].param);
     CHECK(a.axes[i].to_si == b.axes[i].to_si);
+    CHECK(a.axes[i].offset == b.axes[i].offset);
     CHECK(a.axes[i].units == b.axes[i].units);
     CHECK(a.axes[i].values == b.axes[i].values);
   }
@@ -186,7 +187,7 @@ TEST_CASE("sweep json: wrong types", "[sweep_json]") {
 TEST_CASE("sweep json: missing parameters and keys", "[sweep_json]") {
   require_error(doc(model({{"k", "DROP"}})), "model", {"missing parameter 'k'"});
   require_error(doc(model({{"energy", "DROP"}})), "model", {"missing parameter 'energy'"});
-  require_error(doc(model({{"gamma_td_deg", "DROP"}})), "model", {"missing parameter 'gamma_td' (or gamma_td_deg)"});
+  require_error(doc(model({{"gamma_td_deg", "DROP"}})), "model", {"missing parameter 'gamma_td' (or gamma_td_deg or alpha0 or alpha0_deg)"});
   require_error(R"({"name": "x"})", "(root)", {"missing key 'model'"});
   require_error(doc(model({{"k", "DROP"}}), R"("axes": [{"values": [1]}])"), "axes[0]", {"missing key 'param'"});
 }
@@ -826,4 +827,48 @@ TEST_CASE("Sweep::unravel is the C-order inverse of the flat index", "[sweep_jso
   }
   const Sweep single = parse_sweep(doc(model()), "t.json");
   CHECK(single.unravel(0).empty());
+}
+
+TEST_CASE("sweep json: the angle of attack alpha0 / alpha0_deg, fixed and as an axis", "[sweep_json]") {
+  const std::string no_gamma = model({{"gamma_td_deg", "DROP"}});
+  // fixed: gamma_td = pi/2 - alpha0
+  const Sweep deg = parse_sweep(doc(model({{"gamma_td_deg", "DROP"}, {"alpha0_deg", "68"}})), "t.json");
+  CHECK(deg.base.gamma_td == Approx(22 * kPi / 180).epsilon(1e-15));
+  CHECK(deg.base.gamma_td == kPi / 2 + 68 * -kPi / 180);
+  CHECK_THAT(deg.normalized_json, Contains(R"("alpha0_deg":68)"));
+  const Sweep rad = parse_sweep(doc(model({{"gamma_td_deg", "DROP"}, {"alpha0", "1.2"}})), "t.json");
+  CHECK(rad.base.gamma_td == kPi / 2 - 1.2);
+  // axis: coordinates as written, named as written, cells in SI
+  const Sweep ax = parse_sweep(doc(no_gamma, R"("axes": [{"param": "alpha0_deg", "linspace": [50, 80, 4]}])"), "t.json");
+  REQUIRE(ax.axes.size() == 1);
+  CHECK(ax.axes[0].name == "alpha0_deg");
+  CHECK(ax.axes[0].units == "degree");
+  CHECK(ax.axes[0].param == Param::gamma_td);
+  CHECK(ax.axes[0].values == std::vector<double>{50, 60, 70, 80});
+  for (std::size_t i = 0; i < 4; ++i) CHECK(ax.cell_params(i).gamma_td == Approx((40.0 - 10.0 * double(i)) * kPi / 180).epsilon(1e-14));
+  CHECK(ax.base.gamma_td == ax.cell_params(0).gamma_td);
+  CHECK(ax.nearest_cell({{"alpha0_deg", 71}}) == 2);
+  const Sweep axr = parse_sweep(doc(no_gamma, R"("axes": [{"param": "alpha0", "values": [1.0, 1.3]}])"), "t.json");
+  CHECK(axr.axes[0].units == "rad");
+  CHECK(axr.cell_params(1).gamma_td == kPi / 2 - 1.3);
+  // rules on the written value
+  require_error(doc(model({{"gamma_td_deg", "DROP"}, {"alpha0_deg", "0"}})), "model.alpha0_deg",
+                {"alpha0_deg = 0: must satisfy 0 < alpha0_deg < 180"});
+  require_error(doc(model({{"gamma_td_deg", "DROP"}, {"alpha0_deg", "180"}})), "model.alpha0_deg", {"alpha0_deg = 180"});
+  require_error(doc(model({{"gamma_td_deg", "DROP"}, {"alpha0", "3.2"}})), "model.alpha0", {"alpha0 = 3.2", "0 < alpha0 < pi"});
+  require_error(doc(no_gamma, R"("axes": [{"param": "alpha0_deg", "values": [60, 190]}])"), "axes[0].values[1]",
+                {"alpha0_deg = 190"});
+  // exactly one form of each parameter; errors name both
+  require_error(doc(model({{"alpha0_deg", "68"}})), "model.gamma_td_deg",
+                {"'gamma_td_deg' and 'alpha0_deg' are the same parameter; give only one"});
+  require_error(doc(model({{"gamma_td_deg", "DROP"}, {"alpha0", "1"}, {"gamma_td", "0.3"}})), "model.gamma_td",
+                {"'gamma_td' and 'alpha0' are the same parameter"});
+  require_error(doc(model(), R"("axes": [{"param": "alpha0", "values": [1]}])"), "axes[0].param",
+                {"'alpha0' is both swept and fixed (model.gamma_td_deg)"});
+  require_error(doc(no_gamma, R"("axes": [{"param": "alpha0_deg", "values": [60]}, {"param": "gamma_td", "values": [0.3]}])"),
+                "axes[1].param", {"'gamma_td' is already swept by axes[0] ('alpha0_deg')"});
+  require_error(doc(no_gamma), "model", {"missing parameter 'gamma_td' (or gamma_td_deg or alpha0 or alpha0_deg)"});
+  // suggestions
+  require_error(doc(model({{"angle_of_attack", "68"}})), "model", {"did you mean 'alpha0_deg'?"});
+  require_error(doc(model({{"alpha0_degs", "68"}})), "model", {"did you mean 'alpha0_deg'?"});
 }

@@ -39,6 +39,7 @@ enum class RuleKind : std::uint8_t {
   nonneg,     ///< v >= 0
   abs_below,  ///< |v| < a
   in_range,   ///< a <= v <= b
+  between,    ///< a < v < b
 };
 
 /// A validation rule and its text for messages ("must be > 0").
@@ -56,6 +57,7 @@ constexpr bool satisfies(const Rule& r, double v) {
     case RuleKind::nonneg: return v >= 0.0;
     case RuleKind::abs_below: return v < r.a && -v < r.a;
     case RuleKind::in_range: return v >= r.a && v <= r.b;
+    case RuleKind::between: return v > r.a && v < r.b;
   }
   return false;
 }
@@ -130,25 +132,33 @@ inline double& param_ref(ModelParams& p, Param which) { return p.*param_info(whi
 /// Read one parameter.
 inline double param_value(const ModelParams& p, Param which) { return p.*param_info(which).member; }
 
-/// An input form of a parameter: a name a sweep may give it under, in other units.
-/// SI value = written * num / den for a fixed value; an axis value v gives v * (num / den)
-/// (Axis::to_si = num / den). The two roundings are those of the files written so far and
-/// are kept; for a parameter's own name num = den = 1 and both are exact.
+/// An input form of a parameter: a name a sweep may give it under, in other units or as a
+/// related quantity. SI value = offset + written * num / den for a fixed value; an axis
+/// value v gives offset + v * (num / den) (Axis::to_si = num / den, Axis::offset = offset);
+/// with offset 0 the addition is skipped. The two roundings are those of the files written
+/// so far and are kept; for a parameter's own name num = den = 1 and both are exact.
 struct ParamForm {
   std::string_view name;       ///< as written in JSON, axes and --at
   Param param;                 ///< the parameter it sets
   std::string_view units;      ///< units of the written value
   std::string_view long_name;  ///< meaning of the written value
-  double num = 1.0, den = 1.0;
+  double num = 1.0, den = 1.0, offset = 0.0;
   Rule rule;                   ///< validation of the written value (then the parameter's rule applies to SI)
 };
 
 /// Alternative input forms; a sweep gives each parameter in exactly one form. A new form is
-/// one row here.
+/// one row here. The angle of attack alpha0 is the leg angle from the ground at touchdown,
+/// pi/2 - gamma_td.
 inline constexpr std::array kParamForms{
     ParamForm{"gamma_td_deg", Param::gamma_td, "degree", "touchdown leg angle from vertical (degrees)",
-              std::numbers::pi, 180.0,
+              std::numbers::pi, 180.0, 0.0,
               Rule{RuleKind::abs_below, 90.0, 0, "must satisfy |gamma_td_deg| < 90"}},
+    ParamForm{"alpha0", Param::gamma_td, "rad", "angle of attack: touchdown leg angle from the ground",
+              -1.0, 1.0, 0.5 * std::numbers::pi,
+              Rule{RuleKind::between, 0.0, std::numbers::pi, "must satisfy 0 < alpha0 < pi (180 deg)"}},
+    ParamForm{"alpha0_deg", Param::gamma_td, "degree",
+              "angle of attack: touchdown leg angle from the ground (degrees)", -std::numbers::pi, 180.0,
+              0.5 * std::numbers::pi, Rule{RuleKind::between, 0.0, 180.0, "must satisfy 0 < alpha0_deg < 180"}},
 };
 
 /// The form named `name`: a parameter's own name (identity form) or a row of kParamForms;
@@ -157,7 +167,10 @@ const ParamForm* find_param_form(std::string_view name);
 /// Every accepted input name: the parameters, then kParamForms.
 std::span<const ParamForm> param_forms();
 /// SI value of a fixed (non-axis) value written in `form`.
-inline double form_to_si(const ParamForm& form, double written) { return written * form.num / form.den; }
+inline double form_to_si(const ParamForm& form, double written) {
+  const double scaled = written * form.num / form.den;
+  return form.offset == 0.0 ? scaled : form.offset + scaled;
+}
 /// "" when `written` is valid in `form` and its SI value valid for the parameter; else the
 /// message ("gamma_td_deg = 95: must satisfy |gamma_td_deg| < 90").
 std::string form_violation(const ParamForm& form, double written);

@@ -20,9 +20,13 @@ struct Axis {
   double to_si = 1.0;           ///< factor from the axis values to the parameter (ParamForm num / den)
   std::string units;            ///< units of the axis values (the form's units)
   std::vector<double> values;   ///< coordinate values, in the axis units
+  double offset = 0.0;          ///< the form's offset: parameter = offset + value * to_si
 
-  /// The parameter value [SI] at coordinate j: values[j] * to_si.
-  double param_at(std::size_t j) const { return values[j] * to_si; }
+  /// The parameter value [SI] at coordinate j: offset + values[j] * to_si.
+  double param_at(std::size_t j) const {
+    const double scaled = values[j] * to_si;
+    return offset == 0.0 ? scaled : offset + scaled;
+  }
 };
 
 /// A contiguous range of flat (C-order) cell indices: one work unit and one HDF5 chunk.
