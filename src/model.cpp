@@ -54,6 +54,7 @@ const ParamForm* find_param_form(std::string_view name) {
 
 std::string form_violation(const ParamForm& form, double written) {
   if (std::string bad = rule_violation(form.name, form.rule, written); !bad.empty()) return bad;
+  if (form.conversion != Conversion::affine) return "";  // the SI value depends on the cell
   const ParamInfo& info = param_info(form.param);
   return rule_violation(info.name, info.rule, form_to_si(form, written));
 }

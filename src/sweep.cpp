@@ -27,7 +27,21 @@ std::vector<std::size_t> Sweep::unravel(std::size_t flat) const {
 
 ModelParams Sweep::cell_params(std::size_t flat) const {
   ModelParams p = base;
-  for_each_index(flat, [&](std::size_t axis, std::size_t j) { param_ref(p, axes[axis].param) = axes[axis].param_at(j); });
+  bool dependent_axes = false;
+  for_each_index(flat, [&](std::size_t axis, std::size_t j) {
+    const Axis& a = axes[axis];
+    if (a.conversion == Conversion::affine)
+      param_ref(p, a.param) = a.param_at(j);
+    else
+      dependent_axes = true;
+  });
+  // forms that depend on the cell's other parameters (speed -> energy), after them
+  for (const CellDependentValue& d : cell_dependent) param_ref(p, d.param) = convert_in_cell(d.conversion, d.value, p);
+  if (dependent_axes)
+    for_each_index(flat, [&](std::size_t axis, std::size_t j) {
+      const Axis& a = axes[axis];
+      if (a.conversion != Conversion::affine) param_ref(p, a.param) = convert_in_cell(a.conversion, a.values[j], p);
+    });
   return p;
 }
 

@@ -91,7 +91,7 @@ constexpr Alias kParamAliases[] = {
     {"damping", "c"},        {"damper", "c"},          {"torque", "tau"},        {"hip_torque", "tau"},
     {"gamma", "gamma_td"},   {"angle", "gamma_td_deg"}, {"angle_deg", "gamma_td_deg"},
     {"alpha", "alpha0"},     {"angle_of_attack", "alpha0_deg"}, {"attack", "alpha0_deg"},
-    {"E", "energy"},         {"y0", "apex_height"},    {"height", "apex_height"}, {"apex", "apex_height"},
+    {"E", "energy"},         {"v0", "speed"},          {"velocity", "speed"},         {"y0", "apex_height"},    {"height", "apex_height"}, {"apex", "apex_height"},
 };
 
 /// The valid name closest to `key` by edit distance (aliases count for their name).
@@ -228,6 +228,7 @@ json parse_text(const std::string& text, const Reader& rd) {
 struct Fixed {
   std::string key;  // as written (a form name)
   Param param;
+  Conversion conversion;
   double value;     // as written
   double si;
 };
@@ -275,6 +276,7 @@ PendingAxis read_axis(const Reader& rd, const json& a, const std::string& path) 
   pa.axis.param = form->param;
   pa.axis.to_si = form->num / form->den;
   pa.axis.offset = form->offset;
+  pa.axis.conversion = form->conversion;
   pa.axis.units = std::string(form->units);
 
   // exactly one of values / linspace / logspace
@@ -458,7 +460,8 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
       if (f.param == form.param)
         rd.fail(path, "'" + key + "' and '" + f.key + "' are the same parameter; give only one");
     const double v = rd.number(value, path);
-    fixed.push_back({key, form.param, v, rd.param(path, form, v)});
+    const double si = rd.param(path, form, v);
+    fixed.push_back({key, form.param, form.conversion, v, form.conversion == Conversion::affine ? si : std::nan("")});
   }
   auto fixed_of = [&](Param which) -> const Fixed* {
     for (const Fixed& f : fixed)
@@ -512,7 +515,10 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
   // base: fixed values, c/tau defaults, axis first values (SI)
   json norm_model = json::object();
   for (const Fixed& f : fixed) {
-    param_ref(s.base, f.param) = f.si;
+    if (f.conversion == Conversion::affine)
+      param_ref(s.base, f.param) = f.si;
+    else
+      s.cell_dependent.push_back({f.param, f.conversion, f.value});
     norm_model[f.key] = model[f.key];
   }
   for (const ParamInfo& info : kParams)
@@ -526,6 +532,9 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
     param_ref(s.base, pa.axis.param) = pa.axis.param_at(0);
     s.axes.push_back(std::move(pa.axis));
   }
+  // forms that depend on the cell: the base holds the first cell's value
+  const bool dependent_axis = std::any_of(s.axes.begin(), s.axes.end(), [](const Axis& a) { return a.conversion != Conversion::affine; });
+  if (!s.cell_dependent.empty() || dependent_axis) s.base = s.cell_params(0);
   // the stance timeout in steps must be representable for every cell
   try {
     validate_timeout(s.options.integrator, max_half_period(s.base, s.axes));

@@ -80,6 +80,7 @@ void require_same(const Sweep& a, const Sweep& b) {
     CHECK(a.axes[i].param == b.axes[i].param);
     CHECK(a.axes[i].to_si == b.axes[i].to_si);
     CHECK(a.axes[i].offset == b.axes[i].offset);
+    CHECK(a.axes[i].conversion == b.axes[i].conversion);
     CHECK(a.axes[i].units == b.axes[i].units);
     CHECK(a.axes[i].values == b.axes[i].values);
   }
@@ -871,4 +872,48 @@ TEST_CASE("sweep json: the angle of attack alpha0 / alpha0_deg, fixed and as an 
   // suggestions
   require_error(doc(model({{"angle_of_attack", "68"}})), "model", {"did you mean 'alpha0_deg'?"});
   require_error(doc(model({{"alpha0_degs", "68"}})), "model", {"did you mean 'alpha0_deg'?"});
+}
+
+TEST_CASE("sweep json: the start speed instead of the energy, fixed and as an axis", "[sweep_json]") {
+  const std::string no_energy = model({{"energy", "DROP"}});
+  // fixed: E = m g y0 + m v^2/2 = 80 * 9.81 * 1 + 80 * 25 / 2 = 1784.8 J
+  const Sweep f = parse_sweep(doc(model({{"energy", "DROP"}, {"speed", "5"}})), "t.json");
+  CHECK(f.base.energy == Approx(1784.8).epsilon(1e-15));
+  CHECK(f.cell_params(0).energy == f.base.energy);
+  CHECK(start_speed(f.cell_params(0)) == Approx(5.0).epsilon(1e-14));
+  CHECK_THAT(f.normalized_json, Contains(R"("speed":5)"));
+  // fixed speed with swept mass and apex height: the energy follows each cell
+  const Sweep fm = parse_sweep(doc(model({{"energy", "DROP"}, {"speed", "4"}, {"m", "DROP"}, {"apex_height", "DROP"}}),
+                                   R"("axes": [{"param": "m", "values": [60, 90]}, {"param": "apex_height", "values": [0.95, 1.2]}])"),
+                               "t.json");
+  for (std::size_t i = 0; i < fm.cell_count(); ++i) {
+    const ModelParams p = fm.cell_params(i);
+    INFO("cell " << i);
+    CHECK(p.energy == Approx(p.m * 9.81 * p.apex_height + 0.5 * p.m * 16.0).epsilon(1e-15));
+    CHECK(start_speed(p) == Approx(4.0).epsilon(1e-13));
+  }
+  CHECK(fm.base.energy == fm.cell_params(0).energy);
+  // axis: named speed, in m s-1; the energy of every cell gives back the speed
+  const Sweep ax = parse_sweep(doc(model({{"energy", "DROP"}, {"apex_height", "DROP"}}),
+                                   R"("axes": [{"param": "speed", "linspace": [3, 6, 4]}, {"param": "apex_height", "values": [0.9, 1.1]}])"),
+                               "t.json");
+  CHECK(ax.axes[0].name == "speed");
+  CHECK(ax.axes[0].units == "m s-1");
+  CHECK(ax.axes[0].param == Param::energy);
+  for (std::size_t i = 0; i < ax.cell_count(); ++i) {
+    const ModelParams p = ax.cell_params(i);
+    const std::vector<std::size_t> ix = ax.unravel(i);
+    INFO("cell " << i);
+    CHECK(p.apex_height == ax.axes[1].values[ix[1]]);
+    CHECK(start_speed(p) == Approx(3.0 + double(ix[0])).epsilon(1e-13));
+  }
+  CHECK(ax.base.energy == ax.cell_params(0).energy);
+  CHECK(ax.nearest_cell({{"speed", 5.2}, {"apex_height", 1.0}}) == 4);  // speed 5 (index 2), y0 0.9
+  // rules, pairs, missing
+  require_error(doc(model({{"energy", "DROP"}, {"speed", "-1"}})), "model.speed", {"speed = -1: must be >= 0"});
+  require_error(doc(model({{"speed", "5"}})), "model.speed", {"'speed' and 'energy' are the same parameter; give only one"});
+  require_error(doc(model(), R"("axes": [{"param": "speed", "values": [3]}])"), "axes[0].param",
+                {"'speed' is both swept and fixed (model.energy)"});
+  require_error(doc(no_energy), "model", {"missing parameter 'energy' (or speed)"});
+  require_error(doc(model({{"velocity", "5"}})), "model", {"did you mean 'speed'?"});
 }

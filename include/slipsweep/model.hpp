@@ -132,6 +132,13 @@ inline double& param_ref(ModelParams& p, Param which) { return p.*param_info(whi
 /// Read one parameter.
 inline double param_value(const ModelParams& p, Param which) { return p.*param_info(which).member; }
 
+/// How a form's written value becomes its parameter.
+enum class Conversion : std::uint8_t {
+  affine,  ///< offset + written * num / den
+  speed,   ///< energy from the start-apex forward speed v [m/s]: E = m g y0 + m v^2/2, with the
+           ///< cell's m, g and apex_height (so it is applied per cell, after the other parameters)
+};
+
 /// An input form of a parameter: a name a sweep may give it under, in other units or as a
 /// related quantity. SI value = offset + written * num / den for a fixed value; an axis
 /// value v gives offset + v * (num / den) (Axis::to_si = num / den, Axis::offset = offset);
@@ -144,6 +151,7 @@ struct ParamForm {
   std::string_view long_name;  ///< meaning of the written value
   double num = 1.0, den = 1.0, offset = 0.0;
   Rule rule;                   ///< validation of the written value (then the parameter's rule applies to SI)
+  Conversion conversion = Conversion::affine;
 };
 
 /// Alternative input forms; a sweep gives each parameter in exactly one form. A new form is
@@ -159,6 +167,8 @@ inline constexpr std::array kParamForms{
     ParamForm{"alpha0_deg", Param::gamma_td, "degree",
               "angle of attack: touchdown leg angle from the ground (degrees)", -std::numbers::pi, 180.0,
               0.5 * std::numbers::pi, Rule{RuleKind::between, 0.0, 180.0, "must satisfy 0 < alpha0_deg < 180"}},
+    ParamForm{"speed", Param::energy, "m s-1", "forward speed at the start apex", 1.0, 1.0, 0.0, kNonneg,
+              Conversion::speed},
 };
 
 /// The form named `name`: a parameter's own name (identity form) or a row of kParamForms;
@@ -166,7 +176,14 @@ inline constexpr std::array kParamForms{
 const ParamForm* find_param_form(std::string_view name);
 /// Every accepted input name: the parameters, then kParamForms.
 std::span<const ParamForm> param_forms();
-/// SI value of a fixed (non-axis) value written in `form`.
+/// System energy [J] for a start-apex forward speed v [m/s]: m g y0 + m v^2/2.
+inline double energy_from_speed(const ModelParams& p, double v) { return p.m * p.g * p.apex_height + 0.5 * p.m * v * v; }
+/// The parameter value of a form that depends on the cell (Conversion other than affine),
+/// given the cell's other parameters.
+inline double convert_in_cell(Conversion conversion, double written, const ModelParams& cell) {
+  return conversion == Conversion::speed ? energy_from_speed(cell, written) : written;
+}
+/// SI value of a fixed (non-axis) value written in an affine `form`.
 inline double form_to_si(const ParamForm& form, double written) {
   const double scaled = written * form.num / form.den;
   return form.offset == 0.0 ? scaled : form.offset + scaled;

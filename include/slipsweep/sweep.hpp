@@ -21,6 +21,7 @@ struct Axis {
   std::string units;            ///< units of the axis values (the form's units)
   std::vector<double> values;   ///< coordinate values, in the axis units
   double offset = 0.0;          ///< the form's offset: parameter = offset + value * to_si
+  Conversion conversion = Conversion::affine;  ///< the form's conversion (non-affine: applied per cell)
 
   /// The parameter value [SI] at coordinate j: offset + values[j] * to_si.
   double param_at(std::size_t j) const {
@@ -41,10 +42,18 @@ struct ChunkLayout {
   std::vector<WorkUnit> units;          ///< in increasing flat order; each is one chunk
 };
 
+/// A fixed parameter given in a form that depends on the cell (speed): converted per cell.
+struct CellDependentValue {
+  Param param;
+  Conversion conversion;
+  double value;  ///< as written
+};
+
 struct Sweep {
   std::string name;                  ///< "name" of the JSON (the file stem if absent)
   ModelParams base;                  ///< fixed parameters (axis parameters hold their first value)
   std::vector<Axis> axes;            ///< in the JSON's order; may be empty (a single run)
+  std::vector<CellDependentValue> cell_dependent;  ///< fixed values converted per cell (after the axes)
   RunOptions options;                ///< integrator and classify options, defaults filled in
   std::string output;                ///< output path as given (relative to the current directory)
   std::string normalized_json;       ///< the sweep with defaults filled in (stored in the HDF5 file)
