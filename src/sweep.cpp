@@ -19,15 +19,29 @@ std::size_t Sweep::cell_count() const {
   return n;
 }
 
+std::vector<std::size_t> Sweep::unravel(std::size_t flat) const {
+  std::vector<std::size_t> index(axes.size());
+  for_each_index(flat, [&](std::size_t axis, std::size_t j) { index[axis] = j; });
+  return index;
+}
+
 ModelParams Sweep::cell_params(std::size_t flat) const {
   ModelParams p = base;
-  // C order: the last axis varies fastest.
-  for (std::size_t i = axes.size(); i-- > 0;) {
-    const Axis& a = axes[i];
-    const std::size_t n = a.values.size();
-    param_ref(p, a.param) = a.values[flat % n] * a.to_si;
-    flat /= n;
-  }
+  bool dependent_axes = false;
+  for_each_index(flat, [&](std::size_t axis, std::size_t j) {
+    const Axis& a = axes[axis];
+    if (a.conversion == Conversion::affine)
+      param_ref(p, a.param) = a.param_at(j);
+    else
+      dependent_axes = true;
+  });
+  // forms that depend on the cell's other parameters (speed -> energy), after them
+  for (const CellDependentValue& d : cell_dependent) param_ref(p, d.param) = convert_in_cell(d.conversion, d.value, p);
+  if (dependent_axes)
+    for_each_index(flat, [&](std::size_t axis, std::size_t j) {
+      const Axis& a = axes[axis];
+      if (a.conversion != Conversion::affine) param_ref(p, a.param) = convert_in_cell(a.conversion, a.values[j], p);
+    });
   return p;
 }
 
