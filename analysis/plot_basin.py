@@ -52,6 +52,7 @@ CATEGORY_COLORS = {
     "unbounded": "#91bfdb",
     "stance_timeout": "#08306b",
     "no_start": "#762a83",
+    "converging": "#91cf60",
 }
 FALLBACK_COLORS = ["#e6ab02", "#1b9e77", "#e7298a", "#a6761d", "#66a61e", "#7570b3",
                    "#666666", "#a6cee3", "#fb9a99", "#d95f02"]

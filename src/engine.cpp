@@ -59,9 +59,48 @@ void RunTracker::finish(Reason r, std::uint32_t strides, const Apex& a) {
   result_.apex_speed = a.speed;
 }
 
-bool RunTracker::matches(const Apex& a, const Apex& b) const {
-  return std::abs(a.height - b.height) / l0_ <= classify_.periodic_tol &&
-         std::abs(a.speed - b.speed) * speed_scale_ <= classify_.periodic_tol;
+bool RunTracker::matches(const Apex& a, const Apex& b, double tol) const {
+  return std::abs(a.height - b.height) / l0_ <= tol && std::abs(a.speed - b.speed) * speed_scale_ <= tol;
+}
+
+std::uint32_t RunTracker::minimal_period(std::uint32_t n, std::uint32_t p) const {
+  for (std::uint32_t d = 1; d < p; ++d) {
+    if (p % d != 0) continue;
+    bool cycle = true;
+    for (std::uint32_t i = 0; i < p && cycle; ++i) cycle = matches(apex(n - i), apex(n - i - d), classify_.cycle_tol);
+    if (cycle) return d;
+  }
+  return p;
+}
+
+namespace {
+/// One component of the converging test: D0, D1, D2 are its signed lag-p differences in
+/// normalized units, newest first. Settled: |D0| <= periodic_tol (offset 0). Contracting:
+/// lam = D0/D1 and lam' = D1/D2 with |lam| < 1 and |lam - lam'| <= 0.1 (1 - |lam|), and an
+/// extrapolated distance |D0 lam / (1 - lam)| <= converge_tol; `ratio` = lam / (1 - lam), the
+/// factor that takes the newest difference to the remaining distance (a geometric series).
+bool component_converges(double d0, double d1, double d2, const ClassifyOptions& c, double& ratio) {
+  ratio = 0.0;
+  if (std::abs(d0) <= c.periodic_tol) return true;
+  const double lam = d0 / d1, lam_before = d1 / d2;
+  if (!(std::abs(lam) < 1.0) || !(std::abs(lam - lam_before) <= 0.1 * (1.0 - std::abs(lam)))) return false;
+  ratio = lam / (1.0 - lam);
+  return std::abs(d0 * ratio) <= c.converge_tol;
+}
+}  // namespace
+
+bool RunTracker::converging(std::uint32_t n, std::uint32_t p, Apex& limit) const {
+  const Apex &z0 = apex(n), &z1 = apex(n - p), &z2 = apex(n - 2 * p), &z3 = apex(n - 3 * p);
+  const double sy = 1.0 / l0_, sv = speed_scale_;  // to normalized units
+  double ry = 0.0, rv = 0.0;
+  if (!component_converges((z0.height - z1.height) * sy, (z1.height - z2.height) * sy, (z2.height - z3.height) * sy,
+                           classify_, ry) ||
+      !component_converges((z0.speed - z1.speed) * sv, (z1.speed - z2.speed) * sv, (z2.speed - z3.speed) * sv,
+                           classify_, rv))
+    return false;
+  // The limit z_n + D0 lam / (1 - lam) per component (z_n for a settled one: ratio 0).
+  limit = {z0.height + (z0.height - z1.height) * ry, z0.speed + (z0.speed - z1.speed) * rv};
+  return true;
 }
 
 bool RunTracker::on_liftoff(const StanceState<double>& lo) {
@@ -84,22 +123,28 @@ bool RunTracker::check_apex(const Apex& a) {
     finish(Reason::backward, n, a);
     return false;
   }
-  constexpr std::size_t ring = 2 * kMaxPeriodLimit + 1;
-  history_[n % ring] = a;
+  history_[n % kHistory] = a;
+  // Period test: the smallest p with apex n ~ n-p ~ n-2p, reported at its minimal period.
   for (std::uint32_t per = 1; per <= classify_.max_period && 2 * per <= n; ++per) {
-    const Apex& back1 = history_[(n - per) % ring];
-    const Apex& back2 = history_[(n - 2 * per) % ring];
-    if (matches(a, back1) && matches(back1, back2)) {
+    if (matches(a, apex(n - per), classify_.periodic_tol) &&
+        matches(apex(n - per), apex(n - 2 * per), classify_.periodic_tol)) {
       finish(Reason::periodic, n, a);
+      result_.period = static_cast<std::uint8_t>(minimal_period(n, per));
+      return false;
+    }
+  }
+  if (n < classify_.max_strides) return true;
+  // Budget used: converging when some lag p contracts steadily toward a cycle, else budget.
+  for (std::uint32_t per = 1; per <= classify_.max_period && 3 * per <= n; ++per) {
+    Apex limit;
+    if (converging(n, per, limit)) {
+      finish(Reason::converging, n, limit);
       result_.period = static_cast<std::uint8_t>(per);
       return false;
     }
   }
-  if (n >= classify_.max_strides) {
-    finish(Reason::budget, n, a);
-    return false;
-  }
-  return true;
+  finish(Reason::budget, n, a);
+  return false;
 }
 
 void RunTracker::on_stance_failure(StanceEndKind kind) {

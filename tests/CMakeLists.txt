@@ -7,6 +7,7 @@ add_executable(slipsweep_tests
   test_h5_output.cpp
   test_sweep_json.cpp
   test_batch.cpp
+  test_classify.cpp
   test_fields_doc.cpp
   test_cli_units.cpp
 )

@@ -32,8 +32,8 @@ RETURNMAP = os.path.join(ANALYSIS, "plot_return_map.py")
 
 OUTCOMES = ["periodic", "fall", "diverging", "invalid"]
 REASONS = ["periodic", "flight_ground", "stance_ground", "backward", "budget", "unbounded",
-           "stance_timeout", "no_start"]
-OUTCOME_OF_REASON = [0, 1, 1, 1, 2, 2, 2, 3]
+           "stance_timeout", "no_start", "converging"]
+OUTCOME_OF_REASON = [0, 1, 1, 1, 2, 2, 2, 3, 0]
 U8_FILL, U32_FILL, U64_FILL = 255, 2**32 - 1, 2**64 - 1
 MODEL = {"m": 80.0, "l0": 1.0, "g": 9.81, "k": 20000.0, "c": 0.0, "tau": 0.0,
          "gamma_td": math.radians(22.0), "energy": 1860.0, "apex_height": 1.0}
@@ -500,14 +500,14 @@ class SelfDescriptionTests(Case):
     """Names, flags, units and axes come from the file: a reason and a field the scripts have
     never heard of, flag values that are not 0..n-1, other units and long names."""
 
-    REASONS_PLUS = REASONS + ["converging"]
-    REASON_VALUES = list(range(8)) + [12]  # a gap: CF flag_values need not be 0..n-1
+    REASONS_PLUS = REASONS + ["foot_slip"]
+    REASON_VALUES = list(range(9)) + [12]  # a gap: CF flag_values need not be 0..n-1
 
     @classmethod
     def setUpClass(cls):
         super().setUpClass()
         reason = np.full(GRID_OUTCOME.shape, U8_FILL, dtype=np.uint8)
-        # periodic cells: periodic or converging; the others one reason of their class
+        # periodic cells: periodic or a new reason; the others one reason of their class
         first = {0: 0, 1: 1, 2: 4, 3: 7}
         for idx in np.ndindex(GRID_OUTCOME.shape):
             o = int(GRID_OUTCOME[idx])
@@ -531,14 +531,14 @@ class SelfDescriptionTests(Case):
                 "--stats-json", js, size=(800, 600))
         st = self.stats(js)
         expected = counts_of(self.reason, self.REASONS_PLUS, self.REASON_VALUES)
-        self.assertEqual(expected["converging"], 2)
+        self.assertEqual(expected["foot_slip"], 2)
         self.assertEqual(st["counts"], expected)  # no "other": 12 is a known flag value
         colors = st["colors"]
         self.assertEqual(list(colors), self.REASONS_PLUS)
         # the new reason gets a colour of its own, not one of the reasons it could be confused
         # with, nor the grey of cells not computed or the black of unknown values
-        self.assertNotIn(colors["converging"], [colors[r] for r in REASONS])
-        self.assertNotIn(colors["converging"].lower(), ("#d0d0d0", "black", "#000000"))
+        self.assertNotIn(colors["foot_slip"], [colors[r] for r in REASONS])
+        self.assertNotIn(colors["foot_slip"].lower(), ("#d0d0d0", "black", "#000000"))
 
     def test_new_field_units_and_axis_attributes(self):
         js = self.path("drift.json")
@@ -568,7 +568,7 @@ class SelfDescriptionTests(Case):
         axes = [ln.split()[1].rstrip(":") for ln in lines if ln.strip().startswith("axis ")]
         self.assertEqual(axes, ["k", "gamma_td_deg"])
         text = r.stdout
-        self.assertIn("12=converging", text)
+        self.assertIn("12=foot_slip", text)
         self.assertIn("units kJ", text)
         out = self.path("nosuch.png")
         self.fails(BASIN, self.file, "-o", out, "--field", "nosuch", out=out,

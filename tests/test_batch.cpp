@@ -77,7 +77,8 @@ TEST_CASE("batch engine equals the scalar engine on runs built for each reason",
                                          cases::steep_leg(),                cases::soft_vertical_leg(),
                                          cases::slow_run(),                 cases::apex_below_touchdown(),
                                          cases::no_forward_speed(),         cases::energy_below_start(),
-                                         cases::overdamped_vertical_leg(), ModelParams{}};
+                                         cases::overdamped_vertical_leg(), ModelParams{},
+                                         cases::band_edge(),                cases::torque_drift()};
   std::vector<ModelParams> params;  // enough runs to refill every lane a few times
   for (int repeat = 0; repeat < 5; ++repeat) params.insert(params.end(), runs.begin(), runs.end());
   std::vector<RunResult> batch(params.size());
@@ -89,11 +90,11 @@ TEST_CASE("batch engine equals the scalar engine on runs built for each reason",
     REQUIRE(batch[i].reason == scalar.reason);
     REQUIRE(batch[i].strides == scalar.strides);
     REQUIRE(batch[i].steps == scalar.steps);
-    REQUIRE(std::memcmp(&batch[i].apex_height, &scalar.apex_height, sizeof(double)) == 0);
+    REQUIRE(identical(batch[i], scalar));
     seen[static_cast<std::size_t>(scalar.reason)] = true;
   }
   for (const Reason r : {Reason::periodic, Reason::flight_ground, Reason::stance_ground, Reason::backward,
-                         Reason::stance_timeout, Reason::no_start})
+                         Reason::stance_timeout, Reason::no_start, Reason::converging, Reason::budget})
     CHECK(seen[static_cast<std::size_t>(r)]);
 }
 

@@ -306,7 +306,7 @@ class Cli(unittest.TestCase):
             k, g = f["k"][()], f["gamma_td_deg"][()]
             fields = {n: f[n][()] for n in FIELDS}
         reasons = ["periodic", "flight_ground", "stance_ground", "backward", "budget", "unbounded",
-                   "stance_timeout", "no_start"]
+                   "stance_timeout", "no_start", "converging"]
         checked = set()
         for i, j in zip(*np.nonzero(np.ones_like(fields["outcome"]))):
             reason = int(fields["reason"][i, j])
@@ -327,9 +327,14 @@ class Cli(unittest.TestCase):
             n = rows[-1, 0]
             np.testing.assert_array_equal(rows[:, 0], np.arange(len(rows)))
             self.assertEqual(n, strides - (0 if reasons[reason] in ("periodic", "budget", "unbounded",
-                                                                     "backward") else 1))
-            # The last apex is the sweep's apex, bit for bit (CSV keeps 17 digits; NaN equals NaN).
-            np.testing.assert_array_equal(rows[-1, 3:5], [fields["apex_height"][i, j], fields["apex_speed"][i, j]])
+                                                                     "backward", "converging") else 1))
+            stored = [fields["apex_height"][i, j], fields["apex_speed"][i, j]]
+            if reasons[reason] == "converging":
+                # The sweep stores the extrapolated limit: within converge_tol (1e-3 l0) of the last apex.
+                np.testing.assert_allclose(rows[-1, 3:5], stored, rtol=0, atol=1e-3)
+            else:
+                # The last apex is the sweep's apex, bit for bit (CSV keeps 17 digits; NaN equals NaN).
+                np.testing.assert_array_equal(rows[-1, 3:5], stored)
             # Passive model: the energy at every apex is the sweep's energy (RK4 error only).
             finite = np.isfinite(rows[:, 5])
             np.testing.assert_allclose(rows[finite, 5], 1860.0, rtol=1e-9)

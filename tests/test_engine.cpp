@@ -14,6 +14,7 @@ using namespace slipsweep;
 using slipsweep::test::apex_map;
 using slipsweep::test::one_stance;
 using slipsweep::test::touchdown_from_apex;
+using slipsweep::test::secant_root;
 
 namespace {
 
@@ -111,12 +112,7 @@ TEST_CASE("the Seyfarth running example has a period-1 orbit near 0.937 m", "[en
   const RunOptions o;
   // Independent truth: the fixed point of the apex map, by the secant method on map(y) - y.
   const auto residual = [&](double y) { return apex_map(p, o.integrator, y) - y; };
-  double a = 0.93, b = 0.945, fa = residual(a), fb = residual(b);
-  for (int i = 0; i < 30 && std::abs(b - a) > 1e-13; ++i) {
-    const double next = b - fb * (b - a) / (fb - fa);
-    a = b, fa = fb, b = next, fb = residual(b);
-  }
-  const double fixed_point = b;
+  const double fixed_point = secant_root(residual, 0.93, 0.945);
   CHECK(fixed_point == Approx(0.937).margin(5e-4));
 
   const RunResult r = simulate(p, o);

@@ -83,9 +83,9 @@ const std::string kCubeJson =
     R"({"name":"gamma_td_deg","values":[20,22,24]},{"name":"energy","values":[1700,1800,1900,2000,2100]}]})";
 
 // The synthetic result of cell `flat` and its fields, computed independently of fields.hpp.
-constexpr std::uint8_t kOutcomeOfReason[8] = {0, 1, 1, 1, 2, 2, 2, 3};
-std::uint8_t reason_at(std::size_t f) { return static_cast<std::uint8_t>(f % 8); }
-std::uint8_t outcome_at(std::size_t f) { return kOutcomeOfReason[f % 8]; }
+constexpr std::uint8_t kOutcomeOfReason[9] = {0, 1, 1, 1, 2, 2, 2, 3, 0};
+std::uint8_t reason_at(std::size_t f) { return static_cast<std::uint8_t>(f % 9); }
+std::uint8_t outcome_at(std::size_t f) { return kOutcomeOfReason[f % 9]; }
 std::uint8_t period_at(std::size_t f) { return static_cast<std::uint8_t>(f % 5); }
 std::uint32_t strides_at(std::size_t f) { return static_cast<std::uint32_t>(1000 + 3 * f); }
 double height_at(std::size_t f) { return 0.5 + 0.001 * double(f); }
@@ -417,12 +417,12 @@ TEST_CASE("h5: a finished 3 x 5 sweep has the documented layout and every value"
           std::vector<std::uint8_t>{0, 1, 2, 3});
     CHECK(str_attr(o, "flag_meanings") == "periodic fall diverging invalid");
     Id r = dset(f, "reason");
-    // The reasons 0..7 as documented; reasons appended to outcome.hpp follow them.
+    // The reasons 0..8 as documented; reasons appended to outcome.hpp later follow them.
     const auto values = num_attr<std::uint8_t>(r, "flag_values", H5T_NATIVE_UINT8, H5T_STD_U8LE);
     REQUIRE(values.size() == kReasonNames.size());
-    REQUIRE(values.size() >= 8);
+    REQUIRE(values.size() >= 9);
     for (std::size_t k = 0; k < values.size(); ++k) CHECK(values[k] == k);
-    const std::string documented = "periodic flight_ground stance_ground backward budget unbounded stance_timeout no_start";
+    const std::string documented = "periodic flight_ground stance_ground backward budget unbounded stance_timeout no_start converging";
     const std::string meanings = str_attr(r, "flag_meanings");
     CHECK(meanings.substr(0, documented.size()) == documented);
     CHECK((meanings.size() == documented.size() || meanings[documented.size()] == ' '));
@@ -819,8 +819,8 @@ TEST_CASE("h5: a 0-axis sweep is one scalar cell", "[h5]") {
     CHECK(str_attr(ds, "long_name").size() > 5);
   }
   // The one cell holds what was written for it (the values of flat index 13 of the synthetic table).
-  CHECK(read_all<std::uint8_t>(f, "outcome", H5T_NATIVE_UINT8) == std::vector<std::uint8_t>{2});  // reason 5
-  CHECK(read_all<std::uint8_t>(f, "reason", H5T_NATIVE_UINT8) == std::vector<std::uint8_t>{5});
+  CHECK(read_all<std::uint8_t>(f, "outcome", H5T_NATIVE_UINT8) == std::vector<std::uint8_t>{2});  // reason 4
+  CHECK(read_all<std::uint8_t>(f, "reason", H5T_NATIVE_UINT8) == std::vector<std::uint8_t>{4});
   CHECK(read_all<std::uint8_t>(f, "period", H5T_NATIVE_UINT8) == std::vector<std::uint8_t>{3});
   CHECK(read_all<std::uint32_t>(f, "strides", H5T_NATIVE_UINT32) == std::vector<std::uint32_t>{1039});
   CHECK(read_all<double>(f, "apex_height", H5T_NATIVE_DOUBLE) == std::vector<double>{height_at(13)});

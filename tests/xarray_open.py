@@ -8,7 +8,7 @@ k = 15000, 20000, 25000 N/m x gamma_td_deg = 18, 20, 22, 24, 26 degree in chunks
 (work units [0,4) [4,5) [5,9) [9,10) [10,14) [14,15)), every unit written except [9,10), so
 cell (k index 1, gamma index 4) was never computed. Written cells hold a known function of the
 flat C-order index f (the same table as the C++ test):
-    reason = f % 8, outcome = class of that reason, period = f % 5, strides = 1000 + 3 f,
+    reason = f % 9, outcome = class of that reason, period = f % 5, strides = 1000 + 3 f,
     apex_height = 0.5 + 0.001 f, apex_speed = -2 + 0.25 f, steps = 2^40 + 7 f.
 
 Exit codes: 0 pass, 1 a check failed, 77 xarray or netCDF4 missing (ctest reports "skipped").
@@ -21,7 +21,7 @@ import testlib
 
 np, xr, _ = testlib.require("numpy", "xarray", "netCDF4")  # netCDF4: the engine
 
-OUTCOME_OF_REASON = [0, 1, 1, 1, 2, 2, 2, 3]  # periodic | 3 falls | 3 diverging | invalid
+OUTCOME_OF_REASON = [0, 1, 1, 1, 2, 2, 2, 3, 0]  # periodic | 3 falls | 3 diverging | invalid | converging
 K = [15000.0, 20000.0, 25000.0]
 GAMMA = [18.0, 20.0, 22.0, 24.0, 26.0]
 MISSING_FLAT = 9  # (1, 4)
@@ -47,8 +47,8 @@ def check(cond, what):
 
 def expected(name, f):
     return {
-        "outcome": OUTCOME_OF_REASON[f % 8],
-        "reason": f % 8,
+        "outcome": OUTCOME_OF_REASON[f % 9],
+        "reason": f % 9,
         "period": f % 5,
         "strides": 1000 + 3 * f,
         "apex_height": 0.5 + 0.001 * f,
@@ -86,9 +86,9 @@ def main(path):
           f"outcome flag_meanings {ds['outcome'].attrs}")
     check(list(ds["outcome"].attrs.get("flag_values", [])) == [0, 1, 2, 3], "outcome flag_values")
     check(ds["reason"].attrs.get("flag_meanings") ==
-          "periodic flight_ground stance_ground backward budget unbounded stance_timeout no_start",
+          "periodic flight_ground stance_ground backward budget unbounded stance_timeout no_start converging",
           f"reason flag_meanings {ds['reason'].attrs}")
-    check(list(ds["reason"].attrs.get("flag_values", [])) == list(range(8)), "reason flag_values")
+    check(list(ds["reason"].attrs.get("flag_values", [])) == list(range(9)), "reason flag_values")
 
     for name, (units, raw_dtype, raw_missing) in FIELDS.items():
         var = ds[name]

@@ -141,9 +141,21 @@ class RunTracker {
   std::uint32_t stride() const { return apex_index_ + 1; }
 
  private:
+  /// Apex history ring: apex n at n % kHistory. The converging test reaches back 3 p apexes
+  /// for p <= max_period, so the ring holds 3 kMaxPeriodLimit + 1.
+  static constexpr std::size_t kHistory = 3 * kMaxPeriodLimit + 1;
+
   void finish(Reason r, std::uint32_t strides, const Apex& a);
-  bool matches(const Apex& a, const Apex& b) const;
-  bool check_apex(const Apex& a);  // fall / unbounded / periodic / budget; false if ended
+  const Apex& apex(std::uint32_t n) const { return history_[n % kHistory]; }
+  /// Whether two apexes agree within `tol` in normalized units (both |dy|/l0 and |dvx|/sqrt(g l0)).
+  bool matches(const Apex& a, const Apex& b, double tol) const;
+  /// The minimal period of the cycle found at period p at apex n: the smallest divisor d of p
+  /// with apex(n - i) ~ apex(n - i - d) within cycle_tol for i = 0 .. p-1; p when there is none.
+  std::uint32_t minimal_period(std::uint32_t n, std::uint32_t p) const;
+  /// The converging test at the end of the budget (docs/model.md, "Classification"): true and the
+  /// extrapolated limit of the cycle in `limit` when the apexes of lag p contract steadily.
+  bool converging(std::uint32_t n, std::uint32_t p, Apex& limit) const;
+  bool check_apex(const Apex& a);  // fall / unbounded / periodic / converging / budget; false if ended
 
   StanceCoeffs<double> coeffs_{};
   ClassifyOptions classify_{};
@@ -152,7 +164,7 @@ class RunTracker {
   std::uint64_t timeout_steps_ = 0;
   bool loaded_td_ = false;
   std::uint32_t apex_index_ = 0;  // index n of the current apex (0 = start)
-  std::array<Apex, 2 * kMaxPeriodLimit + 1> history_{};  // ring: apex n at n % size
+  std::array<Apex, kHistory> history_{};
   Apex current_{};
   RunResult result_{};
 };

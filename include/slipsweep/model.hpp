@@ -214,7 +214,13 @@ std::string form_violation(const ParamForm& form, double written);
     (::slipsweep::Rule{::slipsweep::RuleKind::in_range, 1, ::slipsweep::kMaxPeriodLimit, "must be in 1..64"}), \
     "largest period looked for")                                                                       \
   X(double, periodic_tol, 1e-9, ::slipsweep::kNonneg, "apex match tolerance (dy/l0 and dvx/sqrt(g l0))") \
-  X(double, max_apex_height, 10.0, ::slipsweep::kPositive, "apex above this many l0 is diverging/unbounded")
+  X(double, max_apex_height, 10.0, ::slipsweep::kPositive, "apex above this many l0 is diverging/unbounded") \
+  X(double, cycle_tol, 1e-6, ::slipsweep::kNonneg,                                                      \
+    "tolerance of the minimal-period test: a cycle found at period p is reported at the smallest "     \
+    "divisor d of p whose lag-d apex differences over the cycle are within it")                        \
+  X(double, converge_tol, 1e-3, ::slipsweep::kNonneg,                                                   \
+    "largest extrapolated distance to the limit (normalized apex units) for which a run that used "    \
+    "its stride budget is periodic/converging")
 
 #define SLIPSWEEP_OPTION_MEMBER_ROW(type, name, def, rule, doc) type name = def;
 /// Fixed-step RK4 and event location in stance (see SLIPSWEEP_INTEGRATOR_OPTIONS).

@@ -20,7 +20,7 @@ namespace slipsweep {
   X(invalid)
 
 /// X(name, outcome): reasons in code order (HDF5 `reason`, uint8), with their class.
-///  periodic:       apex n matches n-p and n-p matches n-2p
+///  periodic:       apex n matches n-p and n-p matches n-2p (reported at the cycle's minimal period)
 ///  flight_ground:  apex at or below the touchdown height l0 cos(gamma_td): reaches y = 0 in flight
 ///  stance_ground:  y <= 0 during stance
 ///  backward:       forward speed <= 0 at an apex
@@ -28,6 +28,8 @@ namespace slipsweep {
 ///  unbounded:      non-finite state, or apex above max_apex_height
 ///  stance_timeout: stance longer than the timeout
 ///  no_start:       energy below m g y0
+///  converging:     the stride budget ran out while the apexes contract steadily toward a
+///                  cycle (docs/model.md, "Classification"); the stored apex is the limit
 #define SLIPSWEEP_REASONS(X)      \
   X(periodic, periodic)           \
   X(flight_ground, fall)          \
@@ -36,7 +38,8 @@ namespace slipsweep {
   X(budget, diverging)            \
   X(unbounded, diverging)         \
   X(stance_timeout, diverging)    \
-  X(no_start, invalid)
+  X(no_start, invalid)            \
+  X(converging, periodic)
 
 #define SLIPSWEEP_ENUM_ROW(name, ...) name,
 #define SLIPSWEEP_NAME_ROW(name, ...) #name,
@@ -74,7 +77,8 @@ constexpr std::string_view name_of(Reason r) { return kReasonNames[static_cast<s
 static_assert(static_cast<int>(Reason::periodic) == 0 && static_cast<int>(Reason::flight_ground) == 1 &&
               static_cast<int>(Reason::stance_ground) == 2 && static_cast<int>(Reason::backward) == 3 &&
               static_cast<int>(Reason::budget) == 4 && static_cast<int>(Reason::unbounded) == 5 &&
-              static_cast<int>(Reason::stance_timeout) == 6 && static_cast<int>(Reason::no_start) == 7);
+              static_cast<int>(Reason::stance_timeout) == 6 && static_cast<int>(Reason::no_start) == 7 &&
+              static_cast<int>(Reason::converging) == 8);
 static_assert(static_cast<int>(Outcome::periodic) == 0 && static_cast<int>(Outcome::fall) == 1 &&
               static_cast<int>(Outcome::diverging) == 2 && static_cast<int>(Outcome::invalid) == 3);
 

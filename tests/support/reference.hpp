@@ -52,6 +52,30 @@ inline double apex_map(ModelParams p, const IntegratorOptions& o, double height)
   return apex_after_liftoff(lo, p.g).height;
 }
 
+/// A root of f by the secant method from a and b, to |b - a| <= tol (an independent root-find
+/// for the fixed points the classifier and the engines report).
+template <class F>
+double secant_root(const F& f, double a, double b, double tol = 1e-13) {
+  double fa = f(a), fb = f(b);
+  for (int i = 0; i < 60 && std::abs(b - a) > tol && fb != fa; ++i) {
+    const double next = b - fb * (b - a) / (fb - fa);
+    a = b, fa = fb, b = next, fb = f(b);
+  }
+  return b;
+}
+
+/// A root of f in [a, b] (f(a), f(b) of opposite signs) by bisection to width tol.
+template <class F>
+double bisect_root(const F& f, double a, double b, double tol = 1e-14) {
+  const bool negative_at_a = f(a) < 0;
+  while (b - a > tol) {
+    const double mid = 0.5 * (a + b);
+    if ((f(mid) < 0) == negative_at_a) a = mid;
+    else b = mid;
+  }
+  return 0.5 * (a + b);
+}
+
 /// Runs built to end for one reason each (default RunOptions), shared by the engine tests
 /// (which check the reason) and the batch tests (lanes with very different lifetimes).
 namespace cases {
@@ -104,6 +128,22 @@ inline ModelParams overdamped_vertical_leg() {
   p.c = 5000.0;
   p.apex_height = 1.05;
   p.energy = p.m * p.g * p.apex_height + 0.5 * p.m * 1e-12;  // 1e-6 m/s forward
+  return p;
+}
+/// converging: a cell at the low-stiffness edge of the self-stable band at 5 m/s (multiplier
+/// -0.89): from the 1 m start it needs about 200 strides to settle, twice the default budget.
+inline ModelParams band_edge() {
+  ModelParams p;
+  p.k = 6588.235294117647;
+  p.gamma_td = 39.41176470588235 * kDeg;
+  p.energy = 1784.8;
+  return p;
+}
+/// budget: the hip torque pumps energy in at every stride, the apexes drift without settling.
+inline ModelParams torque_drift() {
+  ModelParams p;
+  p.tau = 12.0;
+  p.gamma_td = 23.5 * kDeg;
   return p;
 }
 }  // namespace cases
