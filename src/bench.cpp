@@ -49,7 +49,7 @@ struct Kernel {
   explicit Kernel(const Sweep& sweep) : dt(sweep.options.integrator.dt) {
     const ModelParams p = sweep.cell_params(sweep.cell_count() / 2);
     coeffs = broadcast(stance_coeffs(p));
-    state = broadcast(stance_state(-p.l0 * std::sin(p.gamma_td), p.l0 * std::cos(p.gamma_td), 5.0, -1.0));
+    state = broadcast(stance_state(touchdown_offset(p), touchdown_height(p), 5.0, -1.0));
     for (int l = 0; l < kLanes; ++l) state.vx[l] += 1e-3 * l;  // distinct lanes
     while (time() < 0.3) steps *= 2;  // one measurement lasts at least 0.3 s
   }

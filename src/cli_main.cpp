@@ -116,24 +116,27 @@ std::vector<Attribute> param_attributes(const ModelParams& p) {
   return attrs;
 }
 
+/// load_sweep, with its warnings (valid input that looks like a mistake) on stderr.
+Sweep load(const std::string& sweep_path) {
+  Sweep sweep = load_sweep(sweep_path);
+  for (const std::string& w : sweep.warnings) std::fprintf(stderr, "%s\n", w.c_str());
+  return sweep;
+}
+
 std::string describe_cell(const Sweep& sweep, std::size_t cell) {
   std::string s;
-  std::size_t rest = cell;
-  std::vector<std::string> parts(sweep.axes.size());
-  for (std::size_t i = sweep.axes.size(); i-- > 0;) {
-    const Axis& a = sweep.axes[i];
+  const std::vector<std::size_t> index = sweep.unravel(cell);
+  for (std::size_t i = 0; i < sweep.axes.size(); ++i) {
     std::ostringstream v;
-    v << a.name << "=" << a.values[rest % a.values.size()];
-    parts[i] = v.str();
-    rest /= a.values.size();
+    v << sweep.axes[i].name << "=" << sweep.axes[i].values[index[i]];
+    s += (s.empty() ? "" : ",") + v.str();
   }
-  for (const auto& p : parts) s += (s.empty() ? "" : ",") + p;
   return s.empty() ? "(single run)" : s;
 }
 
 int cmd_run(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force, bool resume,
             const std::string& engine, double checkpoint_seconds, unsigned grace_seconds) {
-  const Sweep sweep = load_sweep(sweep_path);
+  const Sweep sweep = load(sweep_path);
   if (out.empty()) out = sweep.output;
   check_output_fits(sweep, out);
   // Before opening: a signal while resume() verifies the file stops the run cleanly.
@@ -188,7 +191,7 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
 }
 
 int cmd_validate(const std::string& sweep_path, int threads) {
-  const Sweep sweep = load_sweep(sweep_path);
+  const Sweep sweep = load(sweep_path);
   check_output_fits(sweep, sweep.output);
   std::printf("%s: valid\n  grid:", sweep_path.c_str());
   if (sweep.axes.empty()) std::printf(" a single run");
@@ -223,8 +226,33 @@ std::string format_number(double v) {
 /// (half the step between the two lowest, or the two highest, values); an axis with a single
 /// value takes only that value (to 1e-9 relative). The nearest grid point is taken and, when
 /// it differs from the values given, printed: "--at k=20000 -> k=20079.3650794 (cell 1040)".
+/// A value given in another input form of an axis's parameter (alpha0_deg=68 for a
+/// gamma_td_deg axis, gamma_td=0.384 for alpha0_deg, ...) as the axis's own coordinate; pairs
+/// that name an axis, or no parameter, are returned unchanged. Forms that depend on the cell
+/// (speed <-> energy) cannot be converted: InputError naming both.
+std::pair<std::string, double> in_axis_form(const Sweep& sweep, const std::pair<std::string, double>& item) {
+  const auto& [name, v] = item;
+  if (std::any_of(sweep.axes.begin(), sweep.axes.end(), [&](const Axis& a) { return a.name == name; })) return item;
+  const ParamForm* form = find_param_form(name);
+  if (form == nullptr) return item;
+  const auto axis = std::find_if(sweep.axes.begin(), sweep.axes.end(), [&](const Axis& a) { return a.param == form->param; });
+  if (axis == sweep.axes.end()) return item;
+  if (form->conversion != Conversion::affine || axis->conversion != Conversion::affine)
+    throw InputError("--at " + name + ": the sweep's axis for this parameter is " + axis->name +
+                     ", which depends on the cell's other parameters: give " + axis->name + "=VALUE");
+  const double si = form_to_si(*form, v);
+  return {axis->name, (si - axis->offset) / axis->to_si};
+}
+
 std::size_t resolve_at(const Sweep& sweep, const std::string& text) {
-  const auto at = parse_at(text);
+  auto at = parse_at(text);
+  for (auto& item : at) {
+    const auto converted = in_axis_form(sweep, item);
+    if (converted.first != item.first)
+      std::printf("--at %s=%s is %s=%s\n", item.first.c_str(), format_number(item.second).c_str(),
+                  converted.first.c_str(), format_number(converted.second).c_str());
+    item = converted;
+  }
   for (std::size_t i = 0; i < at.size(); ++i) {
     const auto& [name, v] = at[i];
     for (std::size_t j = 0; j < i; ++j)
@@ -247,13 +275,10 @@ std::size_t resolve_at(const Sweep& sweep, const std::string& text) {
                        " (values within half a grid step of that range are taken)");
   }
   const std::size_t cell = sweep.nearest_cell(at);
-  // The grid values of the cell (C order: the last axis varies fastest).
+  // The grid values of the cell.
+  const std::vector<std::size_t> index = sweep.unravel(cell);
   std::vector<double> value(sweep.axes.size());
-  std::size_t rest = cell;
-  for (std::size_t i = sweep.axes.size(); i-- > 0;) {
-    value[i] = sweep.axes[i].values[rest % sweep.axes[i].values.size()];
-    rest /= sweep.axes[i].values.size();
-  }
+  for (std::size_t i = 0; i < sweep.axes.size(); ++i) value[i] = sweep.axes[i].values[index[i]];
   std::string given, taken;
   bool snapped = false;
   for (const auto& [name, v] : at) {
@@ -269,7 +294,7 @@ std::size_t resolve_at(const Sweep& sweep, const std::string& text) {
 }
 
 int cmd_trace(const std::string& sweep_path, const std::string& at, const std::string& out, const TraceOptions& options) {
-  const Sweep sweep = load_sweep(sweep_path);
+  const Sweep sweep = load(sweep_path);
   const std::size_t cell = resolve_at(sweep, at);
   const Trace trace = trace_run(sweep.cell_params(cell), sweep.options, options);
   std::vector<Column> cols;
@@ -323,7 +348,7 @@ int cmd_trace(const std::string& sweep_path, const std::string& at, const std::s
 }
 
 int cmd_returnmap(const std::string& sweep_path, const std::string& at, const std::string& out, std::size_t samples) {
-  const Sweep sweep = load_sweep(sweep_path);
+  const Sweep sweep = load(sweep_path);
   if (samples < 2) throw InputError("--samples " + std::to_string(samples) + ": must be >= 2");
   const std::size_t cell = resolve_at(sweep, at);
   const ReturnMap map = sample_return_map(sweep.cell_params(cell), sweep.options, samples);

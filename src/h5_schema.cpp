@@ -200,8 +200,8 @@ ResultObjects create_result(const std::string& name, const Sweep& sweep, const G
            H5Dclose};
     write_all(ds.get(), H5T_NATIVE_DOUBLE, axis.values.data(), "writing coordinate '" + coord + "'");
     check(H5DSset_scale(ds.get(), coord.c_str()), "making '" + coord + "' a dimension scale");
-    std::string long_name(param_info(axis.param).long_name);
-    if (axis.name == "gamma_td_deg") long_name += " (degrees)";
+    const ParamForm* form = find_param_form(axis.name);
+    const std::string long_name(form != nullptr ? form->long_name : param_info(axis.param).long_name);
     write_attr_string(ds.get(), "units", axis.units);
     write_attr_string(ds.get(), "long_name", long_name);
     coords.push_back(std::move(ds));

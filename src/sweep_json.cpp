@@ -436,6 +436,20 @@ std::string gigabytes(std::uint64_t bytes) {
 
 // ---- public API ---------------------------------------------------------------------------
 
+/// A note for touchdown angles in degrees that look like another quantity: every value below
+/// 1.6 (radians typed as degrees: 1.6 rad is 92 deg) or a value above 45 (an angle of attack,
+/// measured from the ground, typed as the angle from vertical). "" when neither applies.
+std::string angle_warning(std::string_view name, const std::vector<double>& values) {
+  if (name != "gamma_td_deg" || values.empty()) return "";
+  const auto hi = std::max_element(values.begin(), values.end(), [](double a, double b) { return std::abs(a) < std::abs(b); });
+  if (std::abs(*hi) < 1.6)
+    return "warning: every value is below 1.6 degrees; if these are radians, write gamma_td instead";
+  if (std::abs(*hi) > 45.0)
+    return "warning: values up to " + fmt(*hi) + " degrees from vertical; if these are angles of attack "
+           "(from the ground), write alpha0_deg instead (alpha0_deg = 90 - gamma_td_deg)";
+  return "";
+}
+
 Sweep parse_sweep(const std::string& json_text, const std::string& source) {
   const Reader rd{source};
   const json root = parse_text(json_text, rd);
@@ -509,6 +523,11 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
 
   for (PendingAxis& pa : pending) expand_axis(rd, pa);
   read_options(rd, root, s.options, norm);
+  for (const Fixed& f : fixed)
+    if (const std::string w = angle_warning(f.key, {f.value}); !w.empty()) s.warnings.push_back(source + ": " + child("model", f.key) + ": " + w);
+  for (const PendingAxis& pa : pending)
+    if (const std::string w = angle_warning(pa.axis.name, pa.axis.values); !w.empty())
+      s.warnings.push_back(source + ": " + pa.path + ": " + w);
 
   s.output = root.contains("output") ? rd.string(root["output"], "output") : "results/" + s.name + ".h5";
 

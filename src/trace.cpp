@@ -82,7 +82,7 @@ class Recorder {
 Trace trace_run(const ModelParams& p, const RunOptions& o, const TraceOptions& opt) {
   if (!(std::isfinite(opt.flight_dt) && opt.flight_dt > 0))
     throw InputError("--flight-dt " + number(opt.flight_dt) + ": must be a positive number of seconds");
-  const double y_td = p.l0 * std::cos(p.gamma_td);
+  const double y_td = touchdown_height(p);
   Apex apex{p.apex_height, start_speed(p)};
   if (opt.samples && apex.height > y_td) {
     // The flight from the start apex down to touchdown and back up to the same height.
@@ -154,7 +154,7 @@ Trace trace_run(const ModelParams& p, const RunOptions& o, const TraceOptions& o
 ReturnMap sample_return_map(const ModelParams& p, const RunOptions& o, std::size_t samples) {
   ReturnMap map;
   map.params = p;
-  map.y_touchdown = p.l0 * std::cos(p.gamma_td);
+  map.y_touchdown = touchdown_height(p);
   map.y_max = p.energy / (p.m * p.g);
   for (std::size_t i = 0; i < samples; ++i) {
     ModelParams q = p;

@@ -54,6 +54,10 @@ struct Sweep {
   ModelParams base;                  ///< fixed parameters (axis parameters hold their first value)
   std::vector<Axis> axes;            ///< in the JSON's order; may be empty (a single run)
   std::vector<CellDependentValue> cell_dependent;  ///< fixed values converted per cell (after the axes)
+  /// Likely mistakes that are still valid input ("<source>: <json path>: ..."), for the command
+  /// line to print on stderr: angles in gamma_td_deg that look like radians or like an angle
+  /// of attack.
+  std::vector<std::string> warnings;
   RunOptions options;                ///< integrator and classify options, defaults filled in
   std::string output;                ///< output path as given (relative to the current directory)
   std::string normalized_json;       ///< the sweep with defaults filled in (stored in the HDF5 file)
