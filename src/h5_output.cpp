@@ -6,7 +6,9 @@
 /// follows its data. resume() re-reads every done chunk and recomputes those whose bytes do not
 /// match their checksum (after a kill -9, metadata that HDF5 wrote out of order can leave a chunk
 /// index pointing at the wrong bytes). finish() writes the canonical file "<path>.tmp" from the
-/// partial file as a ChunkSource, renames it to `path` and removes the partial file.
+/// partial file as a ChunkSource, renames it to `path` and removes the partial file. A shard
+/// file (/progress shard attributes) computes only its own chunks and is not copied: finish()
+/// syncs it and renames the partial file to `path`; h5_merge.cpp copies the shards.
 /// The partial file remembers whether the run was forced (/progress attribute `overwrite`): only
 /// then may finish() replace an existing `path`. Every failing HDF5 call becomes a one-line
 /// RuntimeError; HDF5's own error printing is off.
@@ -130,6 +132,7 @@ struct ResultFile::Impl {
   Sweep sweep;                   ///< what the file is for (finish writes the canonical file)
   h5::Grid grid;
   bool overwrite = false;        ///< the run was forced: finish() may replace an existing `path`
+  ShardSpec shard;               ///< the chunks this file is for (count 0: all)
   std::vector<std::uint8_t> done;       ///< in memory: committed or pending
   std::vector<std::uint64_t> checksum;  ///< of the data last written per unit (0: none)
   std::vector<hsize_t> pending;         ///< units written since the last commit
@@ -180,6 +183,7 @@ ResultFile& ResultFile::operator=(ResultFile&&) noexcept = default;
 ResultFile::~ResultFile() = default;
 
 const ChunkLayout& ResultFile::layout() const { return impl_->grid.layout; }
+const ShardSpec& ResultFile::shard() const { return impl_->shard; }
 const std::vector<std::uint8_t>& ResultFile::done() const { return impl_->done; }
 std::size_t ResultFile::units_rejected() const { return impl_->rejected; }
 std::uint64_t ResultFile::free_bytes() const {
@@ -188,7 +192,8 @@ std::uint64_t ResultFile::free_bytes() const {
   return ec ? std::numeric_limits<std::uint64_t>::max() : info.available;
 }
 
-ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool force, std::size_t chunk_target) {
+ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool force, std::size_t chunk_target,
+                              const ShardSpec& shard) {
   h5::quiet();
   const std::string partial = path + ".partial";
   std::error_code ec;
@@ -209,6 +214,8 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
   impl->overwrite = force;
   impl->sweep = sweep;
   impl->grid = h5::grid_of(sweep, chunk_target);
+  impl->shard = shard;
+  check_shard_count(shard, impl->grid.layout.units.size());
   impl->done.assign(impl->grid.layout.units.size(), 0);
   impl->checksum.assign(impl->grid.layout.units.size(), 0);
   try {
@@ -217,6 +224,7 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
       // Protocol state of the partial file only (the canonical copy does not have it).
       h5::Obj group = h5::open_group(impl->objects.file.get(), h5::kProgressGroup);
       h5::write_attr_u8(group.get(), h5::kOverwriteAttr, force ? 1 : 0);
+      if (shard.sharded()) h5::write_shard(impl->objects.file.get(), shard);
       h5::check(H5Fflush(impl->objects.file.get(), H5F_SCOPE_GLOBAL), "flushing the new file");
     });
   } catch (...) {
@@ -227,7 +235,7 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
   return ResultFile(std::move(impl));
 }
 
-ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep) {
+ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const ShardSpec& shard) {
   h5::quiet();
   const std::string partial = path + ".partial";
   std::error_code ec;
@@ -270,6 +278,13 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep) {
       impl->overwrite = h5::has_attr(group.get(), h5::kOverwriteAttr) &&
                         h5::read_attr_u64(group.get(), h5::kOverwriteAttr) == 1;
     }
+    impl->shard = h5::read_shard(f, partial);
+    if (impl->shard.sharded() != shard.sharded() ||
+        (shard.sharded() && (impl->shard.index != shard.index || impl->shard.count != shard.count)))
+      throw InputError(partial + ": holds " +
+                       (impl->shard.sharded() ? "shard " + impl->shard.text() : std::string("the whole sweep")) +
+                       ", not " + (shard.sharded() ? "shard " + shard.text() : std::string("the whole sweep")) +
+                       (impl->shard.sharded() ? "; resume it with --shard " + impl->shard.text() : std::string()));
     impl->check_not_taken(false);
     // Every done unit must read back with its checksum; the others are recomputed and their
     // flags cleared on disk (so `status` does not count them).
@@ -333,6 +348,20 @@ void ResultFile::finish() {
   const std::string tmp = m.path + ".tmp";
   h5::with_path(m.partial, [&] { m.commit(); });
   m.check_not_taken(true);
+  if (m.shard.sharded()) {  // a shard is renamed, not copied: the merge makes the canonical file
+    std::size_t missing = 0;
+    for (std::size_t u = 0; u < m.done.size(); ++u) missing += m.shard.owns(u) && !m.done[u];
+    if (missing > 0)
+      throw RuntimeError(m.partial + ": cannot finish shard " + m.shard.text() + ": " + std::to_string(missing) +
+                         " of its chunks are not done");
+    h5::with_path(m.partial, [&] { h5::sync_file(m.objects.file.get(), m.partial); });
+    m.objects.close_objects();
+    const herr_t closed = m.objects.file.close();
+    m.finished = true;
+    if (closed < 0) h5::fail(m.partial + ": closing the file");
+    h5::publish(m.partial, m.path, m.overwrite);
+    return;
+  }
   // The copy is written while the partial file exists: room for it first.
   {
     std::error_code ec;
@@ -409,6 +438,18 @@ FileStatus read_status(const std::string& file) {
         st.cells_done += progress.layout.units[u].end - progress.layout.units[u].begin;
       }
     st.complete = h5::has_attr(f.get(), "complete") && h5::read_attr_u64(f.get(), "complete") == 1;
+    st.partial = name != file || name.ends_with(".partial");
+    st.shard = h5::read_shard(f.get(), name);
+    if (st.shard.sharded()) {
+      for (std::size_t u = 0; u < progress.done.size(); ++u) {
+        if (!st.shard.owns(u)) continue;
+        const std::size_t cells = progress.layout.units[u].end - progress.layout.units[u].begin;
+        ++st.shard_units;
+        st.shard_cells += cells;
+        if (progress.done[u]) ++st.shard_units_done, st.shard_cells_done += cells;
+      }
+      st.complete = !st.partial && st.shard_units_done == st.shard_units;
+    }
     return st;
   });
 }

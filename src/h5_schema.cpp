@@ -317,6 +317,31 @@ void write_progress_points(const ResultObjects& objects, const std::vector<hsize
   write_points(objects.done_ds.get(), "progress/done", H5T_NATIVE_UINT8, at, flags.data());
 }
 
+void write_shard(hid_t f, const ShardSpec& spec) {
+  Obj group = open_group(f, kProgressGroup);
+  write_attr_u64(group.get(), "shard_index", spec.index);
+  write_attr_u64(group.get(), "shard_count", spec.count);
+  write_attr_string(group.get(), "shard_rule", kShardRule);
+}
+
+ShardSpec read_shard(hid_t f, const std::string& file) {
+  if (!link_exists(f, kProgressGroup)) return {};
+  Obj group = open_group(f, kProgressGroup);
+  if (!has_attr(group.get(), "shard_count")) return {};
+  ShardSpec spec;
+  spec.count = static_cast<std::size_t>(read_attr_u64(group.get(), "shard_count"));
+  spec.index = has_attr(group.get(), "shard_index")
+                   ? static_cast<std::size_t>(read_attr_u64(group.get(), "shard_index"))
+                   : spec.count;
+  if (spec.count == 0 || spec.index >= spec.count)
+    throw InputError(file + ": damaged shard attributes (shard_index " + std::to_string(spec.index) +
+                     ", shard_count " + std::to_string(spec.count) + ")");
+  const std::string rule = has_attr(group.get(), "shard_rule") ? read_attr_string(group.get(), "shard_rule") : "";
+  if (rule != kShardRule)
+    throw InputError(file + ": shard assignment rule '" + rule + "' is not this slipsweep's ('" + kShardRule + "')");
+  return spec;
+}
+
 Slab unit_slab(const Grid& grid, std::size_t unit) {
   const WorkUnit& u = grid.layout.units[unit];
   const std::size_t rank = grid.shape.size();

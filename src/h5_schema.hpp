@@ -11,6 +11,8 @@
 ///                       attached to every field at the axis's dimension; named coordinate_name()
 ///   /progress/done      uint8 flag per work unit; group attribute chunk_target (uint64)
 ///   /progress/checksum  uint64 FNV-1a per work unit of its stored field bytes (0: none)
+///   /progress attrs     shard files only: shard_index, shard_count (uint64), shard_rule (the
+///                       assignment rule, kShardRule of shard.hpp)
 ///   root attributes     title, sweep, slipsweep_version, model_conventions, Conventions,
 ///                       complete (0/1), summary (canonical files)
 /// No object times are stored, so the same calls give the same bytes.
@@ -23,6 +25,7 @@
 
 #include "h5_util.hpp"
 #include "slipsweep/fields.hpp"
+#include "slipsweep/shard.hpp"
 #include "slipsweep/sweep.hpp"
 
 namespace slipsweep::h5 {
@@ -79,6 +82,13 @@ void write_progress(const ResultObjects& objects, const std::vector<std::uint8_t
 /// Write done = `flag` and the checksums `sums` of units `at`.
 void write_progress_points(const ResultObjects& objects, const std::vector<hsize_t>& at,
                            const std::vector<std::uint64_t>& sums, std::uint8_t flag);
+
+/// Mark the open file `f` as shard `spec` (the /progress attributes shard_index, shard_count,
+/// shard_rule).
+void write_shard(hid_t f, const ShardSpec& spec);
+/// The shard an open file holds (count 0: not a shard file). InputError naming `file` if its
+/// shard attributes are inconsistent or use another assignment rule.
+ShardSpec read_shard(hid_t f, const std::string& file);
 
 /// The part of the grid that work unit `unit` covers: one chunk (nothing for 0 axes).
 Slab unit_slab(const Grid& grid, std::size_t unit);

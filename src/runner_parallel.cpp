@@ -136,14 +136,16 @@ SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions
   const auto t0 = Clock::now();
   const ChunkLayout& layout = file.layout();
   std::vector<std::size_t> todo;
-  std::size_t done_cells = 0;
+  std::size_t done_cells = 0, own_cells = 0;  // of the file's shard (the whole grid if not sharded)
   for (std::size_t u = 0; u < layout.units.size(); ++u) {
+    if (!file.shard().owns(u)) continue;
+    own_cells += layout.units[u].end - layout.units[u].begin;
     if (file.done()[u]) done_cells += layout.units[u].end - layout.units[u].begin;
     else todo.push_back(u);
   }
 
   SweepSummary summary;
-  summary.cells_total = sweep.cell_count();
+  summary.cells_total = own_cells;
   Progress progress(summary.cells_total, done_cells, options.quiet);
   auto last_flush = Clock::now();
   // A disk about to fill up stops the sweep at a checkpoint, like a signal, so that the file

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "slipsweep/fields.hpp"
+#include "slipsweep/shard.hpp"
 #include "slipsweep/sweep.hpp"
 
 namespace slipsweep {
@@ -34,14 +35,18 @@ class ResultFile {
   /// Throws InputError if `path` or "<path>.partial" exists and !force; RuntimeError on I/O
   /// failure. `force` is remembered in the partial file: only a forced run may replace `path`.
   /// `chunk_target` is the cells per chunk / work unit (chunk_layout; 0: default_chunk_target);
-  /// it is stored in the file.
-  static ResultFile create(const std::string& path, const Sweep& sweep, bool force, std::size_t chunk_target = 0);
+  /// it is stored in the file. With `shard` (sharded()), the file is that shard: only its chunks
+  /// are to be written (shard()), `path` is its shard file (shard_path), and the shard count must
+  /// not exceed the chunks (InputError).
+  static ResultFile create(const std::string& path, const Sweep& sweep, bool force, std::size_t chunk_target = 0,
+                           const ShardSpec& shard = {});
   /// Reopen "<path>.partial" of an interrupted run. Throws InputError if it is missing, not a
   /// slipsweep file, truncated, or its stored sweep differs from `sweep` (naming the difference).
   /// Every unit flagged done on disk is read back and checked against its stored checksum; a
   /// mismatch or read error makes it not done (to be recomputed), see units_rejected().
-  /// Throws InputError if `path` exists and the interrupted run was not started with force.
-  static ResultFile resume(const std::string& path, const Sweep& sweep);
+  /// Throws InputError if `path` exists and the interrupted run was not started with force, or
+  /// if the partial file is not the shard `shard` asks for (or a shard when none is asked for).
+  static ResultFile resume(const std::string& path, const Sweep& sweep, const ShardSpec& shard = {});
 
   ResultFile(ResultFile&&) noexcept;
   ResultFile& operator=(ResultFile&&) noexcept;
@@ -50,6 +55,8 @@ class ResultFile {
   ~ResultFile();
 
   const ChunkLayout& layout() const;
+  /// The chunks this run computes: all, or those of its shard (shard().owns(unit)).
+  const ShardSpec& shard() const;
   /// One flag per work unit: 1 when its results were written (by write_unit, or verified by
   /// resume). On disk a flag is 1 only once the unit's data was flushed (see flush()).
   const std::vector<std::uint8_t>& done() const;
@@ -75,6 +82,9 @@ class ResultFile {
   /// Before copying: InputError if `path` exists and the run was not forced, RuntimeError if
   /// the file system lacks room for the copy. On any failure the partial file stays intact
   /// (resumable, all its chunks done) and no temporary file is left.
+  /// A shard file is not copied: once all of its chunks are done, the partial file (with its
+  /// /progress flags and checksums, which the merge checks) is synced and renamed to `path`;
+  /// RuntimeError if some of its chunks are not done.
   void finish();
 
  private:
@@ -106,7 +116,13 @@ struct FileStatus {
   std::size_t cells_done = 0;
   std::size_t units_total = 0;
   std::size_t units_done = 0;
-  bool complete = false;
+  bool complete = false;  ///< a canonical file; for a shard: all of its chunks done, not .partial
+  ShardSpec shard;               ///< the shard the file holds (count 0: not a shard file)
+  std::size_t shard_units = 0;   ///< chunks of the shard
+  std::size_t shard_units_done = 0;
+  std::size_t shard_cells = 0;   ///< cells of the shard's chunks
+  std::size_t shard_cells_done = 0;
+  bool partial = false;          ///< read from "<file>.partial"
 };
 FileStatus read_status(const std::string& file);
 

@@ -28,7 +28,7 @@ struct RunnerOptions {
 struct SweepSummary {
   std::array<std::uint64_t, 4> outcome_counts{};  ///< cells per Outcome computed in this run
   std::uint64_t cells = 0;      ///< cells computed in this run
-  std::uint64_t cells_total = 0;
+  std::uint64_t cells_total = 0;  ///< cells of the run: the sweep, or its shard
   std::uint64_t rk4_steps = 0;
   double wall_seconds = 0.0;
   bool interrupted = false;  ///< stopped before every cell was done (signal or low disk)

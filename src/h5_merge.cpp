@@ -1,0 +1,241 @@
+/// @file h5_merge.cpp
+/// merge_shards (shard.hpp): the N shard files of a sweep joined into its canonical result.
+///
+/// Every shard is opened read-only and checked before anything is written: a slipsweep shard
+/// file (/progress shard attributes, kShardRule) of the same sweep, slipsweep version and chunk
+/// layout; together exactly shards 0 .. N-1 of one N, each complete (all of its chunks done,
+/// none of another shard's, not a .partial). Then write_canonical() (h5_result.hpp) writes
+/// "<out>.tmp" taking chunk u from shard u mod N, verifying its checksum as it decodes it; the
+/// same call that finishes a single run, so the bytes are the same. The temporary file is
+/// renamed to `out` in one step (publish). The shards' raw-data chunk caches are off: every
+/// chunk is read exactly once, so the merge holds about one chunk of each field in memory
+/// whatever N is.
+
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "h5_result.hpp"
+#include "h5_schema.hpp"
+#include "h5_util.hpp"
+#include "slipsweep/shard.hpp"
+
+namespace slipsweep {
+namespace fs = std::filesystem;
+
+namespace {
+
+/// One opened shard file.
+struct Shard {
+  std::string given;       ///< the path as given
+  std::string name;        ///< the file opened (given, or given + ".partial")
+  bool partial = false;
+  ShardSpec spec;
+  std::string sweep_json;  ///< the stored sweep
+  h5::ResultObjects objects;
+  h5::Progress progress;
+};
+
+/// OUT.h5 of a shard file name OUT.shard-I-of-N.h5 (for the commands in the refusals).
+std::string output_of(const std::string& shard_name) {
+  std::string s = shard_name;
+  if (s.ends_with(".partial")) s.resize(s.size() - 8);
+  const auto at = s.rfind(".shard-");
+  return at == std::string::npos ? "OUT.h5" : s.substr(0, at) + ".h5";
+}
+
+std::string run_command(const MergeOptions& options, const Shard& s, const char* mode) {
+  return "slipsweep run " + (options.sweep_path.empty() ? std::string("SWEEP.json") : options.sweep_path) +
+         " --shard " + s.spec.text() + " -o " + output_of(s.given) + " " + mode;
+}
+
+/// Open `given` (or its .partial) read-only and read everything the checks need.
+std::unique_ptr<Shard> open_shard(const std::string& given) {
+  auto s = std::make_unique<Shard>();
+  s->given = given;
+  s->name = given;
+  std::error_code ec;
+  if (!fs::exists(given, ec)) {
+    if (fs::exists(given + ".partial", ec)) s->name = given + ".partial", s->partial = true;
+    else throw InputError(given + ": no such shard file (nor " + given + ".partial)");
+  }
+  s->partial = s->partial || given.ends_with(".partial");
+  h5::Obj fapl = h5::file_access(false);
+  // Each chunk is read once: no raw-data chunk cache (memory stays flat in the shard count).
+  h5::check(H5Pset_cache(fapl.get(), 0, 1, 0, 0.75), "turning off the chunk cache");
+  const hid_t fid = H5Fopen(s->name.c_str(), H5F_ACC_RDONLY, fapl.get());
+  if (fid < 0) throw InputError(s->name + ": cannot be read (" + h5::reason() + ")");
+  s->objects.file = h5::Obj(fid, H5Fclose);
+  if (!h5::has_attr(fid, "sweep")) throw InputError(s->name + ": not a slipsweep result file (no 'sweep' attribute)");
+  s->sweep_json = h5::read_attr_string(fid, "sweep");
+  const std::string version = h5::has_attr(fid, "slipsweep_version") ? h5::read_attr_string(fid, "slipsweep_version") : "?";
+  if (version != SLIPSWEEP_VERSION)
+    throw InputError(s->name + ": written by slipsweep " + version + ", this is slipsweep " SLIPSWEEP_VERSION
+                     ": merge with the binary that computed the shards");
+  s->spec = h5::read_shard(fid, s->name);
+  if (!s->spec.sharded())
+    throw InputError(s->name + ": not a shard file (no /progress shard attributes): a result of the whole sweep " +
+                     "needs no merge");
+  return s;
+}
+
+/// The shards' chunks in grid order, each verified against its checksum.
+class ShardSource final : public h5::ChunkSource {
+ public:
+  ShardSource(std::vector<Shard*> by_index, const h5::Grid& grid, const MergeOptions& options)
+      : by_index_(std::move(by_index)), grid_(grid), options_(options) {}
+  bool has_unit(std::size_t) const override { return true; }
+  void read_unit(std::size_t unit, std::vector<RunResult>& out) override {
+    Shard& s = *by_index_[unit % by_index_.size()];
+    std::uint64_t sum = 0;
+    try {
+      sum = h5::read_chunk(s.objects, h5::unit_slab(grid_, unit), out, buf_);
+    } catch (const RuntimeError& e) {
+      throw InputError(s.name + ": chunk " + std::to_string(unit) + " cannot be read (" + e.what() +
+                       "): the shard is damaged; compute it again with: " + run_command(options_, s, "--force"));
+    }
+    if (sum != s.progress.checksum.at(unit))
+      throw InputError(s.name + ": chunk " + std::to_string(unit) +
+                       " does not match its checksum: the shard is damaged; compute it again with: " +
+                       run_command(options_, s, "--force"));
+  }
+
+ private:
+  std::vector<Shard*> by_index_;
+  const h5::Grid& grid_;
+  const MergeOptions& options_;
+  std::vector<unsigned char> buf_;
+};
+
+}  // namespace
+
+MergeReport merge_shards(const std::string& out, const std::vector<std::string>& paths, const Sweep* sweep_file,
+                         const MergeOptions& options) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  h5::quiet();
+  if (paths.empty()) throw InputError("merge: no shard files given");
+  std::error_code ec;
+  if (!options.force && fs::exists(out, ec)) throw InputError(out + ": exists; use --force to overwrite");
+
+  // Open every shard and check that they belong together.
+  std::vector<std::unique_ptr<Shard>> shards;
+  for (const std::string& p : paths) shards.push_back(open_shard(p));
+  const Shard& first = *shards.front();
+  for (const auto& s : shards) {
+    if (sweep_file) {
+      const std::string diff = describe_difference(s->sweep_json, sweep_file->normalized_json);
+      if (!diff.empty())
+        throw InputError(s->name + ": the shard was written for a different sweep than " + options.sweep_path + ": " +
+                         diff);
+    } else if (s->sweep_json != first.sweep_json) {
+      const std::string diff = describe_difference(first.sweep_json, s->sweep_json);
+      throw InputError(first.name + " and " + s->name + " are shards of different sweeps: " +
+                       (diff.empty() ? "their sweep files differ in 'output' or 'description'"
+                                     : diff + " (first file, second file)"));
+    }
+    if (s->spec.count != first.spec.count)
+      throw InputError(first.name + " is shard " + first.spec.text() + ", " + s->name + " is shard " + s->spec.text() +
+                       ": shards of different shard counts");
+  }
+  const std::size_t n = first.spec.count;
+  std::vector<Shard*> by_index(n, nullptr);
+  for (const auto& s : shards) {
+    Shard*& slot = by_index[s->spec.index];
+    if (slot) throw InputError(slot->name + " and " + s->name + " are both shard " + s->spec.text());
+    slot = s.get();
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    if (!by_index[i])
+      throw InputError("shard " + std::to_string(i) + " of " + std::to_string(n) + " is missing (" +
+                       std::to_string(shards.size()) + " of " + std::to_string(n) + " shards given; expected " +
+                       shard_path(output_of(first.given), {i, n}) + ")");
+
+  // The sweep of the merged file: the sweep file if given (its bytes are what a run of it
+  // writes), else the shards' stored sweep, kept verbatim.
+  Sweep sweep = sweep_file ? *sweep_file : parse_sweep(first.sweep_json, first.name + ": attribute 'sweep'");
+  if (!sweep_file) sweep.normalized_json = first.sweep_json;
+  h5::Grid grid;
+  const std::vector<std::size_t> shape = sweep.shape();
+  grid.shape.assign(shape.begin(), shape.end());
+
+  // Each shard complete: its own chunks all done (and nobody else's), and finished.
+  std::uint64_t shard_bytes = 0;
+  for (Shard* s : by_index) {
+    h5::open_fields(s->objects, s->name, sweep, grid.shape);
+    s->progress = h5::read_progress(s->objects.file.get(), s->name, grid.shape, &s->objects);
+    if (s == by_index.front()) {
+      grid.layout = s->progress.layout;
+      grid.chunk_target = static_cast<std::size_t>(s->progress.chunk_target);
+    } else if (s->progress.chunk_target != grid.chunk_target) {
+      throw InputError(s->name + " has chunks of " + std::to_string(s->progress.chunk_target) + " cells, " +
+                       by_index.front()->name + " of " + std::to_string(grid.chunk_target) +
+                       ": not shards of one run");
+    }
+    std::size_t own = 0, missing = 0;
+    for (std::size_t u = 0; u < s->progress.done.size(); ++u) {
+      if (!s->spec.owns(u)) {
+        if (s->progress.done[u])
+          throw InputError(s->name + ": holds chunk " + std::to_string(u) + ", which belongs to shard " +
+                           std::to_string(u % n) + " of " + std::to_string(n) + ": damaged");
+        continue;
+      }
+      ++own;
+      missing += !s->progress.done[u];
+    }
+    if (missing > 0 || s->partial)
+      throw InputError("shard " + s->spec.text() + " is incomplete: " + s->name + " has " + std::to_string(missing) +
+                       " of its " + std::to_string(own) + " chunks missing; resume it with: " +
+                       run_command(options, *s, "--resume"));
+    shard_bytes += fs::file_size(s->name, ec);
+  }
+
+  // Room for the merged file (no larger than the shards together) before writing it.
+  const fs::path dir = fs::absolute(out, ec).parent_path();
+  const fs::space_info space = fs::space(dir, ec);
+  const std::uint64_t need = shard_bytes + h5::kCopyReserveBytes;
+  if (!ec && space.available < need)
+    throw RuntimeError(out + ": not enough free space for the merged file (needs about " +
+                       std::to_string((need + (1u << 20) - 1) >> 20) + " MiB, " +
+                       std::to_string(space.available >> 20) + " MiB free)");
+
+  const std::string tmp = out + ".tmp";
+  ShardSource source(by_index, grid, options);
+  h5::with_path(tmp, [&] { h5::write_canonical(tmp, sweep, grid, source); });
+  shards.clear();  // close the shard files
+  try {
+    h5::publish(tmp, out, options.force);
+  } catch (...) {
+    fs::remove(tmp, ec);
+    throw;
+  }
+  MergeReport report;
+  report.shards = n;
+  report.units = grid.layout.units.size();
+  report.cells = sweep.cell_count();
+  report.bytes_written = fs::file_size(out, ec);
+  report.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return report;
+}
+
+MergeReport merge_sweep_shards(const std::string& out, const Sweep& sweep, std::size_t count,
+                               const MergeOptions& options) {
+  if (count == 0) throw InputError("--shards 0: the shard count must be at least 1");
+  std::error_code ec;
+  if (!options.force && fs::exists(out, ec)) throw InputError(out + ": exists; use --force to overwrite");
+  std::vector<std::string> paths;
+  for (std::size_t i = 0; i < count; ++i) {
+    paths.push_back(shard_path(out, {i, count}));
+    if (!fs::exists(paths.back(), ec) && !fs::exists(paths.back() + ".partial", ec))
+      throw InputError("shard " + std::to_string(i) + " of " + std::to_string(count) + " is missing: no " +
+                       paths.back() + " (nor .partial); compute it with: slipsweep run " +
+                       (options.sweep_path.empty() ? std::string("SWEEP.json") : options.sweep_path) + " --shard " +
+                       std::to_string(i) + "/" + std::to_string(count) + " -o " + out);
+  }
+  return merge_shards(out, paths, &sweep, options);
+}
+
+}  // namespace slipsweep
