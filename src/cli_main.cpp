@@ -1,4 +1,4 @@
-// slipsweep command line: run, validate, status, trace, returnmap, bench.
+// slipsweep command line: run, merge, validate, status, trace, returnmap, bench.
 // Exit codes: 0 success, 2 bad input, 1 run-time failure, 130/143 interrupted by SIGINT/SIGTERM.
 #include <CLI/CLI.hpp>
 #if defined(__GLIBC__)
@@ -16,6 +16,7 @@
 #include "slipsweep/batch.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/runner.hpp"
+#include "slipsweep/shard.hpp"
 #include "slipsweep/sweep.hpp"
 #include "slipsweep/trace.hpp"
 
@@ -71,14 +72,19 @@ std::string describe_cell(const Sweep& sweep, std::size_t cell) {
 }
 
 int cmd_run(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force, bool resume,
-            const std::string& engine, double checkpoint_seconds) {
+            const std::string& engine, double checkpoint_seconds, const std::string& shard_text) {
+  // --shard I/N (or slurm): the run computes that shard into OUT.shard-I-of-N.h5 (shard.hpp).
+  const ShardSpec shard = shard_text.empty() ? ShardSpec{} : parse_shard(shard_text, std::getenv);
   const Sweep sweep = load_sweep(sweep_path);
   if (out.empty()) out = sweep.output;
   check_output_fits(sweep, out);
+  // The -o (and --shard) arguments that continue this run; `out` becomes the file it writes.
+  const std::string again = "-o " + out + (shard.sharded() ? " --shard " + shard.text() : std::string());
+  if (shard.sharded()) out = shard_path(out, shard);
   // Before opening: a signal while resume() verifies the file stops the run cleanly.
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  ResultFile file = resume ? ResultFile::resume(out, sweep) : ResultFile::create(out, sweep, force);
+  ResultFile file = resume ? ResultFile::resume(out, sweep, shard) : ResultFile::create(out, sweep, force, 0, shard);
   if (resume && file.units_rejected() > 0)
     std::fprintf(stderr, "slipsweep: %zu chunks of %s.partial failed verification and will be recomputed\n",
                  file.units_rejected(), out.c_str());
@@ -95,24 +101,24 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
   } catch (const RuntimeError& e) {  // e.g. a full disk: the file keeps the finished chunks
     throw RuntimeError(std::string(e.what()) + "; the chunks of earlier checkpoints stay in " + out +
                        ".partial unless the failed write damaged it: resume with slipsweep run " + sweep_path +
-                       " -o " + out + " --resume");
+                       " " + again + " --resume");
   }
   if (summary.low_disk) {
     const FileStatus status = read_status(out + ".partial");
     std::fprintf(stderr,
                  "slipsweep: failed: the disk holding %s is nearly full (%llu MiB free): stopped at a checkpoint with "
-                 "%zu of %zu cells in %s.partial; free space, then resume with: slipsweep run %s -o %s --resume\n",
+                 "%zu of %zu cells in %s.partial; free space, then resume with: slipsweep run %s %s --resume\n",
                  out.c_str(), static_cast<unsigned long long>(file.free_bytes() >> 20), status.cells_done,
-                 status.cells_total, out.c_str(), sweep_path.c_str(), out.c_str());
+                 status.cells_total, out.c_str(), sweep_path.c_str(), again.c_str());
     return 1;
   }
   if (summary.interrupted) {
     const FileStatus status = read_status(out + ".partial");
     std::fprintf(stderr,
                  "slipsweep: interrupted by signal %d: %zu of %zu cells are on disk in %s.partial\n"
-                 "resume with: slipsweep run %s -o %s --resume\n",
+                 "resume with: slipsweep run %s %s --resume\n",
                  g_signal.load(), status.cells_done, status.cells_total, out.c_str(), sweep_path.c_str(),
-                 out.c_str());
+                 again.c_str());
     return 128 + g_signal.load();
   }
   file.finish();
@@ -137,10 +143,47 @@ int cmd_validate(const std::string& sweep_path) {
 
 int cmd_status(const std::string& path) {
   const FileStatus s = read_status(path);
+  if (s.shard.sharded()) {  // a shard: its own chunks
+    std::printf("%s: sweep '%s', shard %s: %zu of its %zu chunks done (%zu of %zu cells, %.1f%%), %s\n", path.c_str(),
+                s.sweep_name.c_str(), s.shard.text().c_str(), s.shard_units_done, s.shard_units, s.shard_cells_done,
+                s.shard_cells, s.shard_cells ? 100.0 * double(s.shard_cells_done) / double(s.shard_cells) : 100.0,
+                s.complete ? "complete" : s.shard_units_done == s.shard_units
+                                              ? "all chunks done, not yet renamed (finish it with slipsweep run SWEEP --shard I/N --resume)"
+                                              : "incomplete (resume with slipsweep run SWEEP --shard I/N --resume)");
+    return 0;
+  }
   std::printf("%s: sweep '%s', %zu of %zu cells done (%.1f%%), %zu of %zu chunks, %s\n", path.c_str(),
               s.sweep_name.c_str(), s.cells_done, s.cells_total,
               s.cells_total ? 100.0 * double(s.cells_done) / double(s.cells_total) : 100.0, s.units_done,
               s.units_total, s.complete ? "complete" : "incomplete (resume with slipsweep run SWEEP --resume)");
+  return 0;
+}
+
+/// slipsweep merge: `files` = OUT.h5 SHARD..., or --sweep SWEEP --shards N [-o OUT].
+int cmd_merge(const std::vector<std::string>& files, const std::string& sweep_path, std::size_t shards,
+              std::string out, bool force) {
+  MergeOptions options;
+  options.force = force;
+  options.sweep_path = sweep_path;
+  MergeReport report;
+  if (!sweep_path.empty()) {
+    if (!files.empty())
+      throw InputError("merge: give either OUT.h5 SHARD... or --sweep SWEEP --shards N, not both ('" + files[0] + "')");
+    if (shards == 0) throw InputError("merge --sweep " + sweep_path + ": --shards N is required (N >= 1)");
+    const Sweep sweep = load_sweep(sweep_path);
+    if (out.empty()) out = sweep.output;
+    report = merge_sweep_shards(out, sweep, shards, options);
+  } else {
+    if (shards != 0 || !out.empty()) throw InputError("merge: --shards and -o go with --sweep SWEEP");
+    if (files.size() < 2) throw InputError("merge: expected OUT.h5 SHARD... (the merged file, then every shard file)");
+    out = files[0];
+    report = merge_shards(out, {files.begin() + 1, files.end()}, nullptr, options);
+  }
+  const double s = report.seconds > 0 ? report.seconds : 1e-9;
+  std::printf("%s: merged %zu shards (%zu chunks, %llu cells, %.1f MB) in %.3g s: %.3g cells/s, %.3g MB/s written\n",
+              out.c_str(), report.shards, report.units, static_cast<unsigned long long>(report.cells),
+              double(report.bytes_written) / 1e6, report.seconds, double(report.cells) / s,
+              double(report.bytes_written) / 1e6 / s);
   return 0;
 }
 
@@ -216,6 +259,9 @@ int main(int argc, char** argv) {
   double flight_dt = 2e-3, checkpoint_seconds = 5.0;
   std::uint32_t strides = 0;
   std::size_t samples = 400;
+  std::string shard_text;                // run --shard
+  std::vector<std::string> merge_files;  // merge OUT.h5 SHARD...
+  std::size_t merge_shard_count = 0;     // merge --shards N
   BenchOptions bench;
 
   auto* run = app.add_subcommand("run", "Run a sweep and write its HDF5 basin maps");
@@ -231,6 +277,16 @@ int main(int argc, char** argv) {
                   "Flush finished chunks to disk at least this often (default 5)")
       ->check(CLI::PositiveNumber);
   run->get_option("--force")->excludes("--resume");
+  run->add_option("--shard", shard_text,
+                  "Compute only shard I of N (I/N, 0 <= I < N) into OUT.shard-I-of-N.h5, or 'slurm': I and N from "
+                  "the Slurm job array; then slipsweep merge");
+
+  auto* merge = app.add_subcommand("merge", "Join the shards of a sweep (run --shard I/N) into its result file");
+  merge->add_option("files", merge_files, "OUT.h5 SHARD...: the merged file, then every shard file");
+  merge->add_option("--sweep", sweep_path, "The sweep: merge OUT.shard-I-of-N.h5 for I = 0 .. N-1");
+  merge->add_option("--shards", merge_shard_count, "N, the shard count (with --sweep)")->check(CLI::PositiveNumber);
+  merge->add_option("-o,--output", out, "Merged file (with --sweep; default: the sweep's \"output\")");
+  merge->add_flag("--force", force, "Overwrite an existing merged file");
 
   auto* validate = app.add_subcommand("validate", "Check a sweep file; print grid size, output size, run time");
   validate->add_option("sweep", sweep_path, "Sweep JSON file")->required();
@@ -271,7 +327,8 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (*run) return cmd_run(sweep_path, out, threads, quiet, force, resume, engine, checkpoint_seconds);
+    if (*run) return cmd_run(sweep_path, out, threads, quiet, force, resume, engine, checkpoint_seconds, shard_text);
+    if (*merge) return cmd_merge(merge_files, sweep_path, merge_shard_count, out, force);
     if (*validate) return cmd_validate(sweep_path);
     if (*status) return cmd_status(file);
     if (*trace) return cmd_trace(sweep_path, at, out, flight_dt, strides);
