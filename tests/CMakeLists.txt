@@ -8,6 +8,7 @@ add_executable(slipsweep_tests
   test_sweep_json.cpp
   test_batch.cpp
   test_fields_doc.cpp
+  test_shard.cpp
 )
 target_include_directories(slipsweep_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slipsweep_tests PRIVATE slipsweep_core Catch2::Catch2)
