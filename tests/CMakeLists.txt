@@ -72,3 +72,9 @@ if(SLIPSWEEP_PYTHON)
            $<TARGET_FILE:slipsweep> --sweep ${PROJECT_SOURCE_DIR}/sweeps/quickstart.json)
   set_tests_properties(slurm PROPERTIES RUN_SERIAL TRUE LABELS python TIMEOUT 900)
 endif()
+
+# Sharded runs and their merge from the command line (byte-identical to a single run, refusals).
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME shard_cli COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_shard_cli.py $<TARGET_FILE:slipsweep>)
+  set_tests_properties(shard_cli PROPERTIES SKIP_RETURN_CODE 77 LABELS python TIMEOUT 900)
+endif()
