@@ -223,12 +223,14 @@ int cmd_validate(const std::string& sweep_path, int threads) {
 int cmd_status(const std::string& path) {
   const FileStatus s = read_status(path);
   if (s.shard.sharded()) {  // a shard: its own chunks
+    const std::string resume = "slipsweep run SWEEP --shard " + s.shard.text() + " --resume";
+    const std::string state = s.complete                             ? "complete"
+                              : s.shard_units_done == s.shard_units ? "all chunks done, not yet renamed (" + resume + ")"
+                                                                    : "incomplete (resume with " + resume + ")";
     std::printf("%s: sweep '%s', shard %s: %zu of its %zu chunks done (%zu of %zu cells, %.1f%%), %s\n", path.c_str(),
                 s.sweep_name.c_str(), s.shard.text().c_str(), s.shard_units_done, s.shard_units, s.shard_cells_done,
                 s.shard_cells, s.shard_cells ? 100.0 * double(s.shard_cells_done) / double(s.shard_cells) : 100.0,
-                s.complete ? "complete" : s.shard_units_done == s.shard_units
-                                              ? "all chunks done, not yet renamed (finish it with slipsweep run SWEEP --shard I/N --resume)"
-                                              : "incomplete (resume with slipsweep run SWEEP --shard I/N --resume)");
+                state.c_str());
     return 0;
   }
   std::printf("%s: sweep '%s', %zu of %zu cells done (%.1f%%), %zu of %zu chunks, %s\n", path.c_str(),

@@ -71,7 +71,8 @@ std::unique_ptr<Shard> open_shard(const std::string& given) {
   s->objects.file = h5::Obj(fid, H5Fclose);
   if (!h5::has_attr(fid, "sweep")) throw InputError(s->name + ": not a slipsweep result file (no 'sweep' attribute)");
   s->sweep_json = h5::read_attr_string(fid, "sweep");
-  const std::string version = h5::has_attr(fid, "slipsweep_version") ? h5::read_attr_string(fid, "slipsweep_version") : "?";
+  const std::string version =
+      h5::has_attr(fid, "slipsweep_version") ? h5::read_attr_string(fid, "slipsweep_version") : "?";
   if (version != SLIPSWEEP_VERSION)
     throw InputError(s->name + ": written by slipsweep " + version + ", this is slipsweep " SLIPSWEEP_VERSION
                      ": merge with the binary that computed the shards");

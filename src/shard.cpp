@@ -53,7 +53,8 @@ ShardSpec shard_from_slurm(const std::function<const char*(const char*)>& env) {
   std::size_t v[4];
   for (int i = 0; i < 4; ++i) {
     const char* s = env(names[i]);
-    if (s == nullptr) throw InputError(std::string("--shard slurm: ") + names[i] + " is not set (an array task has it)");
+    if (s == nullptr)
+      throw InputError(std::string("--shard slurm: ") + names[i] + " is not set (an array task has it)");
     if (!parse_count(s, v[i]))
       throw InputError(std::string("--shard slurm: ") + names[i] + "='" + s + "' is not a task number");
   }

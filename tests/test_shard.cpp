@@ -347,7 +347,8 @@ TEST_CASE("shard: merge refuses what does not make one complete sweep, writing n
                    Catch::Contains("different shard counts"));
   }
   SECTION("a shard given twice") {
-    CHECK_THAT(message_of<InputError>([&] { merge_shards(out, {paths[0], paths[1], paths[1], paths[3]}, nullptr, opts); }),
+    CHECK_THAT(message_of<InputError>(
+                   [&] { merge_shards(out, {paths[0], paths[1], paths[1], paths[3]}, nullptr, opts); }),
                Catch::Contains("are both shard 1/4"));
   }
   SECTION("a chunk whose bytes no longer match their checksum") {
