@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "slipsweep/model.hpp"
@@ -14,11 +15,19 @@ namespace slipsweep {
 
 /// One axis of the grid.
 struct Axis {
-  std::string name;             ///< as written in the JSON: a parameter name or "gamma_td_deg"
+  std::string name;             ///< as written in the JSON: a parameter name or a kParamForms name
   Param param;                  ///< the model parameter it sets
-  double to_si = 1.0;           ///< factor from the axis values to the parameter (pi/180 for gamma_td_deg)
-  std::string units;            ///< units of the axis values ("degree" for gamma_td_deg)
+  double to_si = 1.0;           ///< factor from the axis values to the parameter (ParamForm num / den)
+  std::string units;            ///< units of the axis values (the form's units)
   std::vector<double> values;   ///< coordinate values, in the axis units
+  double offset = 0.0;          ///< the form's offset: parameter = offset + value * to_si
+  Conversion conversion = Conversion::affine;  ///< the form's conversion (non-affine: applied per cell)
+
+  /// The parameter value [SI] at coordinate j: offset + values[j] * to_si.
+  double param_at(std::size_t j) const {
+    const double scaled = values[j] * to_si;
+    return offset == 0.0 ? scaled : offset + scaled;
+  }
 };
 
 /// A contiguous range of flat (C-order) cell indices: one work unit and one HDF5 chunk.
@@ -33,10 +42,18 @@ struct ChunkLayout {
   std::vector<WorkUnit> units;          ///< in increasing flat order; each is one chunk
 };
 
+/// A fixed parameter given in a form that depends on the cell (speed): converted per cell.
+struct CellDependentValue {
+  Param param;
+  Conversion conversion;
+  double value;  ///< as written
+};
+
 struct Sweep {
   std::string name;                  ///< "name" of the JSON (the file stem if absent)
   ModelParams base;                  ///< fixed parameters (axis parameters hold their first value)
   std::vector<Axis> axes;            ///< in the JSON's order; may be empty (a single run)
+  std::vector<CellDependentValue> cell_dependent;  ///< fixed values converted per cell (after the axes)
   RunOptions options;                ///< integrator and classify options, defaults filled in
   std::string output;                ///< output path as given (relative to the current directory)
   std::string normalized_json;       ///< the sweep with defaults filled in (stored in the HDF5 file)
@@ -45,6 +62,19 @@ struct Sweep {
   std::vector<std::size_t> shape() const;
   /// Number of cells (1 for a single run).
   std::size_t cell_count() const;
+  /// Calls index(axis, j) for every axis of the cell with flat C-order index `flat`, with j
+  /// its coordinate index on that axis (the last axis varies fastest), last axis first.
+  /// The one unravel of a flat index: cell_params, unravel and cell descriptions use it.
+  template <class IndexFn>
+  void for_each_index(std::size_t flat, IndexFn&& index) const {
+    for (std::size_t i = axes.size(); i-- > 0;) {
+      const std::size_t n = axes[i].values.size();
+      index(i, flat % n);
+      flat /= n;
+    }
+  }
+  /// Coordinate indices (one per axis, in axis order) of the cell with flat index `flat`.
+  std::vector<std::size_t> unravel(std::size_t flat) const;
   /// Parameters of the cell with flat C-order index `flat`.
   ModelParams cell_params(std::size_t flat) const;
   /// Flat index of the grid point nearest to the given (axis name, value) pairs, values in axis
