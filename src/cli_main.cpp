@@ -1,4 +1,4 @@
-// slipsweep command line: run, validate, status, trace, returnmap, bench.
+// slipsweep command line: run, merge, validate, status, trace, returnmap, bench.
 // Exit codes: 0 success, 2 bad input, 1 run-time failure, 130/143 interrupted by SIGINT/SIGTERM.
 #include <CLI/CLI.hpp>
 #if defined(__GLIBC__)
@@ -23,6 +23,7 @@
 #include "slipsweep/batch.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/runner.hpp"
+#include "slipsweep/shard.hpp"
 #include "slipsweep/sweep.hpp"
 #include "slipsweep/trace.hpp"
 
@@ -63,12 +64,14 @@ extern "C" void on_signal(int sig) {  // async-signal-safe only: atomics, alarm,
   _exit(128 + sig);
 }
 
-void install_signal_handlers(const std::string& sweep_path, const std::string& out, unsigned grace_seconds) {
+/// `out`: the file being written; `again`: the -o (and --shard) arguments that resume it.
+void install_signal_handlers(const std::string& sweep_path, const std::string& out, const std::string& again,
+                             unsigned grace_seconds) {
   g_grace_seconds = grace_seconds;
   const std::string limit =
       grace_seconds > 0 ? "at most " + std::to_string(grace_seconds) + " s, see --grace-seconds" : "no time limit";
   const std::string resume = "; chunks flushed at the last checkpoint stay in " + out +
-                             ".partial: resume with: slipsweep run " + sweep_path + " -o " + out + " --resume\n";
+                             ".partial: resume with: slipsweep run " + sweep_path + " " + again + " --resume\n";
   std::snprintf(g_first_message, sizeof g_first_message,
                 "slipsweep: signal received: stopping after the chunks in flight (%s); a second signal stops at "
                 "once\n",
@@ -134,14 +137,27 @@ std::string describe_cell(const Sweep& sweep, std::size_t cell) {
   return s.empty() ? "(single run)" : s;
 }
 
+/// read_status with the cell counts of the file's shard (the whole grid when not sharded).
+FileStatus own_status(const std::string& file) {
+  FileStatus s = read_status(file);
+  if (s.shard.sharded()) s.cells_done = s.shard_cells_done, s.cells_total = s.shard_cells;
+  return s;
+}
+
 int cmd_run(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force, bool resume,
-            const std::string& engine, double checkpoint_seconds, unsigned grace_seconds) {
+            const std::string& engine, double checkpoint_seconds, unsigned grace_seconds,
+            const std::string& shard_text) {
+  // --shard I/N (or slurm): the run computes that shard into OUT.shard-I-of-N.h5 (shard.hpp).
+  const ShardSpec shard = shard_text.empty() ? ShardSpec{} : parse_shard(shard_text, std::getenv);
   const Sweep sweep = load(sweep_path);
   if (out.empty()) out = sweep.output;
   check_output_fits(sweep, out);
+  // The -o (and --shard) arguments that continue this run; `out` becomes the file it writes.
+  const std::string again = "-o " + out + (shard.sharded() ? " --shard " + shard.text() : std::string());
+  if (shard.sharded()) out = shard_path(out, shard);
   // Before opening: a signal while resume() verifies the file stops the run cleanly.
-  install_signal_handlers(sweep_path, out, grace_seconds);
-  ResultFile file = resume ? ResultFile::resume(out, sweep) : ResultFile::create(out, sweep, force);
+  install_signal_handlers(sweep_path, out, again, grace_seconds);
+  ResultFile file = resume ? ResultFile::resume(out, sweep, shard) : ResultFile::create(out, sweep, force, 0, shard);
   if (resume && file.units_rejected() > 0)
     std::fprintf(stderr, "slipsweep: %zu chunks of %s.partial failed verification and will be recomputed\n",
                  file.units_rejected(), out.c_str());
@@ -157,7 +173,7 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
   SweepSummary summary;
   const std::string keep = "; the chunks of earlier checkpoints stay in " + out +
                            ".partial unless the failed write damaged it: resume with slipsweep run " + sweep_path +
-                           " -o " + out + " --resume";
+                           " " + again + " --resume";
   try {
     summary = run_sweep(sweep, file, options);
   } catch (const InputError&) {
@@ -168,21 +184,21 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
     throw RuntimeError(std::string(e.what()) + keep);
   }
   if (summary.low_disk) {
-    const FileStatus status = read_status(out + ".partial");
+    const FileStatus status = own_status(out + ".partial");
     std::fprintf(stderr,
                  "slipsweep: failed: the disk holding %s is nearly full (%llu MiB free): stopped at a checkpoint with "
-                 "%zu of %zu cells in %s.partial; free space, then resume with: slipsweep run %s -o %s --resume\n",
+                 "%zu of %zu cells in %s.partial; free space, then resume with: slipsweep run %s %s --resume\n",
                  out.c_str(), static_cast<unsigned long long>(file.free_bytes() >> 20), status.cells_done,
-                 status.cells_total, out.c_str(), sweep_path.c_str(), out.c_str());
+                 status.cells_total, out.c_str(), sweep_path.c_str(), again.c_str());
     return 1;
   }
   if (summary.interrupted) {
-    const FileStatus status = read_status(out + ".partial");
+    const FileStatus status = own_status(out + ".partial");
     std::fprintf(stderr,
                  "slipsweep: interrupted by signal %d: %zu of %zu cells are on disk in %s.partial\n"
-                 "resume with: slipsweep run %s -o %s --resume\n",
+                 "resume with: slipsweep run %s %s --resume\n",
                  g_signal.load(), status.cells_done, status.cells_total, out.c_str(), sweep_path.c_str(),
-                 out.c_str());
+                 again.c_str());
     return 128 + g_signal.load();
   }
   file.finish();
@@ -209,6 +225,17 @@ int cmd_validate(const std::string& sweep_path, int threads) {
 
 int cmd_status(const std::string& path) {
   const FileStatus s = read_status(path);
+  if (s.shard.sharded()) {  // a shard: its own chunks
+    const std::string resume = "slipsweep run SWEEP --shard " + s.shard.text() + " --resume";
+    const std::string state = s.complete                             ? "complete"
+                              : s.shard_units_done == s.shard_units ? "all chunks done, not yet renamed (" + resume + ")"
+                                                                    : "incomplete (resume with " + resume + ")";
+    std::printf("%s: sweep '%s', shard %s: %zu of its %zu chunks done (%zu of %zu cells, %.1f%%), %s\n", path.c_str(),
+                s.sweep_name.c_str(), s.shard.text().c_str(), s.shard_units_done, s.shard_units, s.shard_cells_done,
+                s.shard_cells, s.shard_cells ? 100.0 * double(s.shard_cells_done) / double(s.shard_cells) : 100.0,
+                state.c_str());
+    return 0;
+  }
   std::printf("%s: sweep '%s', %zu of %zu cells done (%.1f%%), %zu of %zu chunks, %s\n", path.c_str(),
               s.sweep_name.c_str(), s.cells_done, s.cells_total,
               s.cells_total ? 100.0 * double(s.cells_done) / double(s.cells_total) : 100.0, s.units_done,
@@ -291,6 +318,34 @@ std::size_t resolve_at(const Sweep& sweep, const std::string& text) {
   }
   if (snapped) std::printf("--at %s -> %s (cell %zu)\n", given.c_str(), taken.c_str(), cell);
   return cell;
+}
+
+/// slipsweep merge: `files` = OUT.h5 SHARD..., or --sweep SWEEP --shards N [-o OUT].
+int cmd_merge(const std::vector<std::string>& files, const std::string& sweep_path, std::size_t shards,
+              std::string out, bool force) {
+  MergeOptions options;
+  options.force = force;
+  options.sweep_path = sweep_path;
+  MergeReport report;
+  if (!sweep_path.empty()) {
+    if (!files.empty())
+      throw InputError("merge: give either OUT.h5 SHARD... or --sweep SWEEP --shards N, not both ('" + files[0] + "')");
+    if (shards == 0) throw InputError("merge --sweep " + sweep_path + ": --shards N is required (N >= 1)");
+    const Sweep sweep = load_sweep(sweep_path);
+    if (out.empty()) out = sweep.output;
+    report = merge_sweep_shards(out, sweep, shards, options);
+  } else {
+    if (shards != 0 || !out.empty()) throw InputError("merge: --shards and -o go with --sweep SWEEP");
+    if (files.size() < 2) throw InputError("merge: expected OUT.h5 SHARD... (the merged file, then every shard file)");
+    out = files[0];
+    report = merge_shards(out, {files.begin() + 1, files.end()}, nullptr, options);
+  }
+  const double s = report.seconds > 0 ? report.seconds : 1e-9;
+  std::printf("%s: merged %zu shards (%zu chunks, %llu cells, %.1f MB) in %.3g s: %.3g cells/s, %.3g MB/s written\n",
+              out.c_str(), report.shards, report.units, static_cast<unsigned long long>(report.cells),
+              double(report.bytes_written) / 1e6, report.seconds, double(report.cells) / s,
+              double(report.bytes_written) / 1e6 / s);
+  return 0;
 }
 
 int cmd_trace(const std::string& sweep_path, const std::string& at, const std::string& out, const TraceOptions& options) {
@@ -388,6 +443,9 @@ int main(int argc, char** argv) {
   TraceOptions trace_options;
   bool apexes = false;
   std::size_t samples = 400;
+  std::string shard_text;                // run --shard
+  std::vector<std::string> merge_files;  // merge OUT.h5 SHARD...
+  std::size_t merge_shard_count = 0;     // merge --shards N
   BenchOptions bench;
 
   auto* run = app.add_subcommand("run", "Run a sweep and write its HDF5 basin maps");
@@ -408,6 +466,16 @@ int main(int argc, char** argv) {
                   "once (default 20; 0: no limit). A second signal always stops at once")
       ->check(CLI::Range(0u, 86400u));
   run->get_option("--force")->excludes("--resume");
+  run->add_option("--shard", shard_text,
+                  "Compute only shard I of N (I/N, 0 <= I < N) into OUT.shard-I-of-N.h5, or 'slurm': I and N from "
+                  "the Slurm job array; then slipsweep merge");
+
+  auto* merge = app.add_subcommand("merge", "Join the shards of a sweep (run --shard I/N) into its result file");
+  merge->add_option("files", merge_files, "OUT.h5 SHARD...: the merged file, then every shard file");
+  merge->add_option("--sweep", sweep_path, "The sweep: merge OUT.shard-I-of-N.h5 for I = 0 .. N-1");
+  merge->add_option("--shards", merge_shard_count, "N, the shard count (with --sweep)")->check(CLI::PositiveNumber);
+  merge->add_option("-o,--output", out, "Merged file (with --sweep; default: the sweep's \"output\")");
+  merge->add_flag("--force", force, "Overwrite an existing merged file");
 
   auto* validate = app.add_subcommand("validate", "Check a sweep file; print grid size, output size, run time");
   validate->add_option("sweep", sweep_path, "Sweep JSON file")->required();
@@ -459,7 +527,10 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (*run) return cmd_run(sweep_path, out, threads, quiet, force, resume, engine, checkpoint_seconds, grace_seconds);
+    if (*run)
+      return cmd_run(sweep_path, out, threads, quiet, force, resume, engine, checkpoint_seconds, grace_seconds,
+                     shard_text);
+    if (*merge) return cmd_merge(merge_files, sweep_path, merge_shard_count, out, force);
     if (*validate) return cmd_validate(sweep_path, threads);
     if (*status) return cmd_status(file);
     if (*trace) {

@@ -10,6 +10,7 @@ add_executable(slipsweep_tests
   test_classify.cpp
   test_fields_doc.cpp
   test_cli_units.cpp
+  test_shard.cpp
 )
 target_include_directories(slipsweep_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slipsweep_tests PRIVATE slipsweep_core slipsweep_cli Catch2::Catch2)
@@ -72,4 +73,10 @@ if(SLIPSWEEP_PYTHON)
   add_test(NAME slurm COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_slurm.py
            $<TARGET_FILE:slipsweep> --sweep ${PROJECT_SOURCE_DIR}/sweeps/quickstart.json)
   set_tests_properties(slurm PROPERTIES RUN_SERIAL TRUE LABELS python TIMEOUT 900)
+endif()
+
+# Sharded runs and their merge from the command line (byte-identical to a single run, refusals).
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME shard_cli COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_shard_cli.py $<TARGET_FILE:slipsweep>)
+  set_tests_properties(shard_cli PROPERTIES SKIP_RETURN_CODE 77 LABELS python TIMEOUT 900)
 endif()
