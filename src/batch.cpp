@@ -58,7 +58,7 @@ EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const Stance
   });
 }
 
-/// The lanes of one thread and the cell queue [next, end) they draw from.
+/// The lanes of one thread and the RunQueue that feeds them runs and takes their results.
 class Batch {
  public:
   Batch(const RunOptions& options, RunQueue& queue) : options_(options), queue_(queue) {
