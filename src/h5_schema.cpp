@@ -348,11 +348,8 @@ Slab unit_slab(const Grid& grid, std::size_t unit) {
   Slab slab;
   slab.start.resize(rank);
   slab.count.resize(rank);
-  std::size_t flat = u.begin;
-  for (std::size_t d = rank; d-- > 0;) {
-    slab.start[d] = flat % grid.shape[d];
-    flat /= grid.shape[d];
-  }
+  unravel_flat(rank, [&](std::size_t d) { return grid.shape[d]; }, u.begin,
+               [&](std::size_t d, std::size_t j) { slab.start[d] = j; });
   for (std::size_t d = 0; d < rank; ++d) {
     slab.count[d] = std::min<hsize_t>(grid.layout.chunk_dims[d], grid.shape[d] - slab.start[d]);
     slab.cells *= static_cast<std::size_t>(slab.count[d]);

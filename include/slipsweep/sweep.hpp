@@ -49,6 +49,18 @@ struct CellDependentValue {
   double value;  ///< as written
 };
 
+/// The one unravel of a flat C-order index (the last dimension varies fastest) over a shape of
+/// `rank` dimensions with extents size(d): calls index(d, j) for every dimension, last first,
+/// with j the index along d. Sweeps (cells) and the HDF5 layer (chunk origins) use it.
+template <class SizeFn, class IndexFn>
+void unravel_flat(std::size_t rank, SizeFn&& size, std::size_t flat, IndexFn&& index) {
+  for (std::size_t d = rank; d-- > 0;) {
+    const std::size_t n = size(d);
+    index(d, flat % n);
+    flat /= n;
+  }
+}
+
 struct Sweep {
   std::string name;                  ///< "name" of the JSON (the file stem if absent)
   ModelParams base;                  ///< fixed parameters (axis parameters hold their first value)
@@ -71,11 +83,7 @@ struct Sweep {
   /// The one unravel of a flat index: cell_params, unravel and cell descriptions use it.
   template <class IndexFn>
   void for_each_index(std::size_t flat, IndexFn&& index) const {
-    for (std::size_t i = axes.size(); i-- > 0;) {
-      const std::size_t n = axes[i].values.size();
-      index(i, flat % n);
-      flat /= n;
-    }
+    unravel_flat(axes.size(), [this](std::size_t i) { return axes[i].values.size(); }, flat, index);
   }
   /// Coordinate indices (one per axis, in axis order) of the cell with flat index `flat`.
   std::vector<std::size_t> unravel(std::size_t flat) const;
