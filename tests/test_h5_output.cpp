@@ -25,30 +25,16 @@
 #include "slipsweep/fields.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/sweep.hpp"
+#include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace slipsweep;
+using TempDir = slipsweep::test::TempDir;
 
 namespace {
 
 // --- fixtures ---------------------------------------------------------------------------------
 
-/// A fresh directory per test case, unique per process (ctest may run cases in parallel).
-struct TempDir {
-  fs::path dir;
-  TempDir() {
-    static std::atomic<int> counter{0};
-    dir = fs::temp_directory_path() /
-          ("slipsweep_h5_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-  std::string file(const std::string& name) const { return (dir / name).string(); }
-};
 
 const std::string kPlaneJson =
     R"({"name":"h5_plane","model":{"m":80,"l0":1,"g":9.81,"k":20000,"c":0,"tau":0,)"

@@ -21,27 +21,14 @@
 #include "slipsweep/runner.hpp"
 #include "slipsweep/shard.hpp"
 #include "slipsweep/sweep.hpp"
+#include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace slipsweep;
+using TempDir = slipsweep::test::TempDir;
 
 namespace {
 
-struct TempDir {
-  fs::path dir;
-  TempDir() {
-    static std::atomic<int> counter{0};
-    dir = fs::temp_directory_path() /
-          ("slipsweep_shard_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-  std::string file(const std::string& name) const { return (dir / name).string(); }
-};
 
 /// A 10 x 37 plane; with 16-cell chunks (1 x 16) each row is 3 chunks (16, 16, 5): 30 chunks,
 /// not a multiple of 4 or 7.
