@@ -8,29 +8,15 @@
 namespace slipsweep {
 
 std::string summary_json(const ResultSummary& s) {
-  // The layout of the text (", " and ": " separators, outcomes in flag order) is part of the
-  // file format, so it is spelled out; nlohmann quotes the names.
-  std::string out = "{";
-  const auto add = [&](std::string_view name, const std::string& value) {
-    out += nlohmann::json(std::string(name)).dump();
-    out += ": ";
-    out += value;
-  };
-  add("cells", std::to_string(s.cells));
-  out += ", ";
-  std::string counts = "{";
-  for (std::size_t k = 0; k < s.outcome_counts.size(); ++k) {
-    if (k) counts += ", ";
-    counts += nlohmann::json(std::string(kOutcomeNames[k])).dump();
-    counts += ": ";
-    counts += std::to_string(s.outcome_counts[k]);
-  }
-  counts += "}";
-  add("outcome_counts", counts);
-  out += ", ";
-  add("rk4_steps", std::to_string(s.rk4_steps));
-  out += "}";
-  return out;
+  // Ordered keys, outcomes in flag order, compact separators: the text is part of the file's
+  // bytes, so it must not depend on anything but the counts.
+  nlohmann::ordered_json counts = nlohmann::ordered_json::object();
+  for (std::size_t k = 0; k < s.outcome_counts.size(); ++k) counts[std::string(kOutcomeNames[k])] = s.outcome_counts[k];
+  nlohmann::ordered_json j = nlohmann::ordered_json::object();
+  j["cells"] = s.cells;
+  j["outcome_counts"] = std::move(counts);
+  j["rk4_steps"] = s.rk4_steps;
+  return j.dump();
 }
 
 }  // namespace slipsweep

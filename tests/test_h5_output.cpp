@@ -291,10 +291,10 @@ TEST_CASE("h5: a finished 3 x 5 sweep has the documented layout and every value"
     std::array<std::uint64_t, 4> counts{};
     std::uint64_t steps = 0;
     for (std::size_t c = 0; c < 15; ++c) ++counts[outcome_at(c)], steps += steps_at(c);
-    const std::string expected = "{\"cells\": 15, \"outcome_counts\": {\"periodic\": " + std::to_string(counts[0]) +
-                                 ", \"fall\": " + std::to_string(counts[1]) + ", \"diverging\": " +
-                                 std::to_string(counts[2]) + ", \"invalid\": " + std::to_string(counts[3]) +
-                                 "}, \"rk4_steps\": " + std::to_string(steps) + "}";
+    const std::string expected = "{\"cells\":15,\"outcome_counts\":{\"periodic\":" + std::to_string(counts[0]) +
+                                 ",\"fall\":" + std::to_string(counts[1]) + ",\"diverging\":" +
+                                 std::to_string(counts[2]) + ",\"invalid\":" + std::to_string(counts[3]) +
+                                 "},\"rk4_steps\":" + std::to_string(steps) + "}";
     CHECK(str_attr(f, "summary") == expected);
   }
   CHECK(num_attr<std::uint8_t>(f, "complete", H5T_NATIVE_UINT8, H5T_STD_U8LE) ==
@@ -1023,7 +1023,7 @@ TEST_CASE("h5: integer fields are stored exactly, also above 2^53", "[h5]") {
   CHECK(read_all<std::uint64_t>(f, "steps", H5T_NATIVE_UINT64) == std::vector<std::uint64_t>{9007199254740993ull});
   CHECK(read_all<std::uint32_t>(f, "strides", H5T_NATIVE_UINT32) == std::vector<std::uint32_t>{4294967294u});
   CHECK(read_all<std::uint8_t>(f, "period", H5T_NATIVE_UINT8) == std::vector<std::uint8_t>{254});
-  CHECK(str_attr(f, "summary").find("\"rk4_steps\": 9007199254740993}") != std::string::npos);
+  CHECK(str_attr(f, "summary").find("\"rk4_steps\":9007199254740993}") != std::string::npos);
 }
 
 // --- the protocol: canonical copy from a chunk source -------------------------------------------
@@ -1066,10 +1066,10 @@ TEST_CASE("h5: write_canonical takes the chunks a source has, in grid order", "[
   std::uint64_t steps = 0, cells = 0;
   for (std::size_t c = 0; c < 30; ++c)
     if (w[c]) ++counts[outcome_at(c)], steps += steps_at(c), ++cells;
-  CHECK(str_attr(f, "summary") == "{\"cells\": " + std::to_string(cells) + ", \"outcome_counts\": {\"periodic\": " +
-                                      std::to_string(counts[0]) + ", \"fall\": " + std::to_string(counts[1]) +
-                                      ", \"diverging\": " + std::to_string(counts[2]) + ", \"invalid\": " +
-                                      std::to_string(counts[3]) + "}, \"rk4_steps\": " + std::to_string(steps) + "}");
+  CHECK(str_attr(f, "summary") == "{\"cells\":" + std::to_string(cells) + ",\"outcome_counts\":{\"periodic\":" +
+                                      std::to_string(counts[0]) + ",\"fall\":" + std::to_string(counts[1]) +
+                                      ",\"diverging\":" + std::to_string(counts[2]) + ",\"invalid\":" +
+                                      std::to_string(counts[3]) + "},\"rk4_steps\":" + std::to_string(steps) + "}");
 
   // The same chunks through ResultFile (written in another order, with a resume) give the same bytes.
   const std::string via = tmp.file("via.h5");
