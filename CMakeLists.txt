@@ -52,6 +52,7 @@ add_library(slipsweep_core
   src/h5_series.cpp
   src/progress.cpp
   src/runner_parallel.cpp
+  src/fixedpoints.cpp
 )
 target_include_directories(slipsweep_core PUBLIC include PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(slipsweep_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json

@@ -1,0 +1,100 @@
+#pragma once
+/// @file fixedpoints.hpp
+/// Fixed points of the apex return map and their multipliers (docs/model.md, "The apex return
+/// map and its fixed points"), one cell at a time.
+///
+///  - Conservative cells (c = 0 and tau = 0): the 1-D map P_E(y) at the cell's energy E. It is
+///    sampled over the search interval l0 cos(gamma_td) < y < min(E/(m g), max_apex_height l0)
+///    on a non-uniform grid (see FixedPointOptions), keeping only feasible samples; every sign
+///    change of P_E(y) - y between two consecutive feasible samples is refined by a safeguarded
+///    regula falsi (Illinois) to root_tol, and the multiplier P_E'(y*) is a central difference
+///    at the refined root.
+///  - Other cells: Newton on P(z) - z, z = (y, vx), with a forward-difference Jacobian, from the
+///    start apex, the first apexes of the run from it and a newton_seeds x newton_seeds grid over
+///    the (y, vx) box; roots are deduplicated and their multipliers are the eigenvalues of a
+///    central-difference Jacobian DP (a complex pair is possible).
+///
+/// What the 1-D sampling can miss: two fixed points closer than one sample spacing (1/samples of
+/// the interval, lower_fraction/lower_samples in its lowest part), a fixed point closer to an
+/// end of the interval than end_fraction, a tangency (a double root at a fold, no sign change),
+/// and a root in a feasible window narrower than the local spacing. The Newton search can miss a
+/// fixed point whose basin of Newton attraction holds none of the seeds.
+
+#include <complex>
+#include <cstdint>
+#include <vector>
+
+#include "slipsweep/engine.hpp"
+#include "slipsweep/model.hpp"
+
+namespace slipsweep {
+
+/// Options of the fixed-point search (the "fixed_points" block of a sweep file).
+struct FixedPointOptions {
+  std::uint32_t samples = 100;        ///< uniform samples of P_E: spacing 1/samples of the interval, >= 2
+  std::uint32_t lower_samples = 50;   ///< extra samples over the lowest lower_fraction of the interval, >= 0
+  double lower_fraction = 0.05;       ///< part of the interval above l0 cos(gamma_td) sampled densely, in (0, 1)
+  double end_fraction = 0.001;        ///< one sample this far (relative) inside each end, in (0, 0.5)
+  std::uint32_t max_fixed_points = 4; ///< fixed points kept per cell (the lowest), 1..16
+  double root_tol = 1e-11;            ///< bracket width / Newton step at convergence [m, and m/s for vx], > 0
+  std::uint32_t newton_seeds = 3;     ///< seed grid per (y, vx) dimension for 2-D cells, 0..16
+  std::uint32_t newton_iterations = 40; ///< Newton iterations per seed, >= 1
+};
+
+/// Throws InputError naming the first bad option ("samples = 1: must be >= 2").
+void validate(const FixedPointOptions& f);
+
+/// Most fixed points a file can keep per cell (FixedPointOptions::max_fixed_points <= this).
+inline constexpr std::uint32_t kMaxFixedPointsLimit = 16;
+
+/// One stride of the apex map, built on the engine's pieces (RunTracker's start checks and
+/// touchdown, integrate_stance, apex_after_liftoff). Constant per cell.
+class ApexMap {
+ public:
+  ApexMap(const ModelParams& p, const RunOptions& o);
+  /// The next apex after one stride from the apex (y [m], vx [m/s]); false when the stride is
+  /// not feasible: the start is not valid, the stance does not lift off, or the next apex is
+  /// not a valid start (at most l0 cos gamma_td, vx <= 0, above max_apex_height l0, not finite).
+  /// The start speed is set through the energy m g y + m vx^2/2, so it equals vx to rounding.
+  bool stride(double y, double vx, Apex& next, std::uint64_t& steps) const;
+  /// P_E: one stride from height y with the speed the cell's energy gives there.
+  bool stride_at_energy(double y, Apex& next, std::uint64_t& steps) const;
+
+  const ModelParams& params() const { return p_; }
+  double y_touchdown() const { return y_td_; }  ///< l0 cos gamma_td [m]
+  double y_upper() const { return y_hi_; }      ///< min(E/(m g), max_apex_height l0) [m]
+  bool conservative() const { return p_.c == 0.0 && p_.tau == 0.0; }
+
+ private:
+  bool stride_from(const ModelParams& q, Apex& next, std::uint64_t& steps) const;
+  ModelParams p_;
+  RunOptions o_;
+  double y_td_ = 0, y_hi_ = 0, max_apex_ = 0;
+};
+
+/// One fixed point of the apex map.
+struct FixedPoint {
+  double apex_height = 0;  ///< y* [m]
+  double apex_speed = 0;   ///< vx* [m/s]
+  /// Multipliers: P_E'(y*) (imaginary part 0) and NaN for a 1-D fixed point; the two
+  /// eigenvalues of DP for a 2-D one (the larger modulus first). NaN when not computable.
+  std::complex<double> multiplier[2];
+  double spectral_radius = 0;  ///< largest modulus of the multipliers
+  bool stable = false;         ///< spectral_radius < 1
+};
+
+/// All fixed points found in one cell.
+struct FixedPointResult {
+  bool two_dimensional = false;      ///< the 2-D map (c or tau nonzero) or the 1-D map P_E
+  std::uint32_t found = 0;           ///< distinct fixed points found (may exceed points.size())
+  std::vector<FixedPoint> points;    ///< ascending apex height, at most max_fixed_points
+  std::uint64_t steps = 0;           ///< RK4 steps spent
+};
+
+/// Find the fixed points of the cell `p` (its apex_height is only a seed of the 2-D search).
+FixedPointResult find_fixed_points(const ModelParams& p, const RunOptions& o, const FixedPointOptions& f);
+
+/// The heights at which the 1-D search samples P_E, ascending, strictly inside (lo, hi).
+std::vector<double> sample_heights(double lo, double hi, const FixedPointOptions& f);
+
+}  // namespace slipsweep
