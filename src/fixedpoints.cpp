@@ -171,18 +171,28 @@ FixedPointResult find_1d(const ApexMap& map, const FixedPointOptions& f) {
     }
   }
   res.found = static_cast<std::uint32_t>(roots.size());
-  // Multiplier: central difference; h ~ 2e-5 of the interval balances the RK4 noise of the map
-  // (~1e-13 relative) against the h^2 term, shrunk to stay inside the feasible set.
-  const double h0 = 2e-5 * (hi - lo);
+  // Multiplier: central differences at h and h/2, Richardson-extrapolated (error O(h^4));
+  // h = 4e-5 of the interval keeps the RK4 noise of the map (~1e-13 relative) below 1e-8 in the
+  // slope while the h^4 term stays far below it, even 10 mm above the lower end where P_E bends
+  // fast (a plain central difference at this h is off by ~1e-6 there). h shrinks if a point
+  // falls outside the feasible set.
+  const double h0 = 4e-5 * (hi - lo);
   for (std::size_t i = 0; i < roots.size() && res.points.size() < f.max_fixed_points; ++i) {
     FixedPoint fp;
     fp.apex_height = roots[i];
     fp.apex_speed = std::sqrt(2.0 * (map.params().energy / map.params().m - map.params().g * roots[i]));
     fp.multiplier[0] = fp.multiplier[1] = {kNaN, 0.0};
-    for (double h = h0; h > h0 * 1e-3; h *= 0.1) {
+    const auto diff = [&](double h, double& d) {
       Apex up{}, down{};
-      if (map.stride_at_energy(roots[i] + h, up, res.steps) && map.stride_at_energy(roots[i] - h, down, res.steps)) {
-        fp.multiplier[0] = {(up.height - down.height) / (2.0 * h), 0.0};
+      if (!map.stride_at_energy(roots[i] + h, up, res.steps) || !map.stride_at_energy(roots[i] - h, down, res.steps))
+        return false;
+      d = (up.height - down.height) / (2.0 * h);
+      return true;
+    };
+    for (double h = h0; h > h0 * 1e-3; h *= 0.1) {
+      double d1 = 0, d2 = 0;
+      if (diff(h, d1) && diff(0.5 * h, d2)) {
+        fp.multiplier[0] = {(4.0 * d2 - d1) / 3.0, 0.0};
         break;
       }
     }

@@ -1,0 +1,254 @@
+// Fixed points of the apex map against an independent implementation: a stance integrator in
+// polar coordinates (leg length r, leg angle theta) at a 10x smaller step, with its own event
+// location, its own root finders and its own differences.
+#include <catch2/catch.hpp>
+
+#include <array>
+#include <cmath>
+#include <numbers>
+
+#include "slipsweep/fixedpoints.hpp"
+#include "support/reference.hpp"
+
+using namespace slipsweep;
+
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+/// Polar stance state: leg length r, angle theta from vertical (foot ahead: x' = -r sin theta).
+struct Polar {
+  double r, th, rd, thd;
+  friend Polar operator+(const Polar& a, const Polar& b) { return {a.r + b.r, a.th + b.th, a.rd + b.rd, a.thd + b.thd}; }
+  friend Polar operator*(double h, const Polar& a) { return {h * a.r, h * a.th, h * a.rd, h * a.thd}; }
+};
+
+/// Radial: r'' = r th'^2 + F/m - g cos th, F = k (l0 - r) - c r';
+/// angular: r th'' = -2 r' th' + g sin th - tau/(m r) (the torque pushes the body forward).
+Polar polar_rhs(const ModelParams& p, const Polar& s) {
+  const double F = p.k * (p.l0 - s.r) - p.c * s.rd;
+  return {s.rd, s.thd, s.r * s.thd * s.thd + F / p.m - p.g * std::cos(s.th),
+          (-2.0 * s.rd * s.thd + p.g * std::sin(s.th) - p.tau / (p.m * s.r)) / s.r};
+}
+
+/// Vertical ground reaction F cos th + (tau/r) sin th [N].
+double polar_grf_y(const ModelParams& p, const Polar& s) {
+  const double F = p.k * (p.l0 - s.r) - p.c * s.rd;
+  return F * std::cos(s.th) + p.tau / s.r * std::sin(s.th);
+}
+
+Polar rk4(const ModelParams& p, const Polar& s, double h) {
+  const Polar k1 = polar_rhs(p, s);
+  const Polar k2 = polar_rhs(p, s + (0.5 * h) * k1);
+  const Polar k3 = polar_rhs(p, s + (0.5 * h) * k2);
+  const Polar k4 = polar_rhs(p, s + h * k3);
+  return s + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+}
+
+/// One stride from the apex (y, vx): the next apex, or false (no liftoff / invalid apex).
+bool reference_stride(const ModelParams& p, double y, double vx, double& y_next, double& vx_next) {
+  constexpr double dt = 1e-5;
+  const double th0 = p.gamma_td, y_td = p.l0 * std::cos(th0);
+  if (y <= y_td || vx <= 0) return false;
+  const double vy = -std::sqrt(2.0 * p.g * (y - y_td));
+  // velocity in the polar basis: e_r = (-sin, cos), e_th = (-cos, -sin)
+  Polar s{p.l0, th0, -vx * std::sin(th0) + vy * std::cos(th0), (-vx * std::cos(th0) - vy * std::sin(th0)) / p.l0};
+  bool loaded = polar_grf_y(p, s) > 0;
+  for (int n = 0; n < 2000000; ++n) {
+    const Polar next = rk4(p, s, dt);
+    if (next.r * std::cos(next.th) <= 0) return false;
+    const double f = polar_grf_y(p, next);
+    if (loaded && f <= 0) {
+      // bisection of the sub-step where the vertical force crosses zero
+      double lo = 0, hi = dt;
+      Polar at = next;
+      while (hi - lo > 1e-15) {
+        const double mid = 0.5 * (lo + hi);
+        const Polar t = rk4(p, s, mid);
+        if (polar_grf_y(p, t) <= 0) hi = mid, at = t;
+        else lo = mid;
+      }
+      const double yl = at.r * std::cos(at.th);
+      const double vxl = -at.rd * std::sin(at.th) - at.r * at.thd * std::cos(at.th);
+      const double vyl = at.rd * std::cos(at.th) - at.r * at.thd * std::sin(at.th);
+      y_next = yl + vyl * vyl / (2.0 * p.g);
+      vx_next = vxl;
+      return y_next > y_td && vx_next > 0;
+    }
+    loaded = loaded || f > 0;
+    s = next;
+  }
+  return false;
+}
+
+double speed_at(const ModelParams& p, double y) { return std::sqrt(2.0 * (p.energy / p.m - p.g * y)); }
+
+/// P_E(y) - y of the reference.
+double reference_residual(const ModelParams& p, double y) {
+  double yn = 0, vn = 0;
+  REQUIRE(reference_stride(p, y, speed_at(p, y), yn, vn));
+  return yn - y;
+}
+
+/// Reference root of P_E(y) - y in [a, b] by plain bisection to 1e-13 m.
+double reference_root(const ModelParams& p, double a, double b) {
+  double ga = reference_residual(p, a);
+  REQUIRE(ga * reference_residual(p, b) < 0);
+  while (b - a > 1e-13) {
+    const double m = 0.5 * (a + b), gm = reference_residual(p, m);
+    if ((gm < 0) == (ga < 0)) a = m, ga = gm;
+    else b = m;
+  }
+  return 0.5 * (a + b);
+}
+
+/// P_E'(y) of the reference: central differences at h and h/2, Richardson-extrapolated (O(h^4)).
+double reference_slope(const ModelParams& p, double y) {
+  const auto d = [&](double h) {
+    return (reference_residual(p, y + h) - reference_residual(p, y - h)) / (2 * h) + 1.0;
+  };
+  const double h = 2e-4;
+  return (4 * d(h / 2) - d(h)) / 3;
+}
+
+ModelParams seyfarth_cell() {
+  ModelParams p;  // m 80, l0 1, g 9.81, k 20000, gamma_td 22 deg, E 1860 J
+  p.gamma_td = 22 * kDeg;
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("fixed points: 1-D sampling resolves 1% of the interval and 0.1% from its ends", "[fixedpoints]") {
+  const FixedPointOptions f;
+  const double lo = 0.9, hi = 2.3, len = hi - lo;
+  const std::vector<double> y = sample_heights(lo, hi, f);
+  REQUIRE(y.size() > 2);
+  CHECK(y.front() - lo <= 1e-3 * len * (1 + 1e-12));
+  CHECK(hi - y.back() <= 1e-3 * len * (1 + 1e-12));
+  double widest = 0, widest_low = 0;
+  for (std::size_t i = 1; i < y.size(); ++i) {
+    const double gap = y[i] - y[i - 1];
+    CHECK(gap > 0);
+    widest = std::max(widest, gap);
+    if (y[i] <= lo + 0.05 * len) widest_low = std::max(widest_low, gap);
+  }
+  CHECK(widest <= 0.01 * len * (1 + 1e-12));
+  CHECK(widest_low <= 0.001 * len * (1 + 1e-12));  // 10x denser where stable fixed points lie
+}
+
+TEST_CASE("fixed points: Seyfarth cell, 1-D map, against a polar-coordinate stride at dt/10", "[fixedpoints]") {
+  const ModelParams p = seyfarth_cell();
+  const RunOptions o;
+  const FixedPointResult r = find_fixed_points(p, o, FixedPointOptions{});
+  CHECK_FALSE(r.two_dimensional);
+  REQUIRE(r.found == 2);
+  REQUIRE(r.points.size() == 2);
+  const FixedPoint& stable = r.points[0];
+  const FixedPoint& unstable = r.points[1];
+  CHECK(std::abs(stable.apex_height - 0.937) < 1e-3);  // docs/model.md
+  CHECK(std::abs(unstable.apex_height - 1.43) < 5e-3);
+  CHECK(stable.stable);
+  CHECK_FALSE(unstable.stable);
+  CHECK(std::isnan(stable.multiplier[1].real()));
+  CHECK(stable.multiplier[0].imag() == 0.0);
+
+  const double y1 = reference_root(p, stable.apex_height - 1e-3, stable.apex_height + 1e-3);
+  const double y2 = reference_root(p, unstable.apex_height - 1e-2, unstable.apex_height + 1e-2);
+  const double l1 = reference_slope(p, y1), l2 = reference_slope(p, y2);
+  INFO("reference y* = " << y1 << ", " << y2 << "; multipliers " << l1 << ", " << l2);
+  CHECK(std::abs(stable.apex_height - y1) < 1e-8);
+  CHECK(std::abs(unstable.apex_height - y2) < 1e-8);
+  CHECK(std::abs(stable.multiplier[0].real() - l1) < 1e-5);
+  CHECK(std::abs(unstable.multiplier[0].real() - l2) < 1e-5);
+  CHECK(std::abs(stable.spectral_radius - std::abs(l1)) < 1e-5);
+  CHECK(std::abs(stable.apex_speed - speed_at(p, y1)) < 1e-7);
+}
+
+TEST_CASE("fixed points: damped and torqued cell, 2-D map, against the polar stride", "[fixedpoints]") {
+  ModelParams p = seyfarth_cell();
+  p.c = 5.0;
+  p.tau = 5.0;
+  const RunOptions o;
+  const FixedPointResult r = find_fixed_points(p, o, FixedPointOptions{});
+  CHECK(r.two_dimensional);
+  REQUIRE(r.found >= 1);
+  const FixedPoint& fp = r.points[0];
+
+  // Reference: Newton on P(z) - z with central differences of the polar stride, started 1 cm
+  // and 5 cm/s away from the engine's answer.
+  using V = std::array<double, 2>;
+  const auto P = [&](const V& z) {
+    V out{};
+    REQUIRE(reference_stride(p, z[0], z[1], out[0], out[1]));
+    return out;
+  };
+  const double h = 1e-5;
+  const auto jac = [&](const V& z) {
+    std::array<V, 2> J{};
+    for (int c = 0; c < 2; ++c) {
+      V up = z, dn = z;
+      up[c] += h, dn[c] -= h;
+      const V pu = P(up), pd = P(dn);
+      for (int row = 0; row < 2; ++row) J[row][c] = (pu[row] - pd[row]) / (2 * h);
+    }
+    return J;
+  };
+  V z{fp.apex_height + 0.01, fp.apex_speed - 0.05};
+  for (int it = 0; it < 30; ++it) {
+    const V pz = P(z);
+    const auto J = jac(z);
+    const double a = J[0][0] - 1, b = J[0][1], c = J[1][0], d = J[1][1] - 1, det = a * d - b * c;
+    const double f0 = pz[0] - z[0], f1 = pz[1] - z[1];
+    const V dz{-(d * f0 - b * f1) / det, -(-c * f0 + a * f1) / det};
+    z = {z[0] + dz[0], z[1] + dz[1]};
+    if (std::hypot(dz[0], dz[1]) < 1e-13) break;
+  }
+  const auto J = jac(z);
+  const double tr = J[0][0] + J[1][1], det = J[0][0] * J[1][1] - J[0][1] * J[1][0];
+  const double disc = tr * tr / 4 - det;
+  INFO("reference z* = (" << z[0] << ", " << z[1] << "), tr " << tr << ", det " << det);
+  CHECK(std::abs(fp.apex_height - z[0]) < 1e-8);
+  CHECK(std::abs(fp.apex_speed - z[1]) < 1e-8);
+  REQUIRE(disc > 0);  // this cell has two real multipliers
+  const double big = tr / 2 + std::sqrt(disc), small = tr / 2 - std::sqrt(disc);
+  CHECK(std::abs(fp.multiplier[0].real() - big) < 1e-5);
+  CHECK(std::abs(fp.multiplier[1].real() - small) < 1e-5);
+  CHECK(fp.multiplier[0].imag() == 0.0);
+  CHECK(std::abs(fp.spectral_radius - std::max(std::abs(big), std::abs(small))) < 1e-5);
+  CHECK(fp.stable == (fp.spectral_radius < 1));
+}
+
+TEST_CASE("fixed points: a damped cell whose 1-D height map crosses the diagonal has no 2-D fixed point",
+          "[fixedpoints]") {
+  ModelParams p = seyfarth_cell();
+  p.c = 5.0;  // no torque: every stride dissipates energy, so no periodic orbit exists
+  const RunOptions o;
+  // The 1-D height map at the fixed energy (the engine's stance via test::apex_map) has a
+  // sign change of P_E(y) - y near the passive stable fixed point ...
+  const double a = 0.930, b = 0.95;
+  const double ga = test::apex_map(p, o.integrator, a) - a, gb = test::apex_map(p, o.integrator, b) - b;
+  CHECK(ga * gb < 0);
+  // ... but the stride loses energy there (reference stride), so it is no fixed point of the 2-D map.
+  double yn = 0, vn = 0;
+  REQUIRE(reference_stride(p, 0.94, speed_at(p, 0.94), yn, vn));
+  const double e_next = p.m * (p.g * yn + 0.5 * vn * vn);
+  CHECK(e_next < p.energy - 1.0);  // > 1 J dissipated per stride
+  const FixedPointResult r = find_fixed_points(p, o, FixedPointOptions{});
+  CHECK(r.two_dimensional);
+  CHECK(r.found == 0);
+  CHECK(r.steps > 0);
+}
+
+TEST_CASE("fixed points: options are validated with their names", "[fixedpoints]") {
+  FixedPointOptions f;
+  CHECK_NOTHROW(validate(f));
+  f.samples = 1;
+  CHECK_THROWS_WITH(validate(f), "samples = 1: must be >= 2");
+  f = {};
+  f.max_fixed_points = 0;
+  CHECK_THROWS_WITH(validate(f), "max_fixed_points = 0: must be in 1..16");
+  f = {};
+  f.root_tol = 0;
+  CHECK_THROWS_WITH(validate(f), "root_tol = 0: must be in (0, 1e-3)");
+}
