@@ -53,6 +53,8 @@ add_library(slipsweep_core
   src/progress.cpp
   src/runner_parallel.cpp
   src/fixedpoints.cpp
+  src/h5_atlas.cpp
+  src/atlas_json.cpp
 )
 target_include_directories(slipsweep_core PUBLIC include PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(slipsweep_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json

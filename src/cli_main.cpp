@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -20,7 +21,9 @@
 
 #include "bench.hpp"
 #include "progress.hpp"
+#include "slipsweep/atlas.hpp"
 #include "slipsweep/batch.hpp"
+#include "slipsweep/fixedpoints.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/runner.hpp"
 #include "slipsweep/sweep.hpp"
@@ -341,6 +344,61 @@ int cmd_returnmap(const std::string& sweep_path, const std::string& at, const st
   return 0;
 }
 
+
+/// The default atlas path: the sweep's output with "_fixedpoints" before ".h5".
+std::string atlas_path(const std::string& output) {
+  const std::string ext = ".h5";
+  if (output.size() > ext.size() && output.compare(output.size() - ext.size(), ext.size(), ext) == 0)
+    return output.substr(0, output.size() - ext.size()) + "_fixedpoints" + ext;
+  return output + "_fixedpoints.h5";
+}
+
+int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force, bool resume) {
+  const Sweep sweep = load_sweep(sweep_path);
+  if (out.empty()) out = atlas_path(sweep.output);
+  if (resume)
+    throw InputError("--resume: fixedpoints writes its file whole at the end, there is nothing to resume; run "
+                     "without --resume");
+  std::error_code ec;
+  if (std::filesystem::exists(out, ec) && !force) throw InputError(out + ": exists; use --force to overwrite");
+  bool dropped = false;
+  const Sweep grid = atlas_sweep(sweep, dropped);
+  if (dropped)
+    std::fprintf(stderr, "slipsweep: note: the apex_height axis is dropped: the start apex does not change the apex "
+                         "map (its first value, %g m, only seeds the 2-D search)\n", grid.base.apex_height);
+  const std::filesystem::path parent = std::filesystem::path(out).parent_path();
+  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+
+  install_signal_handlers(sweep_path, out, 0);
+  std::snprintf(g_first_message, sizeof g_first_message,
+                "slipsweep: signal received: stopping after the cells in flight; nothing is written\n");
+  std::snprintf(g_second_message, sizeof g_second_message, "slipsweep: second signal: stopped at once\n");
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t cells = grid.cell_count();
+  Atlas atlas(cells, grid.fixed_points.max_fixed_points);
+  Progress progress(cells, 0, quiet, -1.0);
+  parallel_indices(
+      threads, cells, [] { return g_signal.load(std::memory_order_relaxed) != 0; },
+      [&](std::size_t i) { atlas.set(i, find_fixed_points(grid.cell_params(i), grid.options, grid.fixed_points)); },
+      [&](std::size_t) { progress.advance(1); });
+  progress.finish();
+  if (g_signal.load() != 0) {
+    std::fprintf(stderr, "slipsweep: interrupted by signal %d: no atlas written (%s untouched)\n", g_signal.load(),
+                 out.c_str());
+    return 128 + g_signal.load();
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  write_atlas(out, sweep, grid, atlas, dropped, force);
+  const AtlasSummary s = summarize(atlas);
+  std::printf("%s: wrote %s\n%llu cells in %.3g s: %.4g cells/s, %.4g RK4 steps/s\n"
+              "  with a stable fixed point: %llu\n  only unstable fixed points: %llu\n  no fixed point: %llu\n"
+              "  (1-D map P_E: %llu cells, 2-D map P(y, vx): %llu cells)\n",
+              sweep.name.c_str(), out.c_str(), (unsigned long long)s.cells, wall, double(s.cells) / wall,
+              double(s.rk4_steps) / wall, (unsigned long long)s.stable, (unsigned long long)s.only_unstable,
+              (unsigned long long)s.none, (unsigned long long)s.map_1d, (unsigned long long)s.map_2d);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -413,6 +471,16 @@ int main(int argc, char** argv) {
   returnmap->add_option("-o,--output", out, "Output .h5 or .csv")->required();
   returnmap->add_option("--samples", samples, "Apex heights sampled (default 400)");
 
+  auto* fixedpoints = app.add_subcommand(
+      "fixedpoints", "Find every fixed point of the apex map and its multipliers over a sweep's grid (stability atlas)");
+  fixedpoints->add_option("sweep", sweep_path, "Sweep JSON file")->required();
+  fixedpoints->add_option("-o,--output", out, "Output HDF5 file (default: the sweep's output with _fixedpoints before .h5)");
+  fixedpoints->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 4096));
+  fixedpoints->add_flag("--quiet", quiet, "No progress line");
+  fixedpoints->add_flag("--force", force, "Overwrite an existing output");
+  fixedpoints->add_flag("--resume", resume, "Not supported yet: the atlas is written whole at the end");
+  fixedpoints->get_option("--force")->excludes("--resume");
+
   auto* benchcmd = app.add_subcommand("bench", "Throughput benchmark: kernel ceiling, scalar vs batch, threads");
   benchcmd->add_option("--sweep", bench.sweep_path,
                        "Workload (default: sweeps/bench.json of the source tree the binary was built from)");
@@ -442,6 +510,7 @@ int main(int argc, char** argv) {
       return cmd_trace(sweep_path, at, out, trace_options);
     }
     if (*returnmap) return cmd_returnmap(sweep_path, at, out, samples);
+    if (*fixedpoints) return cmd_fixedpoints(sweep_path, out, threads, quiet, force, resume);
     if (*benchcmd) return run_bench(bench);
   } catch (const InputError& e) {
     std::cerr << "slipsweep: error: " << e.what() << "\n";

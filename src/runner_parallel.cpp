@@ -132,6 +132,53 @@ void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLa
 
 int default_threads() { return omp_get_max_threads(); }
 
+void parallel_indices(int threads, std::size_t count, const std::function<bool()>& stop,
+                      const std::function<void(std::size_t)>& work, const std::function<void(std::size_t)>& sink) {
+  std::atomic<std::size_t> next{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr failure;
+  const auto record_failure = [&] {
+#pragma omp critical(slipsweep_failure)
+    {
+      if (!failure) failure = std::current_exception();
+    }
+    failed.store(true);
+  };
+#pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
+  {
+    for (;;) {
+      if (failed.load(std::memory_order_relaxed)) break;
+      bool halt = false;
+      try {
+        halt = stop();
+      } catch (...) {
+        record_failure();
+        break;
+      }
+      if (halt) break;
+      const std::size_t i = next.fetch_add(1, std::memory_order_relaxed);
+      if (i >= count) break;
+      try {
+        work(i);
+      } catch (...) {
+        record_failure();
+        break;
+      }
+#pragma omp critical(slipsweep_writer)
+      {
+        if (!failed.load()) {
+          try {
+            sink(i);
+          } catch (...) {
+            record_failure();
+          }
+        }
+      }
+    }
+  }
+  if (failure) std::rethrow_exception(failure);
+}
+
 std::vector<double> run_batch_threads(const RunOptions& options, const std::vector<RunQueue*>& queues) {
   std::vector<double> cpu(queues.size(), 0.0);
   std::exception_ptr failure;

@@ -394,6 +394,39 @@ void read_options(const Reader& rd, const json& root, RunOptions& o, json& norm)
                       {"max_apex_height", cl.max_apex_height}};
 }
 
+/// Read "fixed_points" (the table kFixedPointOptions) into `f`; then validate(FixedPointOptions).
+/// The block goes into the normalized sweep only when given, so that the normalized form of a
+/// sweep without it (stored in basin files) does not change.
+void read_fixed_point_options(const Reader& rd, const json& root, FixedPointOptions& f, json& norm) {
+  if (!root.contains("fixed_points")) return;
+  const json& j = rd.object(root["fixed_points"], "fixed_points");
+  std::vector<std::string_view> names;
+  for (const FixedPointOptionInfo& o : kFixedPointOptions) names.push_back(o.name);
+  rd.known_keys(j, "fixed_points", names);
+  json out = json::object();
+  for (const FixedPointOptionInfo& o : kFixedPointOptions) {
+    const std::string key(o.name), path = child("fixed_points", key);
+    if (o.count != nullptr) {
+      if (j.contains(key)) {
+        const double v = rd.integer(j[key], path);
+        if (v < 0 || v > std::numeric_limits<std::uint32_t>::max()) rd.fail(path, key + " = " + fmt(v) + ": out of range");
+        f.*o.count = static_cast<std::uint32_t>(v);
+      }
+      out[key] = f.*o.count;
+    } else {
+      if (j.contains(key)) f.*o.number = rd.number(j[key], path);
+      out[key] = f.*o.number;
+    }
+  }
+  try {
+    validate(f);
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    rd.fail(child("fixed_points", msg.substr(0, msg.find(" = "))), msg);
+  }
+  norm["fixed_points"] = out;
+}
+
 std::string default_name(const std::string& source) {
   const std::string stem = std::filesystem::path(source).stem().string();
   return stem.empty() ? "sweep" : stem;
@@ -443,7 +476,7 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
   const Reader rd{source};
   const json root = parse_text(json_text, rd);
   rd.object(root, "");
-  rd.known_keys(root, "", {"name", "description", "model", "axes", "integrator", "classify", "output"});
+  rd.known_keys(root, "", {"name", "description", "model", "axes", "integrator", "classify", "fixed_points", "output"});
 
   Sweep s;
   json norm = json::object();
@@ -508,6 +541,7 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
 
   for (PendingAxis& pa : pending) expand_axis(rd, pa);
   read_options(rd, root, s.options, norm);
+  read_fixed_point_options(rd, root, s.fixed_points, norm);
 
   s.output = root.contains("output") ? rd.string(root["output"], "output") : "results/" + s.name + ".h5";
 

@@ -25,27 +25,10 @@
 #include <vector>
 
 #include "slipsweep/engine.hpp"
+#include "slipsweep/fixedpoint_options.hpp"
 #include "slipsweep/model.hpp"
 
 namespace slipsweep {
-
-/// Options of the fixed-point search (the "fixed_points" block of a sweep file).
-struct FixedPointOptions {
-  std::uint32_t samples = 100;        ///< uniform samples of P_E: spacing 1/samples of the interval, >= 2
-  std::uint32_t lower_samples = 50;   ///< extra samples over the lowest lower_fraction of the interval, >= 0
-  double lower_fraction = 0.05;       ///< part of the interval above l0 cos(gamma_td) sampled densely, in (0, 1)
-  double end_fraction = 0.001;        ///< one sample this far (relative) inside each end, in (0, 0.5)
-  std::uint32_t max_fixed_points = 4; ///< fixed points kept per cell (the lowest), 1..16
-  double root_tol = 1e-11;            ///< bracket width / Newton step at convergence [m, and m/s for vx], > 0
-  std::uint32_t newton_seeds = 3;     ///< seed grid per (y, vx) dimension for 2-D cells, 0..16
-  std::uint32_t newton_iterations = 40; ///< Newton iterations per seed, >= 1
-};
-
-/// Throws InputError naming the first bad option ("samples = 1: must be >= 2").
-void validate(const FixedPointOptions& f);
-
-/// Most fixed points a file can keep per cell (FixedPointOptions::max_fixed_points <= this).
-inline constexpr std::uint32_t kMaxFixedPointsLimit = 16;
 
 /// One stride of the apex map, built on the engine's pieces (RunTracker's start checks and
 /// touchdown, integrate_stance, apex_after_liftoff). Constant per cell.

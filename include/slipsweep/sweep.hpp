@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "slipsweep/fixedpoint_options.hpp"
 #include "slipsweep/model.hpp"
 
 namespace slipsweep {
@@ -38,6 +39,7 @@ struct Sweep {
   ModelParams base;                  ///< fixed parameters (axis parameters hold their first value)
   std::vector<Axis> axes;            ///< in the JSON's order; may be empty (a single run)
   RunOptions options;                ///< integrator and classify options, defaults filled in
+  FixedPointOptions fixed_points;    ///< the "fixed_points" block, defaults filled in
   std::string output;                ///< output path as given (relative to the current directory)
   std::string normalized_json;       ///< the sweep with defaults filled in (stored in the HDF5 file)
 
