@@ -329,21 +329,57 @@ int cmd_returnmap(const std::string& sweep_path, const std::string& at, const st
   const Sweep sweep = load_sweep(sweep_path);
   if (samples < 2) throw InputError("--samples " + std::to_string(samples) + ": must be >= 2");
   const std::size_t cell = resolve_at(sweep, at);
-  const ReturnMap map = sample_return_map(sweep.cell_params(cell), sweep.options, samples);
-  std::vector<Column> cols{{"apex_height_in", "m", "apex height y_i", map.apex_height_in},
-                           {"apex_height_out", "m", "next apex height y_i+1 (NaN: no liftoff)", map.apex_height_out},
-                           {"apex_speed_out", "m s-1", "forward speed at the next apex", map.apex_speed_out}};
-  std::vector<Attribute> attrs = param_attributes(map.params);
+  const ModelParams p = sweep.cell_params(cell);
+  // The curve: the height map at the cell's energy, feasible samples only (NaN where the stride
+  // does not lift off or its next apex is no valid start); the fixed points and multipliers
+  // come from the atlas's finder, on the map that governs the cell (1-D P_E or 2-D P).
+  const ApexMap map(p, sweep.options);
+  const FixedPointResult fps = find_fixed_points(p, sweep.options, sweep.fixed_points);
+  const double lo = map.y_touchdown(), hi = p.energy / (p.m * p.g);
+  std::vector<double> y_in, y_out, v_out;
+  std::uint64_t steps = 0;
+  for (std::size_t i = 0; i < samples; ++i) {
+    const double y = lo + (hi - lo) * (double(i) + 0.5) / double(samples);
+    Apex next{std::nan(""), std::nan("")};
+    if (!map.stride_at_energy(y, next, steps)) next = {std::nan(""), std::nan("")};
+    y_in.push_back(y), y_out.push_back(next.height), v_out.push_back(next.speed);
+  }
+  std::vector<Column> cols{{"apex_height_in", "m", "apex height y_i", y_in},
+                           {"apex_height_out", "m", "next apex height y_i+1 (NaN: no feasible stride)", y_out},
+                           {"apex_speed_out", "m s-1", "forward speed at the next apex", v_out}};
+  const std::string which = fps.two_dimensional
+                                ? "2-D map P(y, vx): the curve is its height at the cell's start energy, not a closed map"
+                                : "1-D map P_E(y) at the cell's energy";
+  std::vector<Attribute> attrs = param_attributes(p);
   attrs.push_back({"kind", 0, "slipsweep returnmap"});
   attrs.push_back({"cell", 0, describe_cell(sweep, cell)});
-  attrs.push_back({"y_touchdown", map.y_touchdown, ""});
-  attrs.push_back({"y_max", map.y_max, ""});
+  attrs.push_back({"y_touchdown", lo, ""});
+  attrs.push_back({"y_max", hi, ""});
+  attrs.push_back({"map", 0, which});
+  attrs.push_back({"map_dimension", fps.two_dimensional ? 2.0 : 1.0, ""});
+  attrs.push_back({"fixed_point_count", double(fps.points.size()), ""});
+  std::printf("%s: return map at %s, %zu apex heights in (%.6g, %.6g) m; %s\n", out.c_str(),
+              describe_cell(sweep, cell).c_str(), samples, lo, hi, which.c_str());
+  for (std::size_t i = 0; i < fps.points.size(); ++i) {
+    const FixedPoint& fp = fps.points[i];
+    const std::string key = "fixed_point_" + std::to_string(i) + "_";
+    attrs.push_back({key + "apex_height", fp.apex_height, ""});
+    attrs.push_back({key + "apex_speed", fp.apex_speed, ""});
+    attrs.push_back({key + "multiplier_real", fp.multiplier[0].real(), ""});
+    attrs.push_back({key + "multiplier_imag", fp.multiplier[0].imag(), ""});
+    attrs.push_back({key + "multiplier2_real", fp.multiplier[1].real(), ""});
+    attrs.push_back({key + "multiplier2_imag", fp.multiplier[1].imag(), ""});
+    attrs.push_back({key + "spectral_radius", fp.spectral_radius, ""});
+    attrs.push_back({key + "stable", fp.stable ? 1.0 : 0.0, ""});
+    std::printf("  fixed point %zu: y* = %.9f m, vx* = %.9f m/s, multiplier%s %.6g%+.6gi", i, fp.apex_height,
+                fp.apex_speed, fps.two_dimensional ? "s" : "", fp.multiplier[0].real(), fp.multiplier[0].imag());
+    if (fps.two_dimensional) std::printf(", %.6g%+.6gi", fp.multiplier[1].real(), fp.multiplier[1].imag());
+    std::printf(" (spectral radius %.6g: %s)\n", fp.spectral_radius, fp.stable ? "stable" : "unstable");
+  }
+  if (fps.points.empty()) std::printf("  no fixed point\n");
   write_series(out, cols, attrs);
-  std::printf("%s: return map at %s, %zu apex heights in (%.6g, %.6g) m\n", out.c_str(),
-              describe_cell(sweep, cell).c_str(), samples, map.y_touchdown, map.y_max);
   return 0;
 }
-
 
 /// The default atlas path: the sweep's output with "_fixedpoints" before ".h5".
 std::string atlas_path(const std::string& output) {
@@ -464,7 +500,8 @@ int main(int argc, char** argv) {
                   "Write one row per apex (stride, t, x, apex_height, apex_speed, energy) instead of the time "
                   "series (cheap for long runs; full traces stop at 5e6 samples)");
 
-  auto* returnmap = app.add_subcommand("returnmap", "Sample the apex return map of one grid point");
+  auto* returnmap = app.add_subcommand(
+      "returnmap", "Sample the apex return map of one grid point and find its fixed points (as fixedpoints does)");
   returnmap->add_option("sweep", sweep_path, "Sweep JSON file")->required();
   returnmap->add_option("--at", at, "Grid point, e.g. k=20000,gamma_td_deg=22: the nearest cell, printed when it differs; a value more "
                   "than half a grid step outside an axis is an error; axes with one value may be left out");
