@@ -90,6 +90,25 @@ def fixed_points(y_in, y_out):
     return result
 
 
+def finder_fixed_points(attrs):
+    """The fixed points `slipsweep returnmap` found with the atlas finder (its attributes
+    fixed_point_<i>_*), as [{'apex_height', 'slope', 'stable'}], or None when the file has none
+    (older files). 'slope' is the first multiplier's real part: P_E' on the 1-D map, the
+    eigenvalue of largest modulus on the 2-D map."""
+    n = attrs.get("fixed_point_count")
+    if not isinstance(n, float):
+        return None
+    out = []
+    for i in range(int(n)):
+        key = f"fixed_point_{i}_"
+        y = attrs.get(key + "apex_height")
+        if not isinstance(y, float):
+            return None
+        out.append({"apex_height": y, "slope": attrs.get(key + "multiplier_real", float("nan")),
+                    "stable": bool(attrs.get(key + "stable", 0.0) == 1.0)})
+    return out
+
+
 def main():
     args = build_parser().parse_args()
     fmt = cli.check_output_arguments(args)
@@ -98,7 +117,9 @@ def main():
     order = np.argsort(cols["apex_height_in"], kind="stable")
     y_in = cols["apex_height_in"][order]
     y_out = cols["apex_height_out"][order]
-    fps = fixed_points(y_in, y_out)
+    fps = finder_fixed_points(attrs)
+    if fps is None:  # a file without the finder's fixed points: find them on the samples
+        fps = fixed_points(y_in, y_out)
 
     import matplotlib.transforms as mtransforms
     fig = fig_out.new_figure(args, DEFAULT_FIGSIZE)
@@ -150,6 +171,8 @@ def main():
         title = args.title
     else:
         title = f"apex return map, {len(fps)} fixed point(s)"
+        if isinstance(attrs.get("map"), str):
+            title += f" of the {attrs['map']}"
         model = model_title(attrs)
         if model:
             title += "\n" + model
