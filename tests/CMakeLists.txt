@@ -73,3 +73,10 @@ if(SLIPSWEEP_PYTHON)
            $<TARGET_FILE:slipsweep> --sweep ${PROJECT_SOURCE_DIR}/sweeps/quickstart.json)
   set_tests_properties(slurm PROPERTIES RUN_SERIAL TRUE LABELS python TIMEOUT 900)
 endif()
+
+# The stability atlas end to end (slipsweep fixedpoints, xarray, plot_stability.py).
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME fixedpoints_cli COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_fixedpoints_cli.py
+           $<TARGET_FILE:slipsweep>)
+  set_tests_properties(fixedpoints_cli PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS python)
+endif()
