@@ -8,6 +8,7 @@
 #include <numbers>
 
 #include "slipsweep/fixedpoints.hpp"
+#include "slipsweep/sweep.hpp"
 #include "support/reference.hpp"
 
 using namespace slipsweep;
@@ -251,4 +252,26 @@ TEST_CASE("fixed points: options are validated with their names", "[fixedpoints]
   f = {};
   f.root_tol = 0;
   CHECK_THROWS_WITH(validate(f), "root_tol = 0: must be in (0, 1e-3)");
+}
+
+TEST_CASE("fixed points: the fixed_points block of a sweep file", "[fixedpoints]") {
+  const std::string head = R"({"model": {"k": 20000}, "axes": [{"param": "c", "values": [0, 5]}])";
+  const Sweep plain = parse_sweep(head + "}", "s.json");
+  CHECK(plain.fixed_points.samples == FixedPointOptions{}.samples);
+  CHECK(plain.normalized_json.find("fixed_points") == std::string::npos);  // basin files unchanged
+  const Sweep s = parse_sweep(head + R"(, "fixed_points": {"samples": 200, "root_tol": 1e-10, "max_fixed_points": 2}})",
+                              "s.json");
+  CHECK(s.fixed_points.samples == 200);
+  CHECK(s.fixed_points.root_tol == 1e-10);
+  CHECK(s.fixed_points.max_fixed_points == 2);
+  CHECK(s.fixed_points.newton_seeds == FixedPointOptions{}.newton_seeds);
+  CHECK(s.normalized_json.find("\"newton_seeds\":3") != std::string::npos);  // defaults filled in
+  CHECK_THROWS_WITH(parse_sweep(head + R"(, "fixed_points": {"samples": 1.5}})", "s.json"),
+                    "s.json: fixed_points.samples: expected an integer, got 1.5");
+  CHECK_THROWS_WITH(parse_sweep(head + R"(, "fixed_points": {"max_fixed_points": 17}})", "s.json"),
+                    "s.json: fixed_points.max_fixed_points: max_fixed_points = 17: must be in 1..16");
+  CHECK_THROWS_WITH(parse_sweep(head + R"(, "fixed_points": {"root_tol": -1}})", "s.json"),
+                    "s.json: fixed_points.root_tol: root_tol = -1: must be in (0, 1e-3)");
+  CHECK_THROWS_WITH(parse_sweep(head + R"(, "fixed_points": [1]})", "s.json"),
+                    Catch::Matchers::StartsWith("s.json: fixed_points: expected an object"));
 }
