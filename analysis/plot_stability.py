@@ -225,9 +225,13 @@ def main():
     handles = [mpatches.Patch(color=cmap(0.4), label=f"stable fixed point ({totals['stable']} cells)"),
                mpatches.Patch(color=ONLY_UNSTABLE, label=f"only unstable fixed points ({totals['only_unstable']})"),
                mpatches.Patch(color=NONE, label=f"no fixed point ({totals['none']})")]
-    # below the last panel, inside the constrained layout
-    axs[n - 1].legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=7.5,
-                      frameon=False)
+    if len(axs) > n:  # a spare panel of the facet grid holds the legend
+        axs[n].set_visible(True)
+        axs[n].axis("off")
+        axs[n].legend(handles=handles, loc="center", fontsize=7.5, frameon=False)
+    else:  # below the last panel, inside the constrained layout
+        axs[n - 1].legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.1),
+                          ncol=3 if n == 1 else 1, fontsize=7.5, frameon=False)
     fixed_text = ", ".join(f"{atlas.axes[i][0]} = {atlas.axes[i][1][j]:g}" for i, j in fixed.items()
                            if len(atlas.axes[i][1]) > 1)
     title = args.title if args.title is not None else \
