@@ -255,7 +255,7 @@ TEST_CASE("fixed points: options are validated with their names", "[fixedpoints]
 }
 
 TEST_CASE("fixed points: the fixed_points block of a sweep file", "[fixedpoints]") {
-  const std::string head = R"({"model": {"k": 20000}, "axes": [{"param": "c", "values": [0, 5]}])";
+  const std::string head = R"({"model": {"m": 80, "l0": 1, "g": 9.81, "k": 20000, "gamma_td_deg": 22, "energy": 1860, "apex_height": 1}, "axes": [{"param": "c", "values": [0, 5]}])";
   const Sweep plain = parse_sweep(head + "}", "s.json");
   CHECK(plain.fixed_points.samples == FixedPointOptions{}.samples);
   CHECK(plain.normalized_json.find("fixed_points") == std::string::npos);  // basin files unchanged
