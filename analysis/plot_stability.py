@@ -6,7 +6,7 @@ all unstable and cells without any in two neutral colours, with counts in the le
 Examples:
   plot_stability.py results/seyfarth2002_fixedpoints.h5 -o atlas.png --angle-of-attack
   plot_stability.py results/damped_torque_fixedpoints.h5 -o atlas.png --facet gamma_td_deg
-  plot_stability.py results/damped_torque_fixedpoints.h5 -o atlas.png --at gamma_td_deg=22
+  plot_stability.py results/damped_torque_fixedpoints.h5 -o atlas.png --at gamma_td_deg=22 --unstable-radius
 
 A cell with several stable fixed points shows the smallest spectral radius.
 """
@@ -34,6 +34,7 @@ MAX_PANELS = 16
 ONLY_UNSTABLE = "#8c8c8c"  # neutral dark grey
 NONE = "#e4e4e4"           # neutral light grey
 CMAP = "viridis"
+UNSTABLE_CMAP = "YlOrRd"
 GAMMA_AXES = ("gamma_td_deg", "gamma_td")
 ALPHA_LABEL = "angle of attack $\\alpha_0$ = 90° − $\\gamma_{td}$ [degree]"
 
@@ -49,6 +50,10 @@ def build_parser():
     p.add_argument("--at", action="append", default=[], metavar="P=V",
                    help="fix an axis at its grid value nearest to V (repeat, or separate by commas)")
     p.add_argument("--facet", metavar="P", default=None, help="one panel per value of axis P")
+    p.add_argument("--unstable-radius", action="store_true",
+                   help="colour cells with only unstable fixed points by their smallest spectral radius "
+                        "(1 to 10, log scale, a second colour bar) instead of one grey: shows ridges of "
+                        "weakly unstable gaits")
     p.add_argument("--angle-of-attack", action="store_true",
                    help="show a gamma_td_deg / gamma_td axis as the angle of attack 90° - gamma_td")
     return p
@@ -166,6 +171,8 @@ def main():
         raise InputError("nothing left to plot: --at and --facet use every axis")
 
     rho, has_stable, only_unstable, none = classes(atlas.stable, atlas.radius, atlas.count)
+    weakest = np.where(atlas.stable == 0, atlas.radius, np.inf).min(axis=-1)  # least unstable
+    weakest = np.where(only_unstable & np.isfinite(weakest), weakest, np.nan)
     panels = range(len(atlas.axes[facet][1])) if facet is not None else [None]
     import matplotlib.colors as mcolors
     import matplotlib.patches as mpatches
@@ -177,7 +184,7 @@ def main():
     cmap = matplotlib_cmap()
     norm = mcolors.Normalize(0.0, 1.0)
     totals = {"stable": 0, "only_unstable": 0, "none": 0}
-    mesh = None
+    mesh = umesh = None
     for k, p in enumerate(panels):
         index = [slice(None)] * len(atlas.axes)
         for i, j in fixed.items():
@@ -185,10 +192,10 @@ def main():
         if facet is not None:
             index[facet] = p
         sel = tuple(index)
-        r, s, u, z = rho[sel], has_stable[sel], only_unstable[sel], none[sel]
+        r, s, u, z, w = rho[sel], has_stable[sel], only_unstable[sel], none[sel], weakest[sel]
         order = [i for i in range(len(atlas.axes)) if isinstance(index[i], slice)]
         if len(free) == 1:
-            r, s, u, z = (a[np.newaxis, :] for a in (r, s, u, z))
+            r, s, u, z, w = (a[np.newaxis, :] for a in (r, s, u, z, w))
             ya, xa = None, free[0]
         else:
             ya, xa = order[0], order[1]
@@ -203,11 +210,14 @@ def main():
             yo = np.argsort(yv, kind="stable")
         else:
             yv, yl, yo = np.array([0.0]), "", np.array([0])
-        r, s, u, z = (a[np.ix_(yo, xo)] for a in (r, s, u, z))
+        r, s, u, z, w = (a[np.ix_(yo, xo)] for a in (r, s, u, z, w))
         xe, ye = edges(xv[xo]), edges(yv[yo])
         neutral = np.where(u, 1.0, np.where(z, 0.0, np.nan))
         ax.pcolormesh(xe, ye, np.ma.masked_invalid(neutral),
                       cmap=mcolors.ListedColormap([NONE, ONLY_UNSTABLE]), vmin=0, vmax=1, shading="flat")
+        if args.unstable_radius:
+            umesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(w), cmap=UNSTABLE_CMAP,
+                                  norm=mcolors.LogNorm(1.0, 10.0), shading="flat")
         mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(r), cmap=cmap, norm=norm, shading="flat")
         ax.set_xlabel(xl, fontsize=8)
         if ya is not None:
@@ -222,8 +232,12 @@ def main():
         ax.set_visible(False)
     cbar = fig.colorbar(mesh, ax=list(axs[:n]), shrink=0.85)
     cbar.set_label("spectral radius of the stable fixed point", fontsize=8)
+    if args.unstable_radius:
+        ucbar = fig.colorbar(umesh, ax=list(axs[:n]), shrink=0.85, extend="max")
+        ucbar.set_label("smallest spectral radius, only unstable fixed points", fontsize=8)
     handles = [mpatches.Patch(color=cmap(0.4), label=f"stable fixed point ({totals['stable']} cells)"),
-               mpatches.Patch(color=ONLY_UNSTABLE, label=f"only unstable fixed points ({totals['only_unstable']})"),
+               mpatches.Patch(color=matplotlib_cmap(UNSTABLE_CMAP)(0.5) if args.unstable_radius else ONLY_UNSTABLE,
+                              label=f"only unstable fixed points ({totals['only_unstable']})"),
                mpatches.Patch(color=NONE, label=f"no fixed point ({totals['none']})")]
     if len(axs) > n:  # a spare panel of the facet grid holds the legend
         axs[n].set_visible(True)
@@ -245,9 +259,9 @@ def main():
     return 0
 
 
-def matplotlib_cmap():
+def matplotlib_cmap(name=CMAP):
     import matplotlib
-    return matplotlib.colormaps[CMAP] if hasattr(matplotlib, "colormaps") else matplotlib.cm.get_cmap(CMAP)
+    return matplotlib.colormaps[name] if hasattr(matplotlib, "colormaps") else matplotlib.cm.get_cmap(name)
 
 
 if __name__ == "__main__":

@@ -322,8 +322,12 @@ FixedPointResult find_2d(const ApexMap& map, const FixedPointOptions& f) {
     fp.apex_speed = roots[i][1] * P.lv;
     fp.multiplier[0] = fp.multiplier[1] = {kNaN, 0.0};
     Mat2 J{};
-    // Central differences in the scaled variables (the multipliers do not depend on scaling).
-    if (jacobian(P, roots[i], roots[i], 1e-5, true, J)) {
+    // Central differences in the scaled variables (the multipliers do not depend on scaling);
+    // the step shrinks when a fixed point lies so close to the feasible set's edge (e.g. a
+    // touchdown just above l0 cos gamma_td) that a difference stride is infeasible.
+    bool have_j = false;
+    for (double h = 1e-5; h > 1e-8 && !have_j; h *= 0.1) have_j = jacobian(P, roots[i], roots[i], h, true, J);
+    if (have_j) {
       const double tr = J[0][0] + J[1][1], det = J[0][0] * J[1][1] - J[0][1] * J[1][0];
       const double disc = 0.25 * tr * tr - det;
       if (disc >= 0) {
