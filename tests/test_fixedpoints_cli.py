@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """`slipsweep fixedpoints` end to end: the file read back with xarray (named dimensions, the
 Seyfarth cell's fixed points), bit-identical across thread counts, the apex_height axis
-dropped with a note, bad input (exit 2, one line, no output), and plot_stability.py on it.
+dropped with a note, bad input (exit 2, one line, no output), SIGINT (exit 130, no file) and
+plot_stability.py on it.
 
 Usage: test_fixedpoints_cli.py SLIPSWEEP_BINARY
 """
@@ -100,6 +101,24 @@ class FixedPointsCommand(testlib.TempDirCase):
             json.dump(dict(SWEEP, fixed_points={"sample": 100}), f)
         r = testlib.slipsweep("fixedpoints", bad, "-o", self.path("bad.h5"))
         self.assert_input_error(r, "fixed_points", "unknown key 'sample'")
+
+    def test_interrupt_writes_nothing(self):
+        import signal
+        import time
+        big = self.path("big.json")
+        with open(big, "w") as f:
+            json.dump(dict(SWEEP, model=dict(SWEEP["model"], apex_height=1.0),
+                           axes=[{"param": "k", "linspace": [10000, 30000, 40]},
+                                 {"param": "gamma_td_deg", "linspace": [18, 28, 40]}]), f)
+        out = self.path("big.h5")
+        p = testlib.slipsweep_popen("fixedpoints", big, "-o", out, "--threads", 1)
+        time.sleep(1.0)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=300)
+        self.assertEqual(p.returncode, 130, err)
+        self.assertIn("no atlas written", err)
+        self.assertFalse(os.path.exists(out))
+        self.assertFalse(os.path.exists(out + ".tmp"))
 
     def test_plot_stability(self):
         out, stats = self.path("atlas.png"), self.path("atlas.json")
