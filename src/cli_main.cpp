@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -20,7 +21,9 @@
 
 #include "bench.hpp"
 #include "progress.hpp"
+#include "slipsweep/atlas.hpp"
 #include "slipsweep/batch.hpp"
+#include "slipsweep/fixedpoints.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/runner.hpp"
 #include "slipsweep/shard.hpp"
@@ -406,18 +409,109 @@ int cmd_returnmap(const std::string& sweep_path, const std::string& at, const st
   const Sweep sweep = load(sweep_path);
   if (samples < 2) throw InputError("--samples " + std::to_string(samples) + ": must be >= 2");
   const std::size_t cell = resolve_at(sweep, at);
-  const ReturnMap map = sample_return_map(sweep.cell_params(cell), sweep.options, samples);
-  std::vector<Column> cols{{"apex_height_in", "m", "apex height y_i", map.apex_height_in},
-                           {"apex_height_out", "m", "next apex height y_i+1 (NaN: no liftoff)", map.apex_height_out},
-                           {"apex_speed_out", "m s-1", "forward speed at the next apex", map.apex_speed_out}};
-  std::vector<Attribute> attrs = param_attributes(map.params);
+  const ModelParams p = sweep.cell_params(cell);
+  // The curve: the height map at the cell's energy, feasible samples only (NaN where the stride
+  // does not lift off or its next apex is no valid start); the fixed points and multipliers
+  // come from the atlas's finder, on the map that governs the cell (1-D P_E or 2-D P).
+  const ApexMap map(p, sweep.options);
+  const FixedPointResult fps = find_fixed_points(p, sweep.options, sweep.fixed_points);
+  const double lo = map.y_touchdown(), hi = p.energy / (p.m * p.g);
+  std::vector<double> y_in, y_out, v_out;
+  std::uint64_t steps = 0;
+  for (std::size_t i = 0; i < samples; ++i) {
+    const double y = lo + (hi - lo) * (double(i) + 0.5) / double(samples);
+    Apex next{std::nan(""), std::nan("")};
+    if (!map.stride_at_energy(y, next, steps)) next = {std::nan(""), std::nan("")};
+    y_in.push_back(y), y_out.push_back(next.height), v_out.push_back(next.speed);
+  }
+  std::vector<Column> cols{{"apex_height_in", "m", "apex height y_i", y_in},
+                           {"apex_height_out", "m", "next apex height y_i+1 (NaN: no feasible stride)", y_out},
+                           {"apex_speed_out", "m s-1", "forward speed at the next apex", v_out}};
+  const std::string which = fps.two_dimensional
+                                ? "2-D map P(y, vx): the curve is its height at the cell's start energy, not a closed map"
+                                : "1-D map P_E(y) at the cell's energy";
+  std::vector<Attribute> attrs = param_attributes(p);
   attrs.push_back({"kind", 0, "slipsweep returnmap"});
   attrs.push_back({"cell", 0, describe_cell(sweep, cell)});
-  attrs.push_back({"y_touchdown", map.y_touchdown, ""});
-  attrs.push_back({"y_max", map.y_max, ""});
+  attrs.push_back({"y_touchdown", lo, ""});
+  attrs.push_back({"y_max", hi, ""});
+  attrs.push_back({"map", 0, which});
+  attrs.push_back({"map_dimension", fps.two_dimensional ? 2.0 : 1.0, ""});
+  attrs.push_back({"fixed_point_count", double(fps.points.size()), ""});
+  std::printf("%s: return map at %s, %zu apex heights in (%.6g, %.6g) m; %s\n", out.c_str(),
+              describe_cell(sweep, cell).c_str(), samples, lo, hi, which.c_str());
+  for (std::size_t i = 0; i < fps.points.size(); ++i) {
+    const FixedPoint& fp = fps.points[i];
+    const std::string key = "fixed_point_" + std::to_string(i) + "_";
+    attrs.push_back({key + "apex_height", fp.apex_height, ""});
+    attrs.push_back({key + "apex_speed", fp.apex_speed, ""});
+    attrs.push_back({key + "multiplier_real", fp.multiplier[0].real(), ""});
+    attrs.push_back({key + "multiplier_imag", fp.multiplier[0].imag(), ""});
+    attrs.push_back({key + "multiplier2_real", fp.multiplier[1].real(), ""});
+    attrs.push_back({key + "multiplier2_imag", fp.multiplier[1].imag(), ""});
+    attrs.push_back({key + "spectral_radius", fp.spectral_radius, ""});
+    attrs.push_back({key + "stable", fp.stable ? 1.0 : 0.0, ""});
+    std::printf("  fixed point %zu: y* = %.9f m, vx* = %.9f m/s, multiplier%s %.6g%+.6gi", i, fp.apex_height,
+                fp.apex_speed, fps.two_dimensional ? "s" : "", fp.multiplier[0].real(), fp.multiplier[0].imag());
+    if (fps.two_dimensional) std::printf(", %.6g%+.6gi", fp.multiplier[1].real(), fp.multiplier[1].imag());
+    std::printf(" (spectral radius %.6g: %s)\n", fp.spectral_radius, fp.stable ? "stable" : "unstable");
+  }
+  if (fps.points.empty()) std::printf("  no fixed point\n");
   write_series(out, cols, attrs);
-  std::printf("%s: return map at %s, %zu apex heights in (%.6g, %.6g) m\n", out.c_str(),
-              describe_cell(sweep, cell).c_str(), samples, map.y_touchdown, map.y_max);
+  return 0;
+}
+
+/// The default atlas path: the sweep's output with "_fixedpoints" before ".h5".
+std::string atlas_path(const std::string& output) {
+  const std::string ext = ".h5";
+  if (output.size() > ext.size() && output.compare(output.size() - ext.size(), ext.size(), ext) == 0)
+    return output.substr(0, output.size() - ext.size()) + "_fixedpoints" + ext;
+  return output + "_fixedpoints.h5";
+}
+
+int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force, bool resume) {
+  const Sweep sweep = load_sweep(sweep_path);
+  if (out.empty()) out = atlas_path(sweep.output);
+  if (resume)
+    throw InputError("--resume: fixedpoints writes its file whole at the end, there is nothing to resume; run "
+                     "without --resume");
+  std::error_code ec;
+  if (std::filesystem::exists(out, ec) && !force) throw InputError(out + ": exists; use --force to overwrite");
+  bool dropped = false;
+  const Sweep grid = atlas_sweep(sweep, dropped);
+  if (dropped)
+    std::fprintf(stderr, "slipsweep: note: the apex_height axis is dropped: the start apex does not change the apex "
+                         "map (its first value, %g m, only seeds the 2-D search)\n", grid.base.apex_height);
+  const std::filesystem::path parent = std::filesystem::path(out).parent_path();
+  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+
+  install_signal_handlers(sweep_path, out, 0);
+  std::snprintf(g_first_message, sizeof g_first_message,
+                "slipsweep: signal received: stopping after the cells in flight; nothing is written\n");
+  std::snprintf(g_second_message, sizeof g_second_message, "slipsweep: second signal: stopped at once\n");
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t cells = grid.cell_count();
+  Atlas atlas(cells, grid.fixed_points.max_fixed_points);
+  Progress progress(cells, 0, quiet, -1.0);
+  parallel_indices(
+      threads, cells, [] { return g_signal.load(std::memory_order_relaxed) != 0; },
+      [&](std::size_t i) { atlas.set(i, find_fixed_points(grid.cell_params(i), grid.options, grid.fixed_points)); },
+      [&](std::size_t) { progress.advance(1); });
+  progress.finish();
+  if (g_signal.load() != 0) {
+    std::fprintf(stderr, "slipsweep: interrupted by signal %d: no atlas written (%s untouched)\n", g_signal.load(),
+                 out.c_str());
+    return 128 + g_signal.load();
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  write_atlas(out, sweep, grid, atlas, dropped, force);
+  const AtlasSummary s = summarize(atlas);
+  std::printf("%s: wrote %s\n%llu cells in %.3g s: %.4g cells/s, %.4g RK4 steps/s\n"
+              "  with a stable fixed point: %llu\n  only unstable fixed points: %llu\n  no fixed point: %llu\n"
+              "  (1-D map P_E: %llu cells, 2-D map P(y, vx): %llu cells)\n",
+              sweep.name.c_str(), out.c_str(), (unsigned long long)s.cells, wall, double(s.cells) / wall,
+              double(s.rk4_steps) / wall, (unsigned long long)s.stable, (unsigned long long)s.only_unstable,
+              (unsigned long long)s.none, (unsigned long long)s.map_1d, (unsigned long long)s.map_2d);
   return 0;
 }
 
@@ -499,12 +593,23 @@ int main(int argc, char** argv) {
                   "Write one row per apex (stride, t, x, apex_height, apex_speed, energy) instead of the time "
                   "series (cheap for long runs; full traces stop at 5e6 samples)");
 
-  auto* returnmap = app.add_subcommand("returnmap", "Sample the apex return map of one grid point");
+  auto* returnmap = app.add_subcommand(
+      "returnmap", "Sample the apex return map of one grid point and find its fixed points (as fixedpoints does)");
   returnmap->add_option("sweep", sweep_path, "Sweep JSON file")->required();
   returnmap->add_option("--at", at, "Grid point, e.g. k=20000,gamma_td_deg=22: the nearest cell, printed when it differs; a value more "
                   "than half a grid step outside an axis is an error; axes with one value may be left out");
   returnmap->add_option("-o,--output", out, "Output .h5 or .csv")->required();
   returnmap->add_option("--samples", samples, "Apex heights sampled (default 400)");
+
+  auto* fixedpoints = app.add_subcommand(
+      "fixedpoints", "Find every fixed point of the apex map and its multipliers over a sweep's grid (stability atlas)");
+  fixedpoints->add_option("sweep", sweep_path, "Sweep JSON file")->required();
+  fixedpoints->add_option("-o,--output", out, "Output HDF5 file (default: the sweep's output with _fixedpoints before .h5)");
+  fixedpoints->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 4096));
+  fixedpoints->add_flag("--quiet", quiet, "No progress line");
+  fixedpoints->add_flag("--force", force, "Overwrite an existing output");
+  fixedpoints->add_flag("--resume", resume, "Not supported yet: the atlas is written whole at the end");
+  fixedpoints->get_option("--force")->excludes("--resume");
 
   auto* benchcmd = app.add_subcommand("bench", "Throughput benchmark: kernel ceiling, scalar vs batch, threads");
   benchcmd->add_option("--sweep", bench.sweep_path,
@@ -538,6 +643,7 @@ int main(int argc, char** argv) {
       return cmd_trace(sweep_path, at, out, trace_options);
     }
     if (*returnmap) return cmd_returnmap(sweep_path, at, out, samples);
+    if (*fixedpoints) return cmd_fixedpoints(sweep_path, out, threads, quiet, force, resume);
     if (*benchcmd) return run_bench(bench);
   } catch (const InputError& e) {
     std::cerr << "slipsweep: error: " << e.what() << "\n";

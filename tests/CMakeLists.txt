@@ -11,6 +11,7 @@ add_executable(slipsweep_tests
   test_fields_doc.cpp
   test_cli_units.cpp
   test_shard.cpp
+  test_fixedpoints.cpp
 )
 target_include_directories(slipsweep_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slipsweep_tests PRIVATE slipsweep_core slipsweep_cli Catch2::Catch2)
@@ -79,4 +80,11 @@ endif()
 if(SLIPSWEEP_PYTHON)
   add_test(NAME shard_cli COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_shard_cli.py $<TARGET_FILE:slipsweep>)
   set_tests_properties(shard_cli PROPERTIES SKIP_RETURN_CODE 77 LABELS python TIMEOUT 900)
+endif()
+
+# The stability atlas end to end (slipsweep fixedpoints, xarray, plot_stability.py).
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME fixedpoints_cli COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_fixedpoints_cli.py
+           $<TARGET_FILE:slipsweep>)
+  set_tests_properties(fixedpoints_cli PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS python)
 endif()

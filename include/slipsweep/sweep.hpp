@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "slipsweep/fixedpoint_options.hpp"
 #include "slipsweep/model.hpp"
 
 namespace slipsweep {
@@ -71,6 +72,7 @@ struct Sweep {
   /// of attack.
   std::vector<std::string> warnings;
   RunOptions options;                ///< integrator and classify options, defaults filled in
+  FixedPointOptions fixed_points;    ///< the "fixed_points" block, defaults filled in
   std::string output;                ///< output path as given (relative to the current directory)
   std::string normalized_json;       ///< the sweep with defaults filled in (stored in the HDF5 file)
 
