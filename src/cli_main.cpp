@@ -485,7 +485,7 @@ int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads,
   const std::filesystem::path parent = std::filesystem::path(out).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent, ec);
 
-  install_signal_handlers(sweep_path, out, 0);
+  install_signal_handlers(sweep_path, out, "-o " + out, 0);
   std::snprintf(g_first_message, sizeof g_first_message,
                 "slipsweep: signal received: stopping after the cells in flight; nothing is written\n");
   std::snprintf(g_second_message, sizeof g_second_message, "slipsweep: second signal: stopped at once\n");
