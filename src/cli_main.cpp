@@ -204,8 +204,14 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
                  again.c_str());
     return 128 + g_signal.load();
   }
-  file.finish();
+  const ResultSummary whole = file.finish();
   std::printf("%s: wrote %s\n%s", sweep.name.c_str(), out.c_str(), summary.report().c_str());
+  if (summary.cells_before > 0 && whole.cells > 0) {  // resumed: the outcomes of the whole file too
+    std::printf("outcomes of all %llu cells of the file:\n", static_cast<unsigned long long>(whole.cells));
+    for (std::size_t i = 0; i < whole.outcome_counts.size(); ++i)
+      std::printf("  %s: %llu\n", std::string(kOutcomeNames[i]).c_str(),
+                  static_cast<unsigned long long>(whole.outcome_counts[i]));
+  }
   return 0;
 }
 

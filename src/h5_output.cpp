@@ -52,7 +52,7 @@ void PartialFileSource::read_unit(std::size_t unit, std::vector<RunResult>& out)
     throw RuntimeError("work unit " + std::to_string(unit) + " no longer matches its checksum");
 }
 
-void write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source) {
+ResultSummary write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source) {
   bool created = false;
   try {
     ResultObjects out = create_result(target, sweep, grid);
@@ -76,6 +76,7 @@ void write_canonical(const std::string& target, const Sweep& sweep, const Grid& 
     out.close_objects();
     sync_file(out.file.get(), target);
     if (out.file.close() < 0) fail("closing the file");
+    return summary;
   } catch (...) {
     std::error_code ec;
     if (created) fs::remove(target, ec);
@@ -342,7 +343,7 @@ void ResultFile::flush() {
   h5::with_path(m.partial, [&] { m.commit(); });
 }
 
-void ResultFile::finish() {
+ResultSummary ResultFile::finish() {
   Impl& m = *impl_;
   m.open_check();
   const std::string tmp = m.path + ".tmp";
@@ -360,7 +361,7 @@ void ResultFile::finish() {
     m.finished = true;
     if (closed < 0) h5::fail(m.partial + ": closing the file");
     h5::publish(m.partial, m.path, m.overwrite);
-    return;
+    return {};
   }
   // The copy is written while the partial file exists: room for it first.
   {
@@ -368,9 +369,10 @@ void ResultFile::finish() {
     const fs::space_info space = fs::space(fs::absolute(m.partial, ec).parent_path(), ec);
     if (!ec) h5::check_room_for_copy(m.path, m.partial, space.available);
   }
+  ResultSummary summary;
   h5::with_path(tmp, [&] {
     h5::PartialFileSource source(m.objects, m.grid, m.done, m.checksum);
-    h5::write_canonical(tmp, m.sweep, m.grid, source);
+    summary = h5::write_canonical(tmp, m.sweep, m.grid, source);
   });
   std::error_code ec;
   m.objects.close_objects();
@@ -387,6 +389,7 @@ void ResultFile::finish() {
     throw;
   }
   fs::remove(m.partial, ec);
+  return summary;
 }
 
 // ---------------------------------------------------------------------------------------------

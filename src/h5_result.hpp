@@ -48,7 +48,8 @@ class PartialFileSource final : public ChunkSource {
 /// unit `source` has, in grid order, its done flag and checksum, the `summary` attribute and
 /// complete = 1; synced and closed. On failure `target` is removed if this call created it.
 /// The bytes depend only on the sweep, the grid and the chunks' contents.
-void write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source);
+/// Returns the totals it stored in the `summary` attribute.
+ResultSummary write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source);
 
 /// Bytes to have free before the canonical copy of the partial file: its size (the copy holds
 /// the same chunks and objects, without the space the partial lost to rewritten metadata) plus

@@ -75,6 +75,20 @@ class Resume(testlib.TempDirCase):
             done = f["progress/done"][()]
             self.assertLess(int(done.sum()), done.size)
 
+    def assert_whole_file_outcomes_printed(self, stdout, out):
+        """After a resume the report gives the outcomes of the whole file, which must be the
+        counts of its stored outcome field (not only this session's cells)."""
+        with h5py.File(out, "r") as f:
+            outcome = f["outcome"][()].ravel()
+            names = f["outcome"].attrs["flag_meanings"]
+            names = (names.decode() if isinstance(names, bytes) else names).split()
+        lines = stdout.splitlines()
+        head = [i for i, l in enumerate(lines) if l.startswith(f"outcomes of all {outcome.size} cells")]
+        self.assertEqual(len(head), 1, stdout)
+        printed = dict(l.strip().split(": ") for l in lines[head[0] + 1:head[0] + 1 + len(names)])
+        self.assertEqual({n: int(v) for n, v in printed.items()},
+                         {n: int((outcome == k).sum()) for k, n in enumerate(names)})
+
     def test_sigint_and_sigterm_then_resume(self):
         rng = random.Random(20261214)
         for trial, sig in enumerate([signal.SIGINT, signal.SIGINT, signal.SIGTERM]):
@@ -96,6 +110,7 @@ class Resume(testlib.TempDirCase):
             if rc2 == 130:
                 r = run("run", self.sweep, "-o", out, "--quiet", "--resume")
                 self.assertEqual(r.returncode, 0, r.stderr)
+                self.assert_whole_file_outcomes_printed(r.stdout, out)
             self.assert_same_as_reference(out)
 
     def test_sigkill_then_resume_or_refuse(self):

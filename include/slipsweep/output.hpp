@@ -29,6 +29,22 @@ struct RuntimeError : std::runtime_error {
 /// `start_apex_height` next to the output field `apex_height`).
 std::string coordinate_name(const Axis& axis);
 
+/// Totals over the finished cells of a result: the `summary` attribute of a canonical file.
+struct ResultSummary {
+  std::uint64_t cells = 0;
+  std::array<std::uint64_t, kOutcomeNames.size()> outcome_counts{};  ///< per Outcome value
+  std::uint64_t rk4_steps = 0;
+  void add(const RunResult& r) {
+    ++cells;
+    const auto o = static_cast<std::size_t>(r.outcome);
+    if (o < outcome_counts.size()) ++outcome_counts[o];
+    rk4_steps += r.steps;
+  }
+};
+/// The summary as one line of JSON: {"cells": N, "outcome_counts": {"periodic": N, ...},
+/// "rk4_steps": N} (summary_json.cpp).
+std::string summary_json(const ResultSummary& s);
+
 class ResultFile {
  public:
   /// Start a new result for `sweep` at `path`. Writes to "<path>.partial" until finish().
@@ -85,7 +101,8 @@ class ResultFile {
   /// A shard file is not copied: once all of its chunks are done, the partial file (with its
   /// /progress flags and checksums, which the merge checks) is synced and renamed to `path`;
   /// RuntimeError if some of its chunks are not done.
-  void finish();
+  /// Returns the totals of the whole file (those of its `summary`; empty for a shard).
+  ResultSummary finish();
 
  private:
   struct Impl;
@@ -93,21 +110,6 @@ class ResultFile {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Totals over the finished cells of a result: the `summary` attribute of a canonical file.
-struct ResultSummary {
-  std::uint64_t cells = 0;
-  std::array<std::uint64_t, kOutcomeNames.size()> outcome_counts{};  ///< per Outcome value
-  std::uint64_t rk4_steps = 0;
-  void add(const RunResult& r) {
-    ++cells;
-    const auto o = static_cast<std::size_t>(r.outcome);
-    if (o < outcome_counts.size()) ++outcome_counts[o];
-    rk4_steps += r.steps;
-  }
-};
-/// The summary as one line of JSON: {"cells": N, "outcome_counts": {"periodic": N, ...},
-/// "rk4_steps": N} (summary_json.cpp).
-std::string summary_json(const ResultSummary& s);
 
 /// Progress of a result file (complete or ".partial"), for `slipsweep status`.
 struct FileStatus {

@@ -33,7 +33,7 @@ struct RunnerOptions {
 };
 
 struct SweepSummary {
-  std::array<std::uint64_t, 4> outcome_counts{};  ///< cells per Outcome computed in this run
+  std::array<std::uint64_t, kOutcomeCount> outcome_counts{};  ///< cells per Outcome computed in this run
   std::uint64_t cells = 0;      ///< cells computed in this run (this session)
   std::uint64_t cells_before = 0;  ///< cells already in the file when this run started (--resume)
   std::uint64_t cells_total = 0;   ///< cells of the run: the sweep, or its shard
