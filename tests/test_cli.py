@@ -12,12 +12,9 @@ import tempfile
 import time
 import unittest
 
-try:
-    import h5py
-    import numpy as np
-except ImportError as e:  # reported as skipped by ctest (SKIP_RETURN_CODE 77)
-    print(f"SKIPPED: {e.name} missing (Debian: apt-get install python3-{e.name})")
-    sys.exit(77)
+import testlib  # tests/testlib.py: the interpreter with the packages, or skip (77)
+
+h5py, np = testlib.require("h5py", "numpy")
 
 BIN = None
 SOURCE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -404,8 +401,14 @@ class Cli(unittest.TestCase):
         self.assertIn(f"{session} cells computed in this session", r.stdout)
         self.assertIn(f"the file has 16384 of 16384 cells: {session} from this session, {before} from earlier ones",
                       r.stdout)
-        counts = [int(l.split(": ")[1]) for l in r.stdout.splitlines() if l.startswith("  ")]
-        self.assertEqual(sum(counts), session)
+        lines = r.stdout.splitlines()
+        whole = lines.index("outcomes of all 16384 cells of the file:")
+        session_counts = [int(l.split(": ")[1]) for l in lines[:whole] if l.startswith("  ")]
+        file_counts = [int(l.split(": ")[1]) for l in lines[whole + 1:] if l.startswith("  ")]
+        self.assertEqual(sum(session_counts), session)
+        with h5py.File(out, "r") as f:
+            outcome = f["outcome"][()].ravel()
+        self.assertEqual(file_counts, [int((outcome == k).sum()) for k in range(len(file_counts))])
 
     def test_bench_json_and_default_workload(self):
         weird = os.path.join(self.dir, 'we"ird\\name.json')

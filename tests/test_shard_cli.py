@@ -14,11 +14,9 @@ import tempfile
 import time
 import unittest
 
-try:
-    import h5py
-except ImportError as e:  # reported as skipped by ctest (SKIP_RETURN_CODE 77)
-    print(f"SKIPPED: {e.name} missing (Debian: apt-get install python3-{e.name})")
-    sys.exit(77)
+import testlib  # tests/testlib.py: the interpreter with the packages, or skip (77)
+
+h5py = testlib.require("h5py")
 
 BIN = None
 SWEEP = {
