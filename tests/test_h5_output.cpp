@@ -25,6 +25,7 @@
 #include "slipsweep/fields.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/sweep.hpp"
+#include "support/message_of.hpp"
 #include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
@@ -225,16 +226,7 @@ std::string disk_copy(const std::string& partial, const std::string& copy) {
   return copy;
 }
 
-template <class Ex, class F>
-std::string message_of(F&& f) {
-  try {
-    f();
-  } catch (const Ex& e) {
-    return e.what();
-  }
-  FAIL("no exception of the expected type");
-  return "";
-}
+using slipsweep::test::message_of;
 
 }  // namespace
 

@@ -21,6 +21,7 @@
 #include "slipsweep/runner.hpp"
 #include "slipsweep/shard.hpp"
 #include "slipsweep/sweep.hpp"
+#include "support/message_of.hpp"
 #include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
@@ -90,16 +91,7 @@ std::string bytes_of(const std::string& path) {
   return {std::istreambuf_iterator<char>(in), {}};
 }
 
-template <class Ex, class F>
-std::string message_of(F&& f) {
-  try {
-    f();
-  } catch (const Ex& e) {
-    return e.what();
-  }
-  FAIL("no exception of the expected type");
-  return "";
-}
+using slipsweep::test::message_of;
 
 /// Nothing at the output after a refusal: no file, no temporary file.
 void require_nothing_written(const std::string& out) {
