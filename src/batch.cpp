@@ -29,11 +29,23 @@ void set_lane(StanceState<Lanes>& s, int l, const StanceState<double>& v) {
 
 void set_lane(StanceCoeffs<Lanes>& c, int l, const StanceCoeffs<double>& v) {
   c.inv_m[l] = v.inv_m, c.k[l] = v.k, c.c[l] = v.c, c.tau[l] = v.tau, c.l0[l] = v.l0, c.g[l] = v.g;
+  c.k_m[l] = v.k_m, c.c_m[l] = v.c_m, c.tau_m[l] = v.tau_m;
 }
 
 StanceCoeffs<double> lane_coeffs(const StanceCoeffs<Lanes>& c, int l) {
-  return {c.inv_m[l], c.k[l], c.c[l], c.tau[l], c.l0[l], c.g[l]};
+  return {c.inv_m[l], c.k[l], c.c[l], c.tau[l], c.l0[l], c.g[l], c.k_m[l], c.c_m[l], c.tau_m[l]};
 }
+
+/// The stance right-hand side of a batch: stance_rhs, or for c = tau = 0 in every lane the
+/// cheaper stance_rhs_passive (the same bits).
+template <bool Passive>
+struct LaneRhs {
+  const StanceCoeffs<Lanes>& c;
+  SLIPSWEEP_INLINE StanceState<Lanes> operator()(const StanceState<Lanes>& y) const {
+    if constexpr (Passive) return stance_rhs_passive(c, y);
+    else return stance_rhs(c, y);
+  }
+};
 
 /// locate_event for one lane, with the other lanes used to look ahead: one vector RK4 step
 /// evaluates the next kTreeLevels levels of the bisection tree (node n of the heap-ordered
@@ -41,21 +53,28 @@ StanceCoeffs<double> lane_coeffs(const StanceCoeffs<Lanes>& c, int l) {
 /// midpoints and event state of locate_event, in kTreeLevels times fewer sequential steps.
 constexpr int kTreeLevels = std::bit_width(static_cast<unsigned>(kLanes)) - 1;  // 2^levels - 1 nodes <= lanes
 
+template <bool Passive>
 EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const StanceState<double>& start,
                                      const StanceState<double>& end, bool loaded, double dt, double event_tol) {
   const StanceCoeffs<Lanes> c = broadcast(p);
   const StanceState<Lanes> y = broadcast(start);
-  const auto f = [&c](const StanceState<Lanes>& z) { return stance_rhs(c, z); };
+  const LaneRhs<Passive> f{c};
   return bisect_event<kTreeLevels>(end, loaded, dt, event_tol, [&](const auto& mid, auto& out) {
     Lanes h = Lanes::Constant(mid[0]);  // lanes beyond the tree repeat the root
     for (std::size_t n = 0; n < mid.size(); ++n) h[static_cast<int>(n)] = mid[n];
     const StanceState<Lanes> trial = rk4_step(f, y, h);
-    const Lanes grf_y = ground_reaction_y(c, trial);
+    const Lanes grf_y = stance_rhs_and_reaction<Passive>(c, trial).ground_reaction_y;
     for (std::size_t n = 0; n < mid.size(); ++n) {
       const int l = static_cast<int>(n);
       out[n] = {lane_state(trial, l), grf_y[l]};
     }
   });
+}
+
+EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const StanceState<double>& start,
+                                     const StanceState<double>& end, bool loaded, double dt, double event_tol) {
+  return is_passive(p) ? locate_event_lookahead<true>(p, start, end, loaded, dt, event_tol)
+                       : locate_event_lookahead<false>(p, start, end, loaded, dt, event_tol);
 }
 
 /// The lanes of one thread and the cell queue [next, end) they draw from.
@@ -67,54 +86,64 @@ class Batch {
   }
 
   void run() {
-    const double dt = options_.integrator.dt;
-    const auto f = [this](const StanceState<Lanes>& y) { return stance_rhs(coeffs_, y); };
-    StanceState<Lanes> k1 = f(state_);  // f at the current state: k1 of the next step
+    k1_ = stance_rhs(coeffs_, state_);  // f at the current state: k1 of the next step
+    // The passive right-hand side while no active lane has a damper or a hip torque.
     while (active_count_ > 0) {
-      // One RK4 step of every lane (idle lanes too: they integrate a resting dummy).
-      const StanceState<Lanes> start = state_;
-      state_ = rk4_step_from_k1(f, start, k1, dt);
-      steps_ += 1.0;
-      stance_steps_ += 1.0;
-      // The next step's k1 and the vertical ground reactions of the new state, from one evaluation.
-      const RhsAndReaction<Lanes> next = stance_rhs_and_reaction(coeffs_, state_);
-      k1 = next.rhs;
-      const Lanes& grf_y = next.ground_reaction_y;
-      // Event predicates of all lanes at once, as vector reductions; the common step needs
-      // no lane attention. A NaN anywhere makes the finiteness sum NaN (0 * inf is NaN too).
-      const Lanes sum = component_sum(state_);
-      const bool attention = unloaded_ > 0 || state_.y.minCoeff() <= 0.0 || grf_y.minCoeff() <= 0.0 ||
-                             !std::isfinite((0.0 * (sum + grf_y)).sum()) ||
-                             (stance_steps_ - timeout_steps_).maxCoeff() >= 0.0;
-      if (!attention) continue;  // every lane loaded, no event, finite, no timeout
-      bool changed = false;
-      unloaded_ = 0;
-      for (int l = 0; l < kLanes; ++l) {
-        if (!active_[l]) continue;
-        const bool loaded = loaded_[l];
-        if (!std::isfinite(sum[l])) {
-          end_stance(l, StanceEndKind::nonfinite, {});
-          changed = true;
-        } else if (event_holds(state_.y[l], grf_y[l], loaded)) {
-          const EventLocation ev = locate_event_lookahead(lane_coeffs(coeffs_, l), lane_state(start, l),
-                                                lane_state(state_, l), loaded, dt, options_.integrator.event_tol);
-          steps_[l] += ev.steps;
-          end_stance(l, ev.ground ? StanceEndKind::ground : StanceEndKind::liftoff, ev.state);
-          changed = true;
-        } else {
-          if (grf_y[l] > 0.0) loaded_[l] = true;
-          if (stance_steps_[l] >= timeout_steps_[l]) {
-            end_stance(l, StanceEndKind::timeout, {});
-            changed = true;
-          }
-        }
-        if (active_[l] && !loaded_[l]) ++unloaded_;
-      }
-      if (changed) k1 = f(state_);  // lanes that landed again or took a new run have a new state
+      if (general_count_ == 0) step<true>();
+      else step<false>();
     }
   }
 
  private:
+  /// One RK4 step of every lane (idle lanes too: they integrate a resting dummy), then the
+  /// events of all lanes.
+  template <bool Passive>
+  SLIPSWEEP_INLINE void step() {
+    const double dt = options_.integrator.dt;
+    const LaneRhs<Passive> f{coeffs_};
+    const StanceState<Lanes> start = state_;
+    state_ = rk4_step_from_k1(f, start, k1_, dt);
+    steps_ += 1.0;
+    stance_steps_ += 1.0;
+    // The next step's k1 and the vertical ground reactions of the new state, from one evaluation.
+    const RhsAndReaction<Lanes> next = stance_rhs_and_reaction<Passive>(coeffs_, state_);
+    k1_ = next.rhs;
+    const Lanes& grf_y = next.ground_reaction_y;
+    // Event predicates of all lanes at once, as vector reductions; the common step needs
+    // no lane attention. A NaN anywhere makes the finiteness sum NaN (0 * inf is NaN too).
+    const Lanes sum = component_sum(state_);
+    const bool attention = unloaded_ > 0 || state_.y.minCoeff() <= 0.0 || grf_y.minCoeff() <= 0.0 ||
+                           !std::isfinite((0.0 * (sum + grf_y)).sum()) ||
+                           (stance_steps_ - timeout_steps_).maxCoeff() >= 0.0;
+    if (!attention) return;  // every lane loaded, no event, finite, no timeout
+    bool changed = false;
+    unloaded_ = 0;
+    for (int l = 0; l < kLanes; ++l) {
+      if (!active_[l]) continue;
+      const bool loaded = loaded_[l];
+      if (!std::isfinite(sum[l])) {
+        end_stance(l, StanceEndKind::nonfinite, {});
+        changed = true;
+      } else if (event_holds(state_.y[l], grf_y[l], loaded)) {
+        const EventLocation ev = locate_event_lookahead(lane_coeffs(coeffs_, l), lane_state(start, l),
+                                                        lane_state(state_, l), loaded, dt,
+                                                        options_.integrator.event_tol);
+        steps_[l] += ev.steps;
+        end_stance(l, ev.ground ? StanceEndKind::ground : StanceEndKind::liftoff, ev.state);
+        changed = true;
+      } else {
+        if (grf_y[l] > 0.0) loaded_[l] = true;
+        if (stance_steps_[l] >= timeout_steps_[l]) {
+          end_stance(l, StanceEndKind::timeout, {});
+          changed = true;
+        }
+      }
+      if (active_[l] && !loaded_[l]) ++unloaded_;
+    }
+    // Lanes that landed again or took a new run have a new state (and maybe coefficients).
+    if (changed) k1_ = stance_rhs(coeffs_, state_);
+  }
+
   /// A stance of lane l ended: next stance of the same run, or the next run.
   void end_stance(int l, StanceEndKind kind, const StanceState<double>& end) {
     RunTracker& run = runs_[l];
@@ -150,6 +179,7 @@ class Batch {
       }
       cell_[l] = cell;
       set_lane(coeffs_, l, run.coeffs());
+      set_general(l, !is_passive(run.coeffs()));
       begin_stance(l);
       if (!was_active) ++active_count_;
       return true;
@@ -158,16 +188,23 @@ class Batch {
     // An idle lane rests on a unit spring compressed to half its length, whose force
     // balances a unit gravity: its state stays finite and constant (in exact arithmetic)
     // with a ground reaction of +1, so it never raises an event or a timeout.
-    set_lane(coeffs_, l, StanceCoeffs<double>{1.0, 1.0, 0.0, 0.0, 2.0, 1.0});
+    set_lane(coeffs_, l, StanceCoeffs<double>{1.0, 1.0, 0.0, 0.0, 2.0, 1.0, 1.0, 0.0, 0.0});
+    set_general(l, false);
     set_lane(state_, l, {0.0, 1.0, 0.0, 0.0, 1.0});
     timeout_steps_[l] = std::numeric_limits<double>::infinity();
     loaded_[l] = true;
     return false;
   }
 
+  void set_general(int l, bool general) {
+    general_count_ += int(general) - int(general_[l]);
+    general_[l] = general;
+  }
+
   const RunOptions& options_;
   RunQueue& queue_;
   StanceState<Lanes> state_{};
+  StanceState<Lanes> k1_{};  // stance_rhs at state_
   StanceCoeffs<Lanes> coeffs_{};
   std::array<RunTracker, kLanes> runs_{};
   std::array<std::size_t, kLanes> cell_{};
@@ -180,6 +217,8 @@ class Batch {
   int unloaded_ = 0;                     // active lanes not loaded yet: they need attention
   std::array<bool, kLanes> active_{};
   int active_count_ = 0;
+  std::array<bool, kLanes> general_{};  // the lane's run has c != 0 or tau != 0
+  int general_count_ = 0;
 };
 
 /// Runs 0..count-1 with parameters params(i) into out[i].
@@ -225,7 +264,7 @@ void run_cells_batch(const Sweep& sweep, std::size_t begin, std::size_t end, Run
 }
 
 double stance_kernel(const StanceCoeffs<Lanes>& coeffs, StanceState<Lanes> state, double dt, std::uint64_t steps) {
-  const auto f = [&coeffs](const StanceState<Lanes>& y) { return stance_rhs(coeffs, y); };
+  const LaneRhs<true> f{coeffs};
   for (std::uint64_t n = 0; n < steps; ++n) state = rk4_step(f, state, dt);
   return component_sum(state).sum();
 }

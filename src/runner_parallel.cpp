@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <exception>
 #include <functional>
+#include <mutex>
 #include <span>
 #include <sstream>
 #include <vector>
@@ -23,54 +24,65 @@ constexpr std::uint64_t kDiskReserveBytes = 16ull << 20;
 
 namespace {
 
-/// One thread's queue over the shared list of work units: it opens the next unit when its
-/// own are exhausted, so lanes never wait at a unit boundary, and hands each unit to `sink`
-/// once all of its cells are done. At most a few units per thread are in flight.
-class UnitQueue final : public RunQueue {
+/// The cells of the work units `todo`, handed out one at a time to every thread's lanes from
+/// one shared cursor (under a mutex: a few hundred nanoseconds per cell of tens of
+/// microseconds). No thread idles while any cell is left, not even in the last unit, and the
+/// cells in flight stay a window of about threads x lanes consecutive cells, so only the
+/// units overlapping it hold result buffers. The thread that finishes a unit's last cell
+/// hands the unit to `sink` (outside the mutex).
+class SharedUnits {
  public:
-  using Sink = UnitSink;
-  UnitQueue(const Sweep& sweep, const ChunkLayout& layout, const std::vector<std::size_t>& todo,
-            std::atomic<std::size_t>& next_unit, const std::function<bool()>& stop, const Sink& sink)
-      : sweep_(sweep), layout_(layout), todo_(todo), next_unit_(next_unit), stop_(stop), sink_(sink) {}
+  SharedUnits(const Sweep& sweep, const ChunkLayout& layout, const std::vector<std::size_t>& todo,
+              const std::function<bool()>& stop, const UnitSink& sink)
+      : sweep_(sweep), layout_(layout), todo_(todo), stop_(stop), sink_(sink) {}
 
-  bool next(std::size_t& id, ModelParams& params) override {
-    if (cell_ == end_ && !open_unit()) return false;
-    id = cell_++;
+  bool next(std::size_t& id, ModelParams& params) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (cell_ == end_ && !open_unit()) return false;
+      id = cell_++;
+    }
     params = sweep_.cell_params(id);
     return true;
   }
 
-  void done(std::size_t id, const RunResult& result) override {
-    for (std::size_t i = 0; i < flight_.size(); ++i) {
-      InFlight& f = flight_[i];
-      const WorkUnit& u = layout_.units[f.unit];
-      if (id < u.begin || id >= u.end) continue;
-      f.results[id - u.begin] = result;
-      if (--f.remaining == 0) {
-        sink_(f.unit, std::span<const RunResult>(f.results.data(), u.end - u.begin));
-        spare_.push_back(std::move(f.results));
+  void done(std::size_t id, const RunResult& result) {
+    InFlight finished;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (std::size_t i = 0; i < flight_.size(); ++i) {
+        InFlight& f = flight_[i];
+        const WorkUnit& u = layout_.units[f.unit];
+        if (id < u.begin || id >= u.end) continue;
+        f.results[id - u.begin] = result;
+        if (--f.remaining > 0) return;
+        finished = std::move(f);
         flight_.erase(flight_.begin() + static_cast<std::ptrdiff_t>(i));
+        break;
       }
-      return;
     }
+    if (finished.results.empty()) return;
+    sink_(finished.unit, std::span<const RunResult>(finished.results.data(), finished.results.size()));
+    std::lock_guard<std::mutex> lock(mutex_);
+    spare_.push_back(std::move(finished.results));
   }
 
  private:
   struct InFlight {
-    std::size_t unit;
-    std::size_t remaining;
+    std::size_t unit = 0;
+    std::size_t remaining = 0;
     std::vector<RunResult> results;
   };
 
+  // Under mutex_: open the next unit of `todo` unless stop() says no new unit may start.
   bool open_unit() {
-    if (stop_()) return false;
-    const std::size_t i = next_unit_.fetch_add(1, std::memory_order_relaxed);
-    if (i >= todo_.size()) return false;
-    const WorkUnit& u = layout_.units[todo_[i]];
+    if (next_todo_ >= todo_.size() || stop_()) return false;
+    const std::size_t unit = todo_[next_todo_++];
+    const WorkUnit& u = layout_.units[unit];
     std::vector<RunResult> buffer;
     if (!spare_.empty()) buffer = std::move(spare_.back()), spare_.pop_back();
     buffer.resize(u.end - u.begin);
-    flight_.push_back({todo_[i], u.end - u.begin, std::move(buffer)});
+    flight_.push_back({unit, u.end - u.begin, std::move(buffer)});
     cell_ = u.begin;
     end_ = u.end;
     return true;
@@ -79,19 +91,29 @@ class UnitQueue final : public RunQueue {
   const Sweep& sweep_;
   const ChunkLayout& layout_;
   const std::vector<std::size_t>& todo_;
-  std::atomic<std::size_t>& next_unit_;
   const std::function<bool()>& stop_;
-  const Sink& sink_;
-  std::size_t cell_ = 0, end_ = 0;
+  const UnitSink& sink_;
+  std::mutex mutex_;
+  std::size_t next_todo_ = 0, cell_ = 0, end_ = 0;
   std::vector<InFlight> flight_;
   std::vector<std::vector<RunResult>> spare_;
+};
+
+/// One thread's view of the shared cells.
+class ThreadQueue final : public RunQueue {
+ public:
+  explicit ThreadQueue(SharedUnits& units) : units_(units) {}
+  bool next(std::size_t& id, ModelParams& params) override { return units_.next(id, params); }
+  void done(std::size_t id, const RunResult& result) override { units_.done(id, result); }
+
+ private:
+  SharedUnits& units_;
 };
 
 }  // namespace
 
 void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLayout& layout,
                const std::vector<std::size_t>& todo, const std::function<bool()>& stop, const UnitSink& sink) {
-  std::atomic<std::size_t> next_unit{0};
   std::exception_ptr failure;  // the first exception of any thread, rethrown after the region
   std::atomic<bool> failed{false};
   const auto record_failure = [&] {
@@ -114,13 +136,14 @@ void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLa
       }
     }
   };
+  SharedUnits units(sweep, layout, todo, halt, locked_sink);
   // No exception may leave the parallel region (that would be std::terminate): an exception of
   // the engine or of the queue (e.g. bad_alloc opening a unit) stops this thread, and the
   // others at their next unit boundary, like a failing sink.
 #pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
   {
     try {
-      UnitQueue queue(sweep, layout, todo, next_unit, halt, locked_sink);
+      ThreadQueue queue(units);
       if (engine == EngineKind::batch) run_batch(sweep.options, queue);
       else run_scalar(sweep.options, queue);
     } catch (...) {

@@ -43,8 +43,9 @@ using Lanes = Eigen::Array<double, kLanes, 1>;
 
 /// The same stance constants in every lane.
 inline StanceCoeffs<Lanes> broadcast(const StanceCoeffs<double>& c) {
-  return {Lanes::Constant(c.inv_m), Lanes::Constant(c.k),  Lanes::Constant(c.c),
-          Lanes::Constant(c.tau),   Lanes::Constant(c.l0), Lanes::Constant(c.g)};
+  return {Lanes::Constant(c.inv_m), Lanes::Constant(c.k),   Lanes::Constant(c.c),
+          Lanes::Constant(c.tau),   Lanes::Constant(c.l0),  Lanes::Constant(c.g),
+          Lanes::Constant(c.k_m),   Lanes::Constant(c.c_m), Lanes::Constant(c.tau_m)};
 }
 
 /// The same stance state in every lane.

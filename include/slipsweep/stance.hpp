@@ -4,12 +4,73 @@
 /// (double, or Eigen::Array<double, W, 1>). Positions are relative to the foot.
 
 #include <cmath>
+#if defined(__AVX__)
+#include <immintrin.h>
+#endif
 #include <type_traits>
 
 #include "slipsweep/model.hpp"
 #include "slipsweep/rk4.hpp"
 
 namespace slipsweep {
+
+/// a b + c with one rounding (std::fma): the one multiply-add of both engines. Written
+/// explicitly, not left to the compiler's contraction (-ffp-contract=off), so that the scalar
+/// and the lane code round alike.
+SLIPSWEEP_INLINE double fused(double a, double b, double c) { return std::fma(a, b, c); }
+
+namespace detail {
+/// r = a b + c lane by lane, rounded once: with the target's FMA instructions (what std::fma
+/// computes), else std::fma per lane (the loop GCC does not always vectorize, hence the
+/// intrinsics).
+template <int N>
+SLIPSWEEP_INLINE void fused_lanes(const double* a, bool a_scalar, const double* b, const double* c, bool c_scalar,
+                                  double* r) {
+#if defined(__AVX512F__)
+  if constexpr (N % 8 == 0) {
+    const __m512d va = _mm512_set1_pd(*a), vc = _mm512_set1_pd(*c);
+    for (int i = 0; i < N; i += 8)
+      _mm512_storeu_pd(r + i, _mm512_fmadd_pd(a_scalar ? va : _mm512_loadu_pd(a + i), _mm512_loadu_pd(b + i),
+                                              c_scalar ? vc : _mm512_loadu_pd(c + i)));
+    return;
+  }
+#endif
+#if defined(__FMA__) && defined(__AVX__)
+  if constexpr (N % 4 == 0) {
+    const __m256d va = _mm256_set1_pd(*a), vc = _mm256_set1_pd(*c);
+    for (int i = 0; i < N; i += 4)
+      _mm256_storeu_pd(r + i, _mm256_fmadd_pd(a_scalar ? va : _mm256_loadu_pd(a + i), _mm256_loadu_pd(b + i),
+                                              c_scalar ? vc : _mm256_loadu_pd(c + i)));
+    return;
+  }
+#endif
+  for (int i = 0; i < N; ++i) r[i] = std::fma(a[a_scalar ? 0 : i], b[i], c[c_scalar ? 0 : i]);
+}
+}  // namespace detail
+
+/// Lane-wise fused multiply-add of fixed-size Eigen arrays; a or c may be one double for
+/// every lane.
+template <class T>
+  requires(!std::is_same_v<T, double>)
+SLIPSWEEP_INLINE T fused(const T& a, const T& b, const T& c) {
+  T r;
+  detail::fused_lanes<T::SizeAtCompileTime>(a.data(), false, b.data(), c.data(), false, r.data());
+  return r;
+}
+template <class T>
+  requires(!std::is_same_v<T, double>)
+SLIPSWEEP_INLINE T fused(double a, const T& b, const T& c) {
+  T r;
+  detail::fused_lanes<T::SizeAtCompileTime>(&a, true, b.data(), c.data(), false, r.data());
+  return r;
+}
+template <class T>
+  requires(!std::is_same_v<T, double>)
+SLIPSWEEP_INLINE T fused(const T& a, const T& b, double c) {
+  T r;
+  detail::fused_lanes<T::SizeAtCompileTime>(a.data(), false, b.data(), &c, true, r.data());
+  return r;
+}
 
 /// Body state in stance, horizontal position measured from the foot, augmented with the
 /// inverse leg length u = 1/l. Carrying u as a state (u' = -(x' vx + y vy) u^3, exact for
@@ -37,6 +98,12 @@ struct StanceState {
   {
     return {h * a.x, h * a.y, h * a.vx, h * a.vy, h * a.u};
   }
+  /// y + h k with one rounding per component (the RK4 stages and combination, rk4.hpp).
+  template <class Step>
+  SLIPSWEEP_INLINE friend StanceState mul_add(const Step& h, const StanceState& k, const StanceState& y) {
+    return {fused(h, k.x, y.x), fused(h, k.y, y.y), fused(h, k.vx, y.vx), fused(h, k.vy, y.vy),
+            fused(h, k.u, y.u)};
+  }
 };
 
 /// x' + y + vx + vy + u: not finite when any component is not (both engines' NaN check).
@@ -62,11 +129,18 @@ struct StanceCoeffs {
   T tau;    ///< hip torque [N m]
   T l0;     ///< leg rest length [m]
   T g;      ///< gravity [m/s^2]
+  T k_m;    ///< k/m [1/s^2]
+  T c_m;    ///< c/m [1/s]
+  T tau_m;  ///< tau/m [m^2/s^2]
 };
 
 inline StanceCoeffs<double> stance_coeffs(const ModelParams& p) {
-  return {1.0 / p.m, p.k, p.c, p.tau, p.l0, p.g};
+  return {1.0 / p.m, p.k, p.c, p.tau, p.l0, p.g, p.k / p.m, p.c / p.m, p.tau / p.m};
 }
+
+/// True for the passive model (c = tau = 0), whose stance_rhs_passive gives the same bits as
+/// stance_rhs.
+inline bool is_passive(const StanceCoeffs<double>& p) { return p.c == 0.0 && p.tau == 0.0; }
 
 /// Ground reaction force on the body [N]: the axial leg force F = k (l0 - l) - c ldot along
 /// the leg plus the hip torque's tangential force tau/l, written with u = 1/l:
@@ -81,16 +155,53 @@ struct GroundReaction {
 template <class T>
 SLIPSWEEP_INLINE GroundReaction<T> ground_reaction(const StanceCoeffs<T>& p, const StanceState<T>& s) {
   const T u2 = s.u * s.u;
-  const T dot = s.x * s.vx + s.y * s.vy;                      // x' vx + y vy = l ldot
-  const T axial_per_l = p.k * (p.l0 * s.u - 1.0) - p.c * dot * u2;  // F/l [N/m]
-  const T torque_per_l2 = p.tau * u2;                          // tau/l^2 [N/m]
-  return {axial_per_l * s.x + torque_per_l2 * s.y, axial_per_l * s.y - torque_per_l2 * s.x};
+  const T y_vy = s.y * s.vy;
+  const T dot = fused(s.x, s.vx, y_vy);  // x' vx + y vy = l ldot
+  const T minus_c_dot = -p.c * dot;
+  const T spring = p.k * fused(p.l0, s.u, -1.0);        // k (l0/l - 1) [N/m]
+  const T axial_per_l = fused(minus_c_dot, u2, spring);  // F/l [N/m]
+  const T torque_per_l2 = p.tau * u2;                    // tau/l^2 [N/m]
+  const T torque_x = torque_per_l2 * s.y, minus_torque_y = -torque_per_l2 * s.x;
+  return {fused(axial_per_l, s.x, torque_x), fused(axial_per_l, s.y, minus_torque_y)};
 }
 
 /// Vertical ground reaction force [N], the liftoff predicate's quantity.
 template <class T>
 SLIPSWEEP_INLINE T ground_reaction_y(const StanceCoeffs<T>& p, const StanceState<T>& s) {
   return ground_reaction(p, s).y;
+}
+
+/// Time derivative of the stance state (docs/model.md, "Stance"), per unit mass:
+///   x'' = fx' + t y,   y'' = f y - t x' - g,   u' = -(x' vx + y vy) u^3,
+/// with f = F/(l m) = k/m (l0 u - 1) - c/m (x' vx + y vy) u^2 and t = tau/(l^2 m) = tau/m u^2.
+/// Written so that with c = tau = 0 every operation of the damper and torque terms is exact
+/// (a product with 0 added to a rounded value), which makes it bit-identical to
+/// stance_rhs_passive.
+template <class T>
+SLIPSWEEP_INLINE StanceState<T> stance_rhs(const StanceCoeffs<T>& p, const StanceState<T>& s) {
+  const T u2 = s.u * s.u;
+  const T y_vy = s.y * s.vy;
+  const T dot = fused(s.x, s.vx, y_vy);  // x' vx + y vy = l ldot
+  const T minus_c_dot = -p.c_m * dot;
+  const T spring = p.k_m * fused(p.l0, s.u, -1.0);  // k/m (l0 u - 1) [1/s^2]
+  const T f = fused(minus_c_dot, u2, spring);        // F/(l m) [1/s^2]
+  const T t = p.tau_m * u2;                          // tau/(l^2 m) [1/s^2]
+  const T t_y = t * s.y, minus_t = -t, minus_g = -p.g;
+  const T u_rate = -(dot * u2) * s.u;
+  return {s.vx, s.vy, fused(f, s.x, t_y), fused(f, s.y, fused(minus_t, s.x, minus_g)), u_rate};
+}
+
+/// stance_rhs for c = tau = 0 (fewer operations, the same bits):
+///   x'' = f x',  y'' = f y - g,  f = k/m (l0 u - 1),  u' = -(x' vx + y vy) u^3.
+template <class T>
+SLIPSWEEP_INLINE StanceState<T> stance_rhs_passive(const StanceCoeffs<T>& p, const StanceState<T>& s) {
+  const T u2 = s.u * s.u;
+  const T y_vy = s.y * s.vy;
+  const T dot = fused(s.x, s.vx, y_vy);
+  const T f = p.k_m * fused(p.l0, s.u, -1.0);
+  const T minus_g = -p.g;
+  const T u_rate = -(dot * u2) * s.u;
+  return {s.vx, s.vy, f * s.x, fused(f, s.y, minus_g), u_rate};
 }
 
 /// stance_rhs and ground_reaction_y of one state (the batch engine evaluates both at every
@@ -101,20 +212,15 @@ struct RhsAndReaction {
   T ground_reaction_y;  ///< [N]
 };
 
-/// Time derivative of the stance state and the vertical ground reaction:
-///   x'' = GRF_x/m,   y'' = GRF_y/m - g,   u' = -(x' vx + y vy) u^3.
-template <class T>
+template <bool Passive, class T>
 SLIPSWEEP_INLINE RhsAndReaction<T> stance_rhs_and_reaction(const StanceCoeffs<T>& p, const StanceState<T>& s) {
-  const GroundReaction<T> grf = ground_reaction(p, s);
-  const T dot = s.x * s.vx + s.y * s.vy;  // the compiler shares dot and u^2 with ground_reaction
-  return {{s.vx, s.vy, p.inv_m * grf.x, p.inv_m * grf.y - p.g, -(dot * (s.u * s.u)) * s.u}, grf.y};
-}
-
-/// Time derivative of the stance state (docs/model.md, "Stance"):
-///   m x'' = F x'/l + tau y/l^2,   m y'' = F y/l - tau x'/l^2 - m g,   u' = -l ldot u^3.
-template <class T>
-SLIPSWEEP_INLINE StanceState<T> stance_rhs(const StanceCoeffs<T>& p, const StanceState<T>& s) {
-  return stance_rhs_and_reaction(p, s).rhs;
+  if constexpr (Passive) {
+    // ground_reaction_y with c = tau = 0 (the same bits): k (l0 u - 1) y.
+    const T spring = p.k * fused(p.l0, s.u, -1.0);
+    return {stance_rhs_passive(p, s), spring * s.y};
+  } else {
+    return {stance_rhs(p, s), ground_reaction_y(p, s)};
+  }
 }
 
 /// Mechanical energy m |v|^2/2 + m g y + k (l - l0)^2/2 [J] (scalar only).
