@@ -12,6 +12,8 @@
 #include <bit>
 #include <cmath>
 #include <limits>
+#include <vector>
+#include <algorithm>
 
 #include "slipsweep/engine.hpp"
 #include "slipsweep/rk4.hpp"
@@ -267,6 +269,66 @@ double stance_kernel(const StanceCoeffs<Lanes>& coeffs, StanceState<Lanes> state
   const LaneRhs<true> f{coeffs};
   for (std::uint64_t n = 0; n < steps; ++n) state = rk4_step(f, state, dt);
   return component_sum(state).sum();
+}
+
+}  // namespace slipsweep
+
+namespace slipsweep {
+namespace {
+
+constexpr int kSqrtKernelLanes = 64;
+
+/// One block of the square-root kernel: position and velocity of 64 lanes.
+struct alignas(64) SqrtBlock {
+  double x[kSqrtKernelLanes], y[kSqrtKernelLanes], vx[kSqrtKernelLanes], vy[kSqrtKernelLanes];
+};
+
+/// Passive stance acceleration a = k/m (l0/l - 1) (x', y) - (0, g) at the positions
+/// (x', y) + h (vx, vy) + q (kx, ky), with 1/l from a square root and a divide.
+SLIPSWEEP_INLINE void sqrt_accel(const SqrtBlock& b, double h, const double* kx, const double* ky, double q,
+                                 double k_m, double l0, double g, double* __restrict ax, double* __restrict ay) {
+  for (int i = 0; i < kSqrtKernelLanes; ++i) {
+    const double x = std::fma(q, kx[i], std::fma(h, b.vx[i], b.x[i]));
+    const double y = std::fma(q, ky[i], std::fma(h, b.vy[i], b.y[i]));
+    const double f = k_m * std::fma(l0, 1.0 / std::sqrt(std::fma(x, x, y * y)), -1.0);
+    ax[i] = f * x;
+    ay[i] = std::fma(f, y, -g);
+  }
+}
+
+}  // namespace
+
+double sqrt_stance_kernel(double k_m, double l0, double g, double dt, std::uint64_t steps, int blocks) {
+  std::vector<SqrtBlock> b(static_cast<std::size_t>(std::max(1, blocks)));
+  for (SqrtBlock& blk : b)
+    for (int i = 0; i < kSqrtKernelLanes; ++i) blk.x[i] = -0.3 - 1e-4 * i, blk.y[i] = 0.95, blk.vx[i] = 5, blk.vy[i] = -1;
+  const double h2 = 0.5 * dt, h6 = dt / 6.0, q1 = 0.25 * dt * dt, q2 = 0.5 * dt * dt;
+  alignas(64) double k1x[kSqrtKernelLanes], k1y[kSqrtKernelLanes], k2x[kSqrtKernelLanes], k2y[kSqrtKernelLanes],
+      k3x[kSqrtKernelLanes], k3y[kSqrtKernelLanes], k4x[kSqrtKernelLanes], k4y[kSqrtKernelLanes],
+      zero[kSqrtKernelLanes] = {};
+  for (std::uint64_t n = 0; n < steps; ++n) {
+    for (SqrtBlock& B : b) {
+      // Position stages from the velocity stages (x'' = a(x')): x + c h v + q a.
+      sqrt_accel(B, 0.0, zero, zero, 0.0, k_m, l0, g, k1x, k1y);
+      sqrt_accel(B, h2, k1x, k1y, 0.0, k_m, l0, g, k2x, k2y);
+      sqrt_accel(B, h2, k1x, k1y, q1, k_m, l0, g, k3x, k3y);
+      sqrt_accel(B, dt, k2x, k2y, q2, k_m, l0, g, k4x, k4y);
+      for (int i = 0; i < kSqrtKernelLanes; ++i) {
+        const double v1x = B.vx[i], v2x = std::fma(h2, k1x[i], v1x), v3x = std::fma(h2, k2x[i], v1x),
+                     v4x = std::fma(dt, k3x[i], v1x);
+        const double v1y = B.vy[i], v2y = std::fma(h2, k1y[i], v1y), v3y = std::fma(h2, k2y[i], v1y),
+                     v4y = std::fma(dt, k3y[i], v1y);
+        B.x[i] = std::fma(h6, std::fma(2.0, v3x, std::fma(2.0, v2x, v1x)) + v4x, B.x[i]);
+        B.y[i] = std::fma(h6, std::fma(2.0, v3y, std::fma(2.0, v2y, v1y)) + v4y, B.y[i]);
+        B.vx[i] = std::fma(h6, std::fma(2.0, k3x[i], std::fma(2.0, k2x[i], k1x[i])) + k4x[i], v1x);
+        B.vy[i] = std::fma(h6, std::fma(2.0, k3y[i], std::fma(2.0, k2y[i], k1y[i])) + k4y[i], v1y);
+      }
+    }
+  }
+  double sum = 0;
+  for (const SqrtBlock& blk : b)
+    for (double y : blk.y) sum += y;
+  return sum;
 }
 
 }  // namespace slipsweep

@@ -38,24 +38,37 @@ double time_engine(const Sweep& sweep, EngineKind engine, int threads, std::vect
   return seconds_since(t0);
 }
 
-/// The ceiling: W-lane RK4 stance steps with no events and no branches, on one thread.
+/// The ceilings: RK4 stance steps with no events and no branches, on 1 or on all threads
+/// (each thread the same work). `sqrt_kernel` false: stance_kernel, the batch engine's own
+/// passive stance on one batch of lanes; true: sqrt_stance_kernel, the other algorithm
+/// (square root per evaluation, 16 blocks of 64 lanes per thread).
 struct Kernel {
+  bool sqrt_kernel;
   StanceCoeffs<Lanes> coeffs;
   StanceState<Lanes> state;
-  double dt;
-  std::uint64_t steps = 1 << 16;
-  double checksum = 0;
+  double dt, k_m, l0, g;
+  static constexpr int kBlocks = 16;
+  std::uint64_t steps = 1 << 10;
+  std::vector<double> checksum;
 
-  explicit Kernel(const Sweep& sweep) : dt(sweep.options.integrator.dt) {
+  Kernel(const Sweep& sweep, bool sqrt) : sqrt_kernel(sqrt), dt(sweep.options.integrator.dt) {
     const ModelParams p = sweep.cell_params(sweep.cell_count() / 2);
     coeffs = broadcast(stance_coeffs(p));
+    k_m = p.k / p.m, l0 = p.l0, g = p.g;
     state = broadcast(stance_state(-p.l0 * std::sin(p.gamma_td), p.l0 * std::cos(p.gamma_td), 5.0, -1.0));
     for (int l = 0; l < kLanes; ++l) state.vx[l] += 1e-3 * l;  // distinct lanes
-    while (time() < 0.3) steps *= 2;  // one measurement lasts at least 0.3 s
+    while (time(1) < 0.3) steps *= 2;  // one measurement lasts at least 0.3 s
   }
-  double time() {
+  std::uint64_t lane_steps(int threads) const {
+    return (sqrt_kernel ? steps / 64 * kBlocks * 64 : steps * kLanes) * std::uint64_t(threads);
+  }
+  double time(int threads) {
+    checksum.resize(std::size_t(threads));
     const auto t0 = Clock::now();
-    checksum += stance_kernel(coeffs, state, dt, steps);
+    run_on_threads(threads, [&](int t) {
+      checksum[std::size_t(t)] = sqrt_kernel ? sqrt_stance_kernel(k_m, l0, g, dt, steps / 64, kBlocks)
+                                             : stance_kernel(coeffs, state, dt, steps);
+    });
     return seconds_since(t0);
   }
 };
@@ -130,14 +143,26 @@ int run_bench(const BenchOptions& options) {
 
   std::vector<BenchRow>& rows = report.rows;
   rows.resize(5);
-  Kernel kernel(sweep);
+  Kernel kernel(sweep, false), roof(sweep, true);
+  // The ceilings: the engine's passive kernel and the square-root kernel, 1 and all threads.
+  std::vector<BenchRow>& ceilings = report.ceilings;
+  ceilings.resize(4);
+  Kernel* const ceiling_kernel[] = {&kernel, &kernel, &roof, &roof};
+  const int ceiling_threads[] = {1, all, 1, all};
   const EngineKind engines[] = {EngineKind::scalar, EngineKind::scalar, EngineKind::batch, EngineKind::batch};
   const int threads[] = {1, all, 1, all};
   std::vector<RunResult> reference, other;
   bool identical = true;
   for (int round = 0; round < kRounds; ++round) {
-    const double t = kernel.time();
-    rows[0] = {"bare stance kernel", 1, round == 0 ? t : std::min(rows[0].seconds, t), 0, kernel.steps * kLanes};
+    for (int i = 0; i < 4; ++i) {
+      const double t = ceiling_kernel[i]->time(ceiling_threads[i]);
+      const char* name = ceiling_kernel[i] == &kernel ? "passive kernel" : "sqrt kernel";
+      BenchRow& c = ceilings[i];
+      c = {name, ceiling_threads[i], round == 0 ? t : std::min(c.seconds, t), 0,
+           ceiling_kernel[i]->lane_steps(ceiling_threads[i])};
+    }
+    rows[0] = ceilings[0];
+    rows[0].name = "bare stance kernel";
     for (int i = 0; i < 4; ++i) {
       // Every row is compared, every member of every cell, with the first (scalar, 1 thread).
       std::vector<RunResult>& out = round == 0 && i == 0 ? reference : other;
@@ -151,7 +176,9 @@ int run_bench(const BenchOptions& options) {
       if (&out != &reference) identical = identical && same_results(reference, out);
     }
   }
-  if (kernel.checksum == 0.125) std::printf(" ");  // keep the kernel's result alive
+  for (const Kernel* k : {&kernel, &roof})
+    for (double c : k->checksum)
+      if (c == 0.125) std::printf(" ");  // keep the kernels' results alive
 
   const auto runs_per_s = [](const BenchRow& m) { return double(m.runs) / m.seconds; };
   const auto steps_per_s = [](const BenchRow& m) { return double(m.steps) / m.seconds; };
@@ -162,16 +189,24 @@ int run_bench(const BenchOptions& options) {
     if (m.runs) std::snprintf(runs, sizeof runs, "%.1f", runs_per_s(m));
     std::printf("%-20s %7d %10.3f %12s %14.4g\n", m.name.c_str(), m.threads, m.seconds, runs, steps_per_s(m));
   }
+  std::printf("\nceilings (lane-steps/s, no events):\n");
+  for (const BenchRow& m : ceilings)
+    std::printf("%-20s %7d %10.3f %12s %14.4g\n", m.name.c_str(), m.threads, m.seconds, "-", steps_per_s(m));
   report.batch_fraction_of_kernel = steps_per_s(rows[3]) / steps_per_s(rows[0]);
+  report.batch_fraction_of_kernel_all = steps_per_s(rows[4]) / steps_per_s(ceilings[1]);
+  report.batch_fraction_of_sqrt_kernel = steps_per_s(rows[4]) / steps_per_s(ceilings[3]);
   report.batch_speedup_over_scalar = runs_per_s(rows[3]) / runs_per_s(rows[1]);
   report.batch_thread_scaling = runs_per_s(rows[4]) / runs_per_s(rows[3]);
   report.scalar_thread_scaling = runs_per_s(rows[2]) / runs_per_s(rows[1]);
   report.identical = identical;
-  std::printf("\nbatch engine, 1 thread: %.0f%% of the bare kernel's steps/s\n",
+  std::printf("\nbatch engine, 1 thread: %.0f%% of the passive kernel's steps/s\n",
               100.0 * report.batch_fraction_of_kernel);
+  std::printf("batch engine, %d threads: %.0f%% of the passive kernel's, %.0f%% of the sqrt kernel's steps/s (%d threads)\n",
+              all, 100.0 * report.batch_fraction_of_kernel_all, 100.0 * report.batch_fraction_of_sqrt_kernel, all);
   std::printf("batch over scalar, 1 thread: %.2fx\n", report.batch_speedup_over_scalar);
-  std::printf("thread scaling 1 -> %d: batch %.2fx, scalar %.2fx\n", all, report.batch_thread_scaling,
-              report.scalar_thread_scaling);
+  std::printf("thread scaling 1 -> %d: batch %.2fx, scalar %.2fx, passive kernel %.2fx, sqrt kernel %.2fx\n", all,
+              report.batch_thread_scaling, report.scalar_thread_scaling,
+              steps_per_s(ceilings[1]) / steps_per_s(ceilings[0]), steps_per_s(ceilings[3]) / steps_per_s(ceilings[2]));
   std::printf("every cell identical across engines and thread counts (all fields, bit for bit): %s\n",
               identical ? "yes" : "NO");
   if (!options.json_path.empty()) write_bench_json(options.json_path, report);

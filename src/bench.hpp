@@ -41,6 +41,10 @@ struct BenchReport {
   std::size_t cells = 0;
   int simd_doubles = 0, lanes = 0, rounds = 0;
   std::vector<BenchRow> rows;
+  /// The ceilings: passive kernel and sqrt kernel, each at 1 thread and at all threads.
+  std::vector<BenchRow> ceilings;
+  /// Batch engine at all threads over the passive / the sqrt kernel at all threads.
+  double batch_fraction_of_kernel_all = 0, batch_fraction_of_sqrt_kernel = 0;
   double batch_fraction_of_kernel = 0, batch_speedup_over_scalar = 0, batch_thread_scaling = 0,
          scalar_thread_scaling = 0;
   bool identical = false;

@@ -11,7 +11,10 @@ namespace slipsweep {
 
 void write_bench_json(const std::string& path, const BenchReport& r) {
   using nlohmann::json;
-  json rows = json::array();
+  json rows = json::array(), ceilings = json::array();
+  for (const BenchRow& row : r.ceilings)
+    ceilings.push_back({{"name", row.name}, {"threads", row.threads}, {"seconds", row.seconds},
+                        {"rk4_steps", row.steps}, {"rk4_steps_per_s", double(row.steps) / row.seconds}});
   for (const BenchRow& row : r.rows) {
     json j = {{"name", row.name},   {"threads", row.threads},  {"seconds", row.seconds},
               {"runs", row.runs},   {"rk4_steps", row.steps}};
@@ -29,6 +32,9 @@ void write_bench_json(const std::string& path, const BenchReport& r) {
                     {"flags", r.flags},
                     {"rounds", r.rounds},
                     {"rows", rows},
+                    {"ceilings", ceilings},
+                    {"batch_fraction_of_kernel_all_threads", r.batch_fraction_of_kernel_all},
+                    {"batch_fraction_of_sqrt_kernel_all_threads", r.batch_fraction_of_sqrt_kernel},
                     {"batch_fraction_of_kernel", r.batch_fraction_of_kernel},
                     {"batch_speedup_over_scalar", r.batch_speedup_over_scalar},
                     {"batch_thread_scaling", r.batch_thread_scaling},

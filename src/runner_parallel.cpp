@@ -153,6 +153,22 @@ void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLa
   if (failure) std::rethrow_exception(failure);
 }
 
+void run_on_threads(int n, const std::function<void(int)>& body) {
+  std::exception_ptr failure;
+#pragma omp parallel num_threads(n)
+  {
+    try {
+      body(omp_get_thread_num());
+    } catch (...) {
+#pragma omp critical(slipsweep_failure)
+      {
+        if (!failure) failure = std::current_exception();
+      }
+    }
+  }
+  if (failure) std::rethrow_exception(failure);
+}
+
 int default_threads() { return omp_get_max_threads(); }
 
 std::vector<double> run_batch_threads(const RunOptions& options, const std::vector<RunQueue*>& queues) {

@@ -3,7 +3,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstring>
+#include <span>
 #include <vector>
 
 #include "slipsweep/batch.hpp"
@@ -106,5 +108,87 @@ TEST_CASE("batch engine on fewer cells than lanes and on a sub-range", "[batch]"
     CHECK(part[i].reason == scalar.reason);
     CHECK(part[i].steps == scalar.steps);
     CHECK(part[i].apex_height == scalar.apex_height);
+  }
+}
+
+TEST_CASE("the passive right-hand side gives the bits of the general one at c = tau = 0", "[batch]") {
+  // The batch engine takes stance_rhs_passive while every lane is passive, the scalar engine
+  // always stance_rhs: they must agree bit for bit, in every lane, on states all over stance.
+  ModelParams p;
+  p.c = 0.0;
+  p.tau = 0.0;
+  const StanceCoeffs<double> c = stance_coeffs(p);
+  const StanceCoeffs<Lanes> cl = broadcast(c);
+  StanceState<Lanes> s{};
+  std::uint64_t seed = 12345;
+  const auto uniform = [&seed](double lo, double hi) {
+    seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+    return lo + (hi - lo) * double(seed >> 11) * 0x1.0p-53;
+  };
+  for (int trial = 0; trial < 64; ++trial) {
+    for (int l = 0; l < kLanes; ++l) {
+      const double x = uniform(-0.7, 0.7), y = uniform(0.3, 1.0);
+      const StanceState<double> v = stance_state(x, y, uniform(-8, 8), uniform(-8, 8));
+      s.x[l] = v.x, s.y[l] = v.y, s.vx[l] = v.vx, s.vy[l] = v.vy, s.u[l] = v.u * uniform(0.999, 1.001);
+    }
+    const StanceState<Lanes> general = stance_rhs(cl, s);
+    const RhsAndReaction<Lanes> passive = stance_rhs_and_reaction<true>(cl, s);
+    for (int l = 0; l < kLanes; ++l) {
+      const StanceState<double> one{s.x[l], s.y[l], s.vx[l], s.vy[l], s.u[l]};
+      const StanceState<double> scalar = stance_rhs(c, one);
+      const double lanes[] = {general.vx[l], general.vy[l], general.u[l], passive.rhs.vx[l], passive.rhs.vy[l],
+                              passive.rhs.u[l]};
+      const double ref[] = {scalar.vx, scalar.vy, scalar.u, scalar.vx, scalar.vy, scalar.u};
+      INFO("trial " << trial << ", lane " << l);
+      REQUIRE(std::memcmp(lanes, ref, sizeof ref) == 0);
+      const double grf = ground_reaction_y(c, one);
+      REQUIRE(std::memcmp(&passive.ground_reaction_y[l], &grf, sizeof grf) == 0);
+      // and the accelerations are those of the force: GRF/m - g, to rounding
+      const GroundReaction<double> f = ground_reaction(c, one);
+      CHECK(scalar.vx == Approx(f.x / p.m).margin(1e-9));
+      CHECK(scalar.vy == Approx(f.y / p.m - p.g).margin(1e-9));
+    }
+  }
+}
+
+TEST_CASE("lane fused multiply-adds round once, like std::fma", "[batch]") {
+  // a b + c with a b not representable: a separate multiply and add would round twice.
+  Lanes a, b, c;
+  for (int l = 0; l < kLanes; ++l) a[l] = 1.0 + 0x1.0p-30 * (l + 1), b[l] = 1.0 - 0x1.0p-30 * (l + 1), c[l] = -1.0;
+  const Lanes r = fused(a, b, c), rs = fused(3.0, b, c), rc = fused(a, b, -1.0);
+  for (int l = 0; l < kLanes; ++l) {
+    INFO("lane " << l);
+    CHECK(r[l] == std::fma(a[l], b[l], c[l]));
+    CHECK(r[l] == -0x1.0p-60 * (l + 1) * (l + 1));  // exact: 1 - 2^-60 (l+1)^2 - 1
+    CHECK(rs[l] == std::fma(3.0, b[l], c[l]));
+    CHECK(rc[l] == std::fma(a[l], b[l], -1.0));
+  }
+}
+
+TEST_CASE("every work unit reaches the sink once, complete, whatever the threads", "[batch]") {
+  // Small units (cells handed out one at a time to both threads' lanes): each unit goes to
+  // the sink exactly once, with the scalar engine's result for each of its cells.
+  Sweep sweep = test::passive_plane(9, 7);
+  sweep.options.classify.max_strides = 20;
+  const ChunkLayout layout = chunk_layout(sweep.shape(), 5);
+  REQUIRE(layout.units.size() > 8);
+  std::vector<std::size_t> todo;
+  for (std::size_t u = 0; u < layout.units.size(); u += 2) todo.push_back(u);  // every other unit
+  for (const int threads : {1, 2, 3}) {
+    std::vector<int> sunk(layout.units.size(), 0);
+    std::vector<std::vector<RunResult>> got(layout.units.size());
+    run_units(sweep, EngineKind::batch, threads, layout, todo, [] { return false; },
+              [&](std::size_t unit, std::span<const RunResult> results) {  // one thread at a time
+                ++sunk[unit];
+                got[unit].assign(results.begin(), results.end());
+              });
+    for (const std::size_t unit : todo) {
+      const WorkUnit& u = layout.units[unit];
+      REQUIRE(got[unit].size() == u.end - u.begin);
+      for (std::size_t i = 0; i < got[unit].size(); ++i)
+        REQUIRE(identical(got[unit][i], simulate(sweep.cell_params(u.begin + i), sweep.options)));
+    }
+    INFO("threads " << threads);
+    for (std::size_t u = 0; u < sunk.size(); ++u) CHECK(sunk[u] == (u % 2 == 0 ? 1 : 0));
   }
 }

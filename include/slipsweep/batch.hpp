@@ -76,8 +76,15 @@ void run_cells_batch(const Sweep& sweep, std::size_t begin, std::size_t end, Run
 void run_batch(const RunOptions& options, std::size_t count, const std::function<ModelParams(std::size_t)>& params,
                RunResult* out);
 
-/// The bare stance kernel for the benchmark ceiling: `steps` RK4 steps of all lanes, no
-/// events and no branches. Returns a checksum of the final state (so nothing is optimised away).
+/// The bare stance kernel for the benchmark ceiling: `steps` RK4 steps of all lanes of the
+/// passive stance (stance_rhs_passive, as the batch engine on a passive sweep), no events and
+/// no branches. Returns a checksum of the final state (so nothing is optimised away).
 double stance_kernel(const StanceCoeffs<Lanes>& coeffs, StanceState<Lanes> state, double dt, std::uint64_t steps);
+
+/// A second ceiling, another algorithm for the same passive stance: state (x', y, vx, vy)
+/// with 1/l from a square root and a divide per evaluation, positions of the RK4 stages from
+/// the velocity stages (x'' = a(x')), `blocks` blocks of 64 lanes, `steps` steps of each.
+/// Returns a checksum. Lane-steps: steps x blocks x 64.
+double sqrt_stance_kernel(double k_m, double l0, double g, double dt, std::uint64_t steps, int blocks);
 
 }  // namespace slipsweep

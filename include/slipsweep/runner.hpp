@@ -70,6 +70,10 @@ void run_cells_parallel(const Sweep& sweep, EngineKind engine, int threads, RunR
 /// The first exception of any thread is rethrown once all have finished.
 std::vector<double> run_batch_threads(const RunOptions& options, const std::vector<RunQueue*>& queues);
 
+/// Run body(t) on OpenMP threads t = 0 .. n-1 at once (for the benchmark's kernels). The
+/// first exception of any thread is rethrown once all have finished.
+void run_on_threads(int n, const std::function<void(int)>& body);
+
 /// Threads used when 0 is asked for.
 int default_threads();
 
