@@ -1,8 +1,9 @@
 #pragma once
 /// @file runner.hpp
-/// The grid runner: work units (HDF5 chunks) handed to OpenMP threads with dynamic
-/// scheduling; each unit runs on the batch (SIMD) or the scalar engine and is written by
-/// one thread at a time. Only runner_parallel.cpp includes omp.h.
+/// The grid runner: the cells of the work units (HDF5 chunks) are handed out one at a time,
+/// in order, to the lanes of every OpenMP thread (batch/SIMD or scalar engine), so no thread
+/// idles while a cell is left; a finished unit is written by one thread at a time. Only
+/// runner_parallel.cpp includes omp.h.
 
 #include <array>
 #include <atomic>
@@ -52,9 +53,10 @@ SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions
 /// Receives the results of one finished work unit (in the unit's cell order).
 using UnitSink = std::function<void(std::size_t unit, std::span<const RunResult> results)>;
 
-/// Compute the units `todo` of `layout` on `threads` OpenMP threads (0: all), each thread
-/// drawing units from the shared list; `sink` is called once per finished unit, by one thread
-/// at a time. `stop()` is polled before each unit is opened: once it is true no new unit
+/// Compute the units `todo` of `layout` on `threads` OpenMP threads (0: all), every thread
+/// drawing cells from one shared cursor over the units in `todo` order (the cells of a unit
+/// may run on several threads); `sink` is called once per finished unit, by one thread at a
+/// time, from the thread that finished its last cell. `stop()` is polled before each unit is opened: once it is true no new unit
 /// starts (the units in flight finish). The first exception thrown anywhere in the parallel
 /// region -- by `sink`, by the engine, or while opening a unit (e.g. std::bad_alloc) -- stops
 /// every thread at its next unit boundary and is rethrown here once they have stopped.
