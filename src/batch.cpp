@@ -111,12 +111,14 @@ class Batch {
     const RhsAndReaction<Lanes> next = stance_rhs_and_reaction<Passive>(coeffs_, state_);
     k1_ = next.rhs;
     const Lanes& grf_y = next.ground_reaction_y;
-    // Event predicates of all lanes at once, as vector reductions; the common step needs
-    // no lane attention. A NaN anywhere makes the finiteness sum NaN (0 * inf is NaN too).
+    // Event predicates of all lanes at once, as two vector reductions; the common step needs
+    // no lane attention. The smallest of y, GRF_y and the steps left before the timeout is
+    // > 0 in every lane without an event or a timeout; a NaN anywhere (which a minimum may
+    // drop) makes the finiteness sum NaN (0 * inf is NaN too).
     const Lanes sum = component_sum(state_);
-    const bool attention = unloaded_ > 0 || state_.y.minCoeff() <= 0.0 || grf_y.minCoeff() <= 0.0 ||
-                           !std::isfinite((0.0 * (sum + grf_y)).sum()) ||
-                           (stance_steps_ - timeout_steps_).maxCoeff() >= 0.0;
+    const Lanes margin = state_.y.min(grf_y).min(timeout_steps_ - stance_steps_);
+    const bool attention =
+        unloaded_ > 0 || margin.minCoeff() <= 0.0 || !std::isfinite((0.0 * (sum + grf_y)).sum());
     if (!attention) return;  // every lane loaded, no event, finite, no timeout
     bool changed = false;
     unloaded_ = 0;
