@@ -25,7 +25,7 @@ constexpr std::uint64_t kDiskReserveBytes = 16ull << 20;
 namespace {
 
 /// The cells of the work units `todo`, handed out one at a time to every thread's lanes from
-/// one shared cursor (under a mutex: a few hundred nanoseconds per cell of tens of
+/// one shared cursor (under a mutex: well under a microsecond per cell of tens of
 /// microseconds). No thread idles while any cell is left, not even in the last unit, and the
 /// cells in flight stay a window of about threads x lanes consecutive cells, so only the
 /// units overlapping it hold result buffers. The thread that finishes a unit's last cell
