@@ -58,10 +58,27 @@ class Resume(testlib.TempDirCase):
     def interrupt(self, out, sig, delay, resume):
         args = ["run", self.sweep, "-o", out, "--quiet", "--checkpoint-seconds", "0.1"]
         p = testlib.slipsweep_popen(*args, "--resume" if resume else "--force")
+        self.wait_until_open(p, out + ".partial")  # handlers are in place before the file opens
         time.sleep(delay)
         p.send_signal(sig)
         _, err = p.communicate(timeout=600)
         return p.returncode, err
+
+    @staticmethod
+    def wait_until_open(p, path, timeout=60.0):
+        """Wait until process p holds `path` open (Linux /proc), or has ended: a signal sent
+        earlier would reach a process still loading its libraries, before slipsweep's
+        handlers exist, and measure nothing of the sweep."""
+        target = os.path.realpath(path)
+        deadline = time.monotonic() + timeout
+        while p.poll() is None and time.monotonic() < deadline:
+            try:
+                fds = os.listdir(f"/proc/{p.pid}/fd")
+                if any(os.path.realpath(f"/proc/{p.pid}/fd/{fd}") == target for fd in fds):
+                    return
+            except OSError:
+                pass
+            time.sleep(0.002)
 
     def check_partial_readable_as_missing(self, partial):
         """Undone chunks read as the fill value (missing), never as outcome 0."""
