@@ -117,7 +117,7 @@ class ShardCli(unittest.TestCase):
     def test_sigterm_resume_merge(self):
         """One shard stopped by SIGTERM keeps its .partial; --resume finishes it; the merge
         equals the single run."""
-        slow = dict(SWEEP, integrator={"dt": 2e-6})   # about 50x the steps: seconds per shard
+        slow = dict(SWEEP, integrator={"dt": 1e-6})   # about 100x the steps: seconds per shard
         sweep = self.out("slow.json")
         with open(sweep, "w") as f:
             json.dump(slow, f)
@@ -134,7 +134,12 @@ class ShardCli(unittest.TestCase):
         p = subprocess.Popen([BIN, "run", sweep, "--shard", "1/3", "-o", out, "--quiet", "--threads", "2",
                               "--checkpoint-seconds", "0.1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                              text=True)
-        time.sleep(max(0.3, t_single / 3 / 3))
+        # Once the shard holds its partial file open (its handlers are in place), a quarter of
+        # its expected compute time: the signal lands while chunks remain to be started.
+        deadline = time.monotonic() + 60
+        while p.poll() is None and time.monotonic() < deadline and not os.path.exists(shard1 + ".partial"):
+            time.sleep(0.002)
+        time.sleep(max(0.02, t_single / 3 / 4))
         p.send_signal(signal.SIGTERM)
         _, err = p.communicate(timeout=600)
         self.assertEqual(p.returncode, 143, err)
