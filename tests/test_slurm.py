@@ -238,9 +238,10 @@ def real_test(cluster, workdir, binary, sweep_path, shards=4):
     t0 = time.monotonic()
     with open(sweep_path) as f:
         big = json.load(f)
-    for ax in big["axes"]:   # 4x per linspace axis (16x the cells of quickstart): seconds per shard
-        if "linspace" in ax:
+    for ax in big["axes"]:   # 4x per linspace axis (16x the cells of quickstart) and 4x the
+        if "linspace" in ax:  # RK4 steps (dt / 4): seconds per shard, time to cancel one mid-run
             ax["linspace"][2] *= 4
+    big.setdefault("integrator", {})["dt"] = 2.5e-5
     big["output"] = "big.h5"
     big_path = os.path.join(workdir, "big.json")
     with open(big_path, "w") as f:
