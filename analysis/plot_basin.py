@@ -27,7 +27,7 @@ import numpy as np  # noqa: E402
 import slipsweep_cli as cli  # noqa: E402
 import slipsweep_figure as fig_out  # noqa: E402
 import slipsweep_hdf5 as h5  # noqa: E402
-from slipsweep_cli import InputError  # noqa: E402
+from slipsweep_cli import InputError, at_items  # noqa: E402
 from slipsweep_result import open_result  # noqa: E402
 
 DEFAULT_FIGSIZE = (8.0, 6.0)
@@ -140,26 +140,13 @@ def resolve_axis(result, name, opt, value=None):
 
 def parse_at(items, result):
     fixed = {}
-    for group in items:
-        for item in group.split(","):
-            item = item.strip()
-            if not item:
-                continue
-            if "=" not in item:
-                raise InputError(f"--at {item}: expected P=VALUE")
-            name, text = (s.strip() for s in item.split("=", 1))
-            try:
-                value = float(text)
-            except ValueError:
-                raise InputError(f"--at {item}: '{text}' is not a number") from None
-            if not math.isfinite(value):
-                raise InputError(f"--at {item}: value must be finite")
-            i, v = resolve_axis(result, name, "--at", value)
-            if i in fixed:
-                raise InputError(f"--at {item}: axis {result.axes[i].name} is already fixed")
-            values = result.axes[i].values
-            j = int(np.nanargmin(np.abs(values - v)))
-            fixed[i] = {"index": j, "requested": value, "requested_as": name, "auto": False}
+    for item, name, value in at_items(items):
+        i, v = resolve_axis(result, name, "--at", value)
+        if i in fixed:
+            raise InputError(f"--at {item}: axis {result.axes[i].name} is already fixed")
+        values = result.axes[i].values
+        j = int(np.nanargmin(np.abs(values - v)))
+        fixed[i] = {"index": j, "requested": value, "requested_as": name, "auto": False}
     return fixed
 
 

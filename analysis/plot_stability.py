@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 import slipsweep_cli as cli  # noqa: E402
 import slipsweep_figure as fig_out  # noqa: E402
 import slipsweep_hdf5 as h5  # noqa: E402
-from slipsweep_cli import InputError  # noqa: E402
+from slipsweep_cli import InputError, at_items  # noqa: E402
 
 KIND_ATLAS = "slipsweep fixedpoints"
 DEFAULT_FIGSIZE = (8.0, 6.0)
@@ -97,22 +97,12 @@ class Atlas:
 
 def parse_at(items, atlas):
     fixed = {}
-    for group in items:
-        for item in group.split(","):
-            if "=" not in item:
-                raise InputError(f"--at {item}: expected P=VALUE")
-            name, text = item.split("=", 1)
-            try:
-                v = float(text)
-            except ValueError:
-                raise InputError(f"--at {item}: '{text}' is not a number") from None
-            if not math.isfinite(v):
-                raise InputError(f"--at {item}: value must be finite")
-            i = atlas.axis_index(name.strip())
-            values = atlas.axes[i][1]
-            if name.strip() == "alpha0":
-                v = 90.0 - v if atlas.axes[i][0] == "gamma_td_deg" else math.radians(90.0 - v)
-            fixed[i] = int(np.argmin(np.abs(values - v)))
+    for _, name, v in at_items(items):
+        i = atlas.axis_index(name)
+        values = atlas.axes[i][1]
+        if name == "alpha0":
+            v = 90.0 - v if atlas.axes[i][0] == "gamma_td_deg" else math.radians(90.0 - v)
+        fixed[i] = int(np.argmin(np.abs(values - v)))
     return fixed
 
 

@@ -6,6 +6,7 @@ Standard library only.
 """
 
 import argparse
+import math
 import os
 import sys
 import warnings
@@ -44,6 +45,29 @@ def add_output_arguments(parser, figsize, what="figure", required=True):
     parser.add_argument("--title", default=None, help="replace the figure title")
     parser.add_argument("--stats-json", metavar="PATH", default=None,
                         help="also write a machine-readable summary of what was plotted (JSON)")
+
+
+def at_items(groups):
+    """The NAME=VALUE items of --at options (each a comma-separated list) as (item, name,
+    value) triples; InputError naming the item for a missing '=', a value that is not a
+    number, or a value that is not finite."""
+    out = []
+    for group in groups:
+        for item in group.split(","):
+            item = item.strip()
+            if not item:
+                continue
+            if "=" not in item:
+                raise InputError(f"--at {item}: expected P=VALUE")
+            name, text = (s.strip() for s in item.split("=", 1))
+            try:
+                value = float(text)
+            except ValueError:
+                raise InputError(f"--at {item}: '{text}' is not a number") from None
+            if not math.isfinite(value):
+                raise InputError(f"--at {item}: value must be finite")
+            out.append((item, name, value))
+    return out
 
 
 def check_output_arguments(args):
