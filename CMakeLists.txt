@@ -34,6 +34,7 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(HDF5 REQUIRED COMPONENTS C HL)
+find_package(ZLIB REQUIRED)  # the canonical copy decodes stored chunks (h5_schema.cpp)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 
@@ -60,7 +61,7 @@ add_library(slipsweep_core
 )
 target_include_directories(slipsweep_core PUBLIC include PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(slipsweep_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
-  PRIVATE ${HDF5_LIBRARIES} ${HDF5_HL_LIBRARIES})
+  PRIVATE ${HDF5_LIBRARIES} ${HDF5_HL_LIBRARIES} ZLIB::ZLIB)
 # EIGEN_FAST_MATH=0: Eigen's AVX-512 psqrt otherwise uses rsqrt14 plus Newton steps, which is
 # not correctly rounded and made SIMD lanes differ from the scalar engine in the last bit.
 target_compile_definitions(slipsweep_core PUBLIC SLIPSWEEP_VERSION="${PROJECT_VERSION}" EIGEN_FAST_MATH=0

@@ -52,6 +52,17 @@ void PartialFileSource::read_unit(std::size_t unit, std::vector<RunResult>& out)
     throw RuntimeError("work unit " + std::to_string(unit) + " no longer matches its checksum");
 }
 
+bool PartialFileSource::read_stored(std::size_t unit, StoredChunk& stored, std::vector<RunResult>& out,
+                                    std::uint64_t& checksum) {
+  const Slab slab = unit_slab(grid_, unit);
+  if (slab.start.empty()) return false;  // 0 axes: one contiguous cell, no chunk
+  h5::read_stored(objects_, slab, stored);
+  checksum = decode_stored(grid_, slab, stored, out, buf_);
+  if (checksum != checksum_.at(unit))
+    throw RuntimeError("work unit " + std::to_string(unit) + " no longer matches its checksum");
+  return true;
+}
+
 ResultSummary write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source) {
   bool created = false;
   try {
@@ -63,10 +74,23 @@ ResultSummary write_canonical(const std::string& target, const Sweep& sweep, con
     ResultSummary summary;
     std::vector<RunResult> results;
     std::vector<unsigned char> buf;
+    StoredChunk stored;
+    // Each chunk is copied as stored: decoded once (to verify it and for the summary), never
+    // encoded again. A source without stored bytes is encoded here the way HDF5's filters do.
     for (std::size_t u = 0; u < units; ++u) {
       if (!source.has_unit(u)) continue;
-      source.read_unit(u, results);
-      sums[u] = write_chunk(out, unit_slab(grid, u), results, buf);
+      const Slab slab = unit_slab(grid, u);
+      if (slab.start.empty()) {  // 0 axes: a contiguous scalar
+        source.read_unit(u, results);
+        sums[u] = write_chunk(out, slab, results, buf);
+      } else {
+        if (!source.read_stored(u, stored, results, sums[u])) {
+          source.read_unit(u, results);
+          encode_stored(grid, slab, results, stored, buf);
+          sums[u] = decode_stored(grid, slab, stored, results, buf);
+        }
+        write_stored(out, slab, stored);
+      }
       done[u] = 1;
       for (const RunResult& r : results) summary.add(r);
     }

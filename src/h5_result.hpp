@@ -24,6 +24,14 @@ class ChunkSource {
   /// The results of available chunk `unit`, C order within the chunk, into `out` (resized to its
   /// cells), verified; RuntimeError if it cannot be read or fails verification.
   virtual void read_unit(std::size_t unit, std::vector<RunResult>& out) = 0;
+  /// Like read_unit(), and also the chunk's bytes as stored (h5_schema.hpp) and their checksum,
+  /// verified by decoding them. false: this source has no stored bytes (write_canonical encodes
+  /// `out`).
+  virtual bool read_stored(std::size_t unit, StoredChunk& stored, std::vector<RunResult>& out,
+                           std::uint64_t& checksum) {
+    (void)unit, (void)stored, (void)out, (void)checksum;
+    return false;
+  }
 };
 
 /// The chunks of an open partial file, each checked against its known checksum on reading.
@@ -35,6 +43,8 @@ class PartialFileSource final : public ChunkSource {
       : objects_(objects), grid_(grid), done_(done), checksum_(checksum) {}
   bool has_unit(std::size_t unit) const override { return done_.at(unit) != 0; }
   void read_unit(std::size_t unit, std::vector<RunResult>& out) override;
+  bool read_stored(std::size_t unit, StoredChunk& stored, std::vector<RunResult>& out,
+                   std::uint64_t& checksum) override;
 
  private:
   const ResultObjects& objects_;
@@ -45,7 +55,8 @@ class PartialFileSource final : public ChunkSource {
 };
 
 /// Write the canonical result file `target` (created, truncating) for `sweep` on `grid`: every
-/// unit `source` has, in grid order, its done flag and checksum, the `summary` attribute and
+/// unit `source` has, in grid order (its stored bytes copied as they are, H5Dwrite_chunk, or
+/// encoded by encode_stored() to the same bytes), its done flag and checksum, the `summary` attribute and
 /// complete = 1; synced and closed. On failure `target` is removed if this call created it.
 /// The bytes depend only on the sweep, the grid and the chunks' contents.
 /// Returns the totals it stored in the `summary` attribute.

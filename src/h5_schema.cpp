@@ -5,6 +5,7 @@
 #include "h5_schema.hpp"
 
 #include <hdf5_hl.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <bit>
@@ -417,6 +418,141 @@ std::uint64_t stored_checksum(const ResultObjects& objects, const Slab& slab, st
     h = fnv1a_stored(h, buf.data(), slab.cells, size);
   }
   return h;
+}
+
+// --- stored chunks ------------------------------------------------------------------------------
+
+namespace {
+
+/// The filters of every chunked field, in pipeline order (create_field): bit 0 of a filter mask
+/// is the shuffle, bit 1 the deflate.
+constexpr std::uint32_t kShuffleSkipped = 1u << 0, kDeflateSkipped = 1u << 1;
+
+/// Cells of the full chunk holding `slab`, and the position in that chunk (C order) of each cell
+/// of the slab (C order over slab.count) in `at`.
+std::size_t chunk_positions(const Grid& grid, const Slab& slab, std::vector<std::size_t>& at) {
+  const std::size_t rank = slab.count.size();
+  std::size_t full = 1;
+  for (std::size_t d = 0; d < rank; ++d) full *= grid.layout.chunk_dims[d];
+  at.resize(slab.cells);
+  std::vector<std::size_t> j(rank, 0);
+  for (std::size_t c = 0; c < slab.cells; ++c) {
+    std::size_t pos = 0;
+    for (std::size_t d = 0; d < rank; ++d) pos = pos * grid.layout.chunk_dims[d] + j[d];
+    at[c] = pos;
+    for (std::size_t d = rank; d-- > 0;) {  // next multi-index of the slab, C order
+      if (++j[d] < slab.count[d]) break;
+      j[d] = 0;
+    }
+  }
+  return full;
+}
+
+std::vector<hsize_t> chunk_offset(const Slab& slab) {
+  if (slab.start.empty()) throw std::logic_error("stored chunks need a chunked dataset (at least one axis)");
+  return slab.start;
+}
+
+}  // namespace
+
+void read_stored(const ResultObjects& objects, const Slab& slab, StoredChunk& out) {
+  const std::vector<hsize_t> offset = chunk_offset(slab);
+  for (std::size_t i = 0; i < kFields.size(); ++i) {
+    const std::string what = "reading a chunk of '" + std::string(kFields[i].name) + "'";
+    hsize_t nbytes = 0;
+    check(H5Dget_chunk_storage_size(objects.fields[i].get(), offset.data(), &nbytes), what);
+    out.bytes[i].resize(static_cast<std::size_t>(nbytes));
+    check(H5Dread_chunk(objects.fields[i].get(), H5P_DEFAULT, offset.data(), &out.filter_mask[i],
+                        out.bytes[i].data()),
+          what);
+  }
+}
+
+void write_stored(const ResultObjects& objects, const Slab& slab, const StoredChunk& chunk) {
+  const std::vector<hsize_t> offset = chunk_offset(slab);
+  for (std::size_t i = 0; i < kFields.size(); ++i)
+    check(H5Dwrite_chunk(objects.fields[i].get(), H5P_DEFAULT, chunk.filter_mask[i], offset.data(),
+                         chunk.bytes[i].size(), chunk.bytes[i].data()),
+          "writing a chunk of '" + std::string(kFields[i].name) + "'");
+}
+
+std::uint64_t decode_stored(const Grid& grid, const Slab& slab, const StoredChunk& chunk,
+                            std::vector<RunResult>& results, std::vector<unsigned char>& buf) {
+  std::vector<std::size_t> at;
+  const std::size_t full = chunk_positions(grid, slab, at);
+  std::vector<unsigned char> plain;
+  results.assign(slab.cells, RunResult{});
+  std::uint64_t h = kFnvOffset;
+  std::size_t i = 0;
+  for_each_field([&](const FieldInfo& info, auto access) {
+    using Stored = typename decltype(access)::Stored;
+    const std::size_t size = sizeof(Stored), bytes = full * size;
+    const std::vector<unsigned char>& in = chunk.bytes[i];
+    const std::uint32_t mask = chunk.filter_mask[i++];
+    const auto bad = [&](const char* why) {
+      return RuntimeError("a chunk of '" + std::string(info.name) + "' does not decode (" + why + ")");
+    };
+    // Inflate (unless the deflate was skipped), then undo the shuffle: byte b of value k is at
+    // b * full + k.
+    const unsigned char* shuffled = in.data();
+    if (!(mask & kDeflateSkipped)) {
+      buf.resize(bytes);
+      uLongf out_bytes = static_cast<uLongf>(bytes);
+      if (uncompress(buf.data(), &out_bytes, in.data(), static_cast<uLong>(in.size())) != Z_OK) throw bad("inflate");
+      if (out_bytes != bytes) throw bad("wrong size");
+      shuffled = buf.data();
+    } else if (in.size() != bytes) {
+      throw bad("wrong size");
+    }
+    plain.resize(bytes);
+    if (size > 1 && !(mask & kShuffleSkipped)) {
+      for (std::size_t b = 0; b < size; ++b)
+        for (std::size_t k = 0; k < full; ++k) plain[k * size + b] = shuffled[b * full + k];
+    } else {
+      std::memcpy(plain.data(), shuffled, bytes);
+    }
+    for (std::size_t c = 0; c < slab.cells; ++c) {
+      Stored v;
+      std::memcpy(&v, &plain[at[c] * size], size);
+      decltype(access)::set(results[c], v);
+      h = fnv1a_stored(h, reinterpret_cast<const unsigned char*>(&v), 1, size);
+    }
+  });
+  return h;
+}
+
+void encode_stored(const Grid& grid, const Slab& slab, std::span<const RunResult> results, StoredChunk& out,
+                   std::vector<unsigned char>& buf) {
+  if (results.size() != slab.cells) throw std::logic_error("encode_stored: result count differs from the chunk's cells");
+  std::vector<std::size_t> at;
+  const std::size_t full = chunk_positions(grid, slab, at);
+  std::size_t i = 0;
+  for_each_field([&](const FieldInfo& info, auto access) {
+    using Stored = typename decltype(access)::Stored;
+    const std::size_t size = sizeof(Stored), bytes = full * size;
+    // The chunk's values (the fill value outside the grid), shuffled.
+    const Stored fill = missing_value<Stored>();
+    buf.resize(bytes);
+    for (std::size_t k = 0; k < full; ++k) std::memcpy(&buf[k * size], &fill, size);
+    for (std::size_t c = 0; c < slab.cells; ++c) {
+      const Stored v = decltype(access)::get(results[c]);
+      std::memcpy(&buf[at[c] * size], &v, size);
+    }
+    std::vector<unsigned char> shuffled(bytes);
+    if (size > 1) {
+      for (std::size_t b = 0; b < size; ++b)
+        for (std::size_t k = 0; k < full; ++k) shuffled[b * full + k] = buf[k * size + b];
+    } else {
+      shuffled = buf;
+    }
+    std::vector<unsigned char>& dst = out.bytes[i];
+    uLongf dst_bytes = compressBound(static_cast<uLong>(bytes));
+    dst.resize(dst_bytes);
+    if (compress2(dst.data(), &dst_bytes, shuffled.data(), static_cast<uLong>(bytes), kDeflateLevel) != Z_OK)
+      throw RuntimeError("compressing a chunk of '" + std::string(info.name) + "' failed");
+    dst.resize(dst_bytes);
+    out.filter_mask[i++] = 0;
+  });
 }
 
 }  // namespace h5

@@ -108,4 +108,27 @@ std::uint64_t read_chunk(const ResultObjects& objects, const Slab& slab, std::ve
 /// The checksum of `slab` as stored, without decoding it.
 std::uint64_t stored_checksum(const ResultObjects& objects, const Slab& slab, std::vector<unsigned char>& buf);
 
+// --- stored chunks: the filtered bytes, copied without decoding and encoding them again ---------
+
+/// One chunk of every field as it is stored in the file (after the shuffle and deflate filters).
+struct StoredChunk {
+  std::array<std::vector<unsigned char>, kFields.size()> bytes;  ///< per field, in table order
+  std::array<std::uint32_t, kFields.size()> filter_mask{};       ///< bit i set: filter i was skipped
+};
+/// Read the chunk holding `slab` of every field as stored (H5Dread_chunk). Not for 0 axes.
+void read_stored(const ResultObjects& objects, const Slab& slab, StoredChunk& out);
+/// Write `chunk` as stored into the chunk holding `slab` of every field (H5Dwrite_chunk).
+void write_stored(const ResultObjects& objects, const Slab& slab, const StoredChunk& chunk);
+/// Undo the filters of `chunk` (a chunk of shape grid.layout.chunk_dims of which `slab` is the
+/// part inside the grid) into `results` (resized to slab.cells); returns the checksum of the
+/// cells inside the grid, as write_chunk() does. RuntimeError if a field does not decode to the
+/// chunk's size.
+std::uint64_t decode_stored(const Grid& grid, const Slab& slab, const StoredChunk& chunk,
+                            std::vector<RunResult>& results, std::vector<unsigned char>& buf);
+/// Encode `results` (the cells of `slab`) the way the datasets' filters do: cells outside the
+/// grid hold the fill value, then shuffle, then deflate at the datasets' level. The bytes equal
+/// those that H5Dwrite stores for the same chunk (tests/test_h5_output.cpp compares them).
+void encode_stored(const Grid& grid, const Slab& slab, std::span<const RunResult> results, StoredChunk& out,
+                   std::vector<unsigned char>& buf);
+
 }  // namespace slipsweep::h5

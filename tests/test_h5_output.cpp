@@ -1095,6 +1095,61 @@ TEST_CASE("h5: write_canonical takes the chunks a source has, in grid order", "[
   CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 1);  // only `f`
 }
 
+TEST_CASE("h5: stored chunks: encode_stored gives HDF5's bytes, decode_stored inverts them", "[h5]") {
+  TempDir tmp;
+  const Sweep sweep = cube_sweep(kCubeJson);
+  // Shape (2, 3, 5), target 10: chunk dims (1, 2, 5); unit 1 = [10, 15) is an edge chunk (1 of 2 rows).
+  const h5::Grid grid = h5::grid_of(sweep, 10);
+  REQUIRE(grid.layout.chunk_dims == std::vector<std::size_t>{1, 2, 5});
+  const std::string path = tmp.file("stored.h5");
+  h5::ResultObjects objects = h5::create_result(path, sweep, grid);
+  std::vector<unsigned char> buf;
+  std::vector<std::uint64_t> sums(4);
+  for (std::size_t u = 0; u < 4; ++u) {
+    std::vector<RunResult> cells;
+    for (std::size_t c = grid.layout.units[u].begin; c < grid.layout.units[u].end; ++c) cells.push_back(synthetic(c));
+    sums[u] = h5::write_chunk(objects, h5::unit_slab(grid, u), cells, buf);
+    REQUIRE(sums[u] == expected_checksum(grid.layout.units[u].begin, grid.layout.units[u].end));
+  }
+  REQUIRE(H5Fflush(objects.file.get(), H5F_SCOPE_GLOBAL) >= 0);
+  for (std::size_t u = 0; u < 4; ++u) {
+    INFO("unit " << u);
+    const h5::Slab slab = h5::unit_slab(grid, u);
+    h5::StoredChunk written, encoded;
+    h5::read_stored(objects, slab, written);
+    std::vector<RunResult> cells;
+    for (std::size_t c = grid.layout.units[u].begin; c < grid.layout.units[u].end; ++c) cells.push_back(synthetic(c));
+    h5::encode_stored(grid, slab, cells, encoded, buf);
+    for (std::size_t i = 0; i < kFields.size(); ++i) {
+      CHECK(written.filter_mask[i] == 0);
+      CHECK(encoded.bytes[i] == written.bytes[i]);  // the same bytes as HDF5's shuffle + deflate
+    }
+    std::vector<RunResult> back;
+    CHECK(h5::decode_stored(grid, slab, written, back, buf) == sums[u]);
+    REQUIRE(back.size() == cells.size());
+    for (std::size_t c = 0; c < cells.size(); ++c) CHECK(identical(back[c], cells[c]));
+    // One flipped bit: either the stream no longer inflates or the checksum differs.
+    h5::StoredChunk flipped = written;
+    flipped.bytes[4][flipped.bytes[4].size() / 2] ^= 0x10;
+    bool caught = false;
+    try {
+      caught = h5::decode_stored(grid, slab, flipped, back, buf) != sums[u];
+    } catch (const RuntimeError& e) {
+      caught = std::string(e.what()).find("'apex_height' does not decode") != std::string::npos;
+    }
+    CHECK(caught);
+  }
+  // A chunk that no longer matches its checkpointed checksum stops the copy; no target is left.
+  std::vector<std::uint8_t> done(4, 1);
+  std::vector<std::uint64_t> wrong = sums;
+  wrong[2] ^= 1;
+  h5::PartialFileSource source(objects, grid, done, wrong);
+  const std::string target = tmp.file("target.h5");
+  CHECK(message_of<RuntimeError>([&] { h5::write_canonical(target, sweep, grid, source); }) ==
+        "work unit 2 no longer matches its checksum");
+  CHECK_FALSE(fs::exists(target));
+}
+
 // --- the protocol: finish and existing outputs --------------------------------------------------
 
 TEST_CASE("h5: an output that appears while an unforced sweep runs is never replaced", "[h5]") {
