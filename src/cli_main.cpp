@@ -6,6 +6,7 @@
 #endif
 
 #include <signal.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -147,9 +148,40 @@ FileStatus own_status(const std::string& file) {
   return s;
 }
 
+/// When main() began, and the process's CPU time by then (the dynamic loader's work: start-up
+/// before main, for `run --verbose`).
+std::chrono::steady_clock::time_point g_main_start;
+double g_cpu_before_main = 0.0;
+
+/// The wall time of each phase of a run, after it (`run --verbose`): start-up, compute (and in
+/// it the tail, chunk writes and checkpoints), the last checkpoint and the steps of finish().
+/// The top-level lines add up to `total`, the process's time up to the end of cmd_run.
+void print_phases(double setup, double estimate, const SweepSummary& s, const FinishTimes& f, double total) {
+  const auto line = [](const char* name, double seconds) { std::printf("  %-40s %9.4f s\n", name, seconds); };
+  std::printf("phases (wall time; the indented ones are parts of the line above):\n");
+  line("start-up before main (CPU time)", g_cpu_before_main);
+  line("start-up: sweep, output check, new file", setup);
+  line("run-time estimate (progress ETA)", estimate);
+  line("set-up of the compute", s.wall_seconds - s.compute_seconds - s.last_checkpoint_seconds);
+  line("compute", s.compute_seconds);
+  line("  tail: from the opening of the last unit", s.tail_seconds);
+  line("  chunk writes (one thread at a time)", s.write_seconds);
+  line("  checkpoints", s.checkpoint_seconds);
+  line("last checkpoint", s.last_checkpoint_seconds);
+  line("finish: last commit", f.commit);
+  line("finish: canonical copy", f.copy);
+  line("finish: fsync", f.sync);
+  line("finish: close, rename, remove partial", f.publish);
+  const double listed = g_cpu_before_main + setup + estimate + s.wall_seconds + f.commit + f.copy + f.sync + f.publish;
+  line("report and the rest", total - listed);
+  line("total", total);
+}
+
 int cmd_run(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force, bool resume,
             const std::string& engine, double checkpoint_seconds, unsigned grace_seconds,
-            const std::string& shard_text) {
+            const std::string& shard_text, bool verbose) {
+  using Clock = std::chrono::steady_clock;
+  const auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
   // --shard I/N (or slurm): the run computes that shard into OUT.shard-I-of-N.h5 (shard.hpp).
   const ShardSpec shard = shard_text.empty() ? ShardSpec{} : parse_shard(shard_text, std::getenv);
   const Sweep sweep = load(sweep_path);
@@ -165,6 +197,9 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
     std::fprintf(stderr, "slipsweep: %zu chunks of %s.partial failed verification and will be recomputed\n",
                  file.units_rejected(), out.c_str());
 
+  const double setup_seconds = since(g_main_start);
+  const auto t_estimate = Clock::now();
+
   RunnerOptions options;
   options.threads = threads;
   options.quiet = quiet;
@@ -173,6 +208,7 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
   options.checkpoint_seconds = checkpoint_seconds;
   // The progress line starts with validate's estimate as its ETA (costs about 2e7 RK4 steps).
   if (!quiet) options.estimated_seconds = estimate_run_time(sweep, threads).seconds;
+  const double estimate_seconds = since(t_estimate);
   SweepSummary summary;
   const std::string keep = "; the chunks of earlier checkpoints stay in " + out +
                            ".partial unless the failed write damaged it: resume with slipsweep run " + sweep_path +
@@ -204,7 +240,8 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
                  again.c_str());
     return 128 + g_signal.load();
   }
-  const ResultSummary whole = file.finish();
+  FinishTimes finish_times;
+  const ResultSummary whole = file.finish(&finish_times);
   std::printf("%s: wrote %s\n%s", sweep.name.c_str(), out.c_str(), summary.report().c_str());
   if (summary.cells_before > 0 && whole.cells > 0) {  // resumed: the outcomes of the whole file too
     std::printf("outcomes of all %llu cells of the file:\n", static_cast<unsigned long long>(whole.cells));
@@ -212,6 +249,8 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
       std::printf("  %s: %llu\n", std::string(kOutcomeNames[i]).c_str(),
                   static_cast<unsigned long long>(whole.outcome_counts[i]));
   }
+  if (verbose)
+    print_phases(setup_seconds, estimate_seconds, summary, finish_times, g_cpu_before_main + since(g_main_start));
   return 0;
 }
 
@@ -524,6 +563,12 @@ int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads,
 }  // namespace
 
 int main(int argc, char** argv) {
+  g_main_start = std::chrono::steady_clock::now();
+  {
+    timespec cpu{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu);
+    g_cpu_before_main = double(cpu.tv_sec) + 1e-9 * double(cpu.tv_nsec);
+  }
 #if defined(__GLIBC__)
   // zlib allocates and frees ~256 KiB per compressed chunk; without these glibc gives the
   // memory back with brk at every free and page-faults it in again: 60x slower writes of
@@ -537,7 +582,7 @@ int main(int argc, char** argv) {
 
   std::string sweep_path, out, engine = "batch", at, file;
   int threads = 0;
-  bool quiet = false, force = false, resume = false;
+  bool quiet = false, force = false, resume = false, verbose = false;
   double checkpoint_seconds = 5.0;
   unsigned grace_seconds = 20;
   TraceOptions trace_options;
@@ -554,6 +599,7 @@ int main(int argc, char** argv) {
                   "Output HDF5 file (default: the sweep's \"output\"); missing directories are created");
   run->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 4096));
   run->add_flag("--quiet", quiet, "No progress line");
+  run->add_flag("--verbose", verbose, "After the run, the wall time of each of its phases");
   run->add_flag("--force", force, "Overwrite an existing output (or an interrupted .partial)");
   run->add_flag("--resume", resume, "Continue an interrupted run from OUT.partial");
   run->add_option("--engine", engine, "batch (SIMD, default) or scalar (the reference)")
@@ -640,7 +686,7 @@ int main(int argc, char** argv) {
   try {
     if (*run)
       return cmd_run(sweep_path, out, threads, quiet, force, resume, engine, checkpoint_seconds, grace_seconds,
-                     shard_text);
+                     shard_text, verbose);
     if (*merge) return cmd_merge(merge_files, sweep_path, merge_shard_count, out, force);
     if (*validate) return cmd_validate(sweep_path, threads);
     if (*status) return cmd_status(file);

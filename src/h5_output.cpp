@@ -19,6 +19,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -39,6 +40,9 @@ namespace fs = std::filesystem;
 constexpr const char* kOverwriteAttr = "overwrite";
 
 namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 std::string megabytes(std::uint64_t bytes) { return std::to_string((bytes + (1u << 20) - 1) >> 20) + " MiB"; }
 
@@ -63,7 +67,9 @@ bool PartialFileSource::read_stored(std::size_t unit, StoredChunk& stored, std::
   return true;
 }
 
-ResultSummary write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source) {
+ResultSummary write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source,
+                              FinishTimes* times) {
+  const auto start = Clock::now();
   bool created = false;
   try {
     ResultObjects out = create_result(target, sweep, grid);
@@ -98,7 +104,12 @@ ResultSummary write_canonical(const std::string& target, const Sweep& sweep, con
     write_attr_string(out.file.get(), "summary", summary_json(summary));
     write_attr_u8(out.file.get(), "complete", 1);
     out.close_objects();
+    const auto synced = Clock::now();
     sync_file(out.file.get(), target);
+    if (times) {
+      times->copy += std::chrono::duration<double>(synced - start).count();
+      times->sync += seconds_since(synced);
+    }
     if (out.file.close() < 0) fail("closing the file");
     return summary;
   } catch (...) {
@@ -367,12 +378,20 @@ void ResultFile::flush() {
   h5::with_path(m.partial, [&] { m.commit(); });
 }
 
-ResultSummary ResultFile::finish() {
+ResultSummary ResultFile::finish(FinishTimes* times) {
   Impl& m = *impl_;
   m.open_check();
+  FinishTimes spent;
+  auto t = h5::Clock::now();
+  const auto lap = [&](double& phase) {
+    const auto now = h5::Clock::now();
+    phase += std::chrono::duration<double>(now - t).count();
+    t = now;
+  };
   const std::string tmp = m.path + ".tmp";
   h5::with_path(m.partial, [&] { m.commit(); });
   m.check_not_taken(true);
+  lap(spent.commit);
   if (m.shard.sharded()) {  // a shard is renamed, not copied: the merge makes the canonical file
     std::size_t missing = 0;
     for (std::size_t u = 0; u < m.done.size(); ++u) missing += m.shard.owns(u) && !m.done[u];
@@ -380,11 +399,14 @@ ResultSummary ResultFile::finish() {
       throw RuntimeError(m.partial + ": cannot finish shard " + m.shard.text() + ": " + std::to_string(missing) +
                          " of its chunks are not done");
     h5::with_path(m.partial, [&] { h5::sync_file(m.objects.file.get(), m.partial); });
+    lap(spent.sync);
     m.objects.close_objects();
     const herr_t closed = m.objects.file.close();
     m.finished = true;
     if (closed < 0) h5::fail(m.partial + ": closing the file");
     h5::publish(m.partial, m.path, m.overwrite);
+    lap(spent.publish);
+    if (times) *times = spent;
     return {};
   }
   // The copy is written while the partial file exists: room for it first.
@@ -396,8 +418,9 @@ ResultSummary ResultFile::finish() {
   ResultSummary summary;
   h5::with_path(tmp, [&] {
     h5::PartialFileSource source(m.objects, m.grid, m.done, m.checksum);
-    summary = h5::write_canonical(tmp, m.sweep, m.grid, source);
+    summary = h5::write_canonical(tmp, m.sweep, m.grid, source, &spent);
   });
+  t = h5::Clock::now();
   std::error_code ec;
   m.objects.close_objects();
   const herr_t closed = m.objects.file.close();
@@ -413,6 +436,8 @@ ResultSummary ResultFile::finish() {
     throw;
   }
   fs::remove(m.partial, ec);
+  lap(spent.publish);
+  if (times) *times = spent;
   return summary;
 }
 

@@ -60,7 +60,9 @@ class PartialFileSource final : public ChunkSource {
 /// complete = 1; synced and closed. On failure `target` is removed if this call created it.
 /// The bytes depend only on the sweep, the grid and the chunks' contents.
 /// Returns the totals it stored in the `summary` attribute.
-ResultSummary write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source);
+/// `times`, if given, receives the time of the copy and of the file's sync.
+ResultSummary write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source,
+                              FinishTimes* times = nullptr);
 
 /// Bytes to have free before the canonical copy of the partial file: its size (the copy holds
 /// the same chunks and objects, without the space the partial lost to rewritten metadata) plus

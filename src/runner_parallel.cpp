@@ -254,6 +254,7 @@ void run_cells_parallel(const Sweep& sweep, EngineKind engine, int threads, RunR
 
 SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions& options) {
   using Clock = std::chrono::steady_clock;
+  const auto seconds = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); };
   const auto t0 = Clock::now();
   const ChunkLayout& layout = file.layout();
   std::vector<std::size_t> todo;
@@ -277,12 +278,19 @@ SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions
   // A disk about to fill up stops the sweep at a checkpoint, like a signal, so that the file
   // stays consistent (HDF5 cannot recover from a failed metadata write).
   std::atomic<bool> low_disk{file.free_bytes() < kDiskReserveBytes};
+  // stop() is polled once before each unit opens (runner.hpp): the last poll that lets a unit
+  // open starts the tail.
+  std::size_t polls = 0;
+  Clock::time_point last_open{};
   const auto stop = [&] {
+    if (polls++ < todo.size()) last_open = Clock::now();
     return low_disk.load(std::memory_order_relaxed) ||
            (options.stop != nullptr && options.stop->load(std::memory_order_relaxed) != 0);
   };
+  const auto t_compute = Clock::now();
   run_units(sweep, options.engine, options.threads, layout, todo, stop,
             [&](std::size_t unit, std::span<const RunResult> results) {
+              const auto t_write = Clock::now();
               file.write_unit(unit, results);
               for (const RunResult& r : results) {
                 ++summary.outcome_counts[static_cast<std::size_t>(r.outcome)];
@@ -291,17 +299,23 @@ SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions
               summary.cells += results.size();
               progress.advance(results.size());
               const auto now = Clock::now();
-              if (std::chrono::duration<double>(now - last_flush).count() >= options.checkpoint_seconds) {
+              summary.write_seconds += seconds(t_write, now);
+              if (seconds(last_flush, now) >= options.checkpoint_seconds) {
                 file.flush();
                 last_flush = now;
                 if (file.free_bytes() < kDiskReserveBytes) low_disk = true;
+                summary.checkpoint_seconds += seconds(now, Clock::now());
               }
             });
+  const auto t_end = Clock::now();
+  summary.compute_seconds = seconds(t_compute, t_end);
+  summary.tail_seconds = polls > 0 ? seconds(last_open, t_end) : 0.0;
   file.flush();
   progress.finish();
+  summary.last_checkpoint_seconds = seconds(t_end, Clock::now());
   summary.interrupted = summary.cells + done_cells < summary.cells_total;
   summary.low_disk = low_disk && summary.interrupted;
-  summary.wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  summary.wall_seconds = seconds(t0, Clock::now());
   return summary;
 }
 

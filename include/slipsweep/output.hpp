@@ -45,6 +45,14 @@ struct ResultSummary {
 /// "rk4_steps": N} (summary_json.cpp).
 std::string summary_json(const ResultSummary& s);
 
+/// Wall time of the steps of ResultFile::finish() [s] (`slipsweep run --verbose`).
+struct FinishTimes {
+  double commit = 0.0;   ///< the last checkpoint of the partial file (data synced, then flags)
+  double copy = 0.0;     ///< the canonical copy: chunks read, verified and written (shards: 0)
+  double sync = 0.0;     ///< fsync of the finished file
+  double publish = 0.0;  ///< closing, renaming to the output and removing the partial file
+};
+
 class ResultFile {
  public:
   /// Start a new result for `sweep` at `path`. Writes to "<path>.partial" until finish().
@@ -102,7 +110,8 @@ class ResultFile {
   /// /progress flags and checksums, which the merge checks) is synced and renamed to `path`;
   /// RuntimeError if some of its chunks are not done.
   /// Returns the totals of the whole file (those of its `summary`; empty for a shard).
-  ResultSummary finish();
+  /// `times`, if given, receives where the call spent its time.
+  ResultSummary finish(FinishTimes* times = nullptr);
 
  private:
   struct Impl;

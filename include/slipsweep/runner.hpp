@@ -40,6 +40,12 @@ struct SweepSummary {
   std::uint64_t cells_total = 0;   ///< cells of the run: the sweep, or its shard
   std::uint64_t rk4_steps = 0;
   double wall_seconds = 0.0;
+  /// Where wall_seconds went [s] (`slipsweep run --verbose`): computing (from the first cell to
+  /// the last one ending; it includes the chunk writes and checkpoints done meanwhile), and in it
+  /// the tail (from the opening of the last unit, when threads start to run out of cells), the
+  /// chunk writes (one thread at a time) and the checkpoints; then the last checkpoint.
+  double compute_seconds = 0.0, tail_seconds = 0.0, write_seconds = 0.0, checkpoint_seconds = 0.0;
+  double last_checkpoint_seconds = 0.0;
   bool interrupted = false;  ///< stopped before every cell was done (signal or low disk)
   bool low_disk = false;     ///< stopped because the disk was nearly full (16 MiB reserve)
   /// Human-readable multi-line report.
