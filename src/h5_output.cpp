@@ -23,6 +23,8 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <map>
+#include <memory>
 #include <stdexcept>
 #include <system_error>
 #include <utility>
@@ -67,56 +69,71 @@ bool PartialFileSource::read_stored(std::size_t unit, StoredChunk& stored, std::
   return true;
 }
 
+CanonicalWriter::CanonicalWriter(const std::string& target, const Sweep& sweep, const Grid& grid)
+    : target_(target), grid_(grid), out_(create_result(target, sweep, grid)),
+      done_(grid.layout.units.size(), 0), sums_(grid.layout.units.size(), 0) {}
+
+CanonicalWriter::~CanonicalWriter() {
+  if (finished_) return;
+  out_.close_objects();
+  out_.file.close();
+  std::error_code ec;
+  fs::remove(target_, ec);
+}
+
+void CanonicalWriter::add(std::size_t unit, const StoredChunk* stored, std::span<const RunResult> results,
+                          std::uint64_t checksum) {
+  const Slab slab = unit_slab(grid_, unit);
+  if (stored) write_stored(out_, slab, *stored);
+  else checksum = write_chunk(out_, slab, results, buf_);
+  done_[unit] = 1;
+  sums_[unit] = checksum;
+  for (const RunResult& r : results) summary_.add(r);
+}
+
+ResultSummary CanonicalWriter::finish(FinishTimes* times) {
+  const auto start = Clock::now();
+  write_progress(out_, done_, sums_);
+  write_attr_string(out_.file.get(), "summary", summary_json(summary_));
+  write_attr_u8(out_.file.get(), "complete", 1);
+  out_.close_objects();
+  const auto synced = Clock::now();
+  sync_file(out_.file.get(), target_);
+  if (times) {
+    times->copy += std::chrono::duration<double>(synced - start).count();
+    times->sync += seconds_since(synced);
+  }
+  if (out_.file.close() < 0) fail("closing the file");
+  finished_ = true;
+  return summary_;
+}
+
 ResultSummary write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source,
                               FinishTimes* times) {
   const auto start = Clock::now();
-  bool created = false;
-  try {
-    ResultObjects out = create_result(target, sweep, grid);
-    created = true;
-    const std::size_t units = grid.layout.units.size();
-    std::vector<std::uint8_t> done(units, 0);
-    std::vector<std::uint64_t> sums(units, 0);
-    ResultSummary summary;
-    std::vector<RunResult> results;
-    std::vector<unsigned char> buf;
-    StoredChunk stored;
-    // Each chunk is copied as stored: decoded once (to verify it and for the summary), never
-    // encoded again. A source without stored bytes is encoded here the way HDF5's filters do.
-    for (std::size_t u = 0; u < units; ++u) {
-      if (!source.has_unit(u)) continue;
-      const Slab slab = unit_slab(grid, u);
-      if (slab.start.empty()) {  // 0 axes: a contiguous scalar
-        source.read_unit(u, results);
-        sums[u] = write_chunk(out, slab, results, buf);
-      } else {
-        if (!source.read_stored(u, stored, results, sums[u])) {
-          source.read_unit(u, results);
-          encode_stored(grid, slab, results, stored, buf);
-          sums[u] = decode_stored(grid, slab, stored, results, buf);
-        }
-        write_stored(out, slab, stored);
-      }
-      done[u] = 1;
-      for (const RunResult& r : results) summary.add(r);
+  CanonicalWriter writer(target, sweep, grid);
+  std::vector<RunResult> results;
+  std::vector<unsigned char> buf;
+  StoredChunk stored;
+  // Each chunk is copied as stored: decoded once (to verify it and for the summary), never
+  // encoded again. A source without stored bytes is encoded here the way HDF5's filters do.
+  for (std::size_t u = 0; u < grid.layout.units.size(); ++u) {
+    if (!source.has_unit(u)) continue;
+    const Slab slab = unit_slab(grid, u);
+    std::uint64_t sum = 0;
+    if (slab.start.empty()) {  // 0 axes: a contiguous scalar
+      source.read_unit(u, results);
+      writer.add(u, nullptr, results, 0);  // the checksum of what write_chunk() stores
+      continue;
     }
-    write_progress(out, done, sums);
-    write_attr_string(out.file.get(), "summary", summary_json(summary));
-    write_attr_u8(out.file.get(), "complete", 1);
-    out.close_objects();
-    const auto synced = Clock::now();
-    sync_file(out.file.get(), target);
-    if (times) {
-      times->copy += std::chrono::duration<double>(synced - start).count();
-      times->sync += seconds_since(synced);
+    if (!source.read_stored(u, stored, results, sum)) {
+      source.read_unit(u, results);
+      sum = encode_stored(grid, slab, results, stored, buf);
     }
-    if (out.file.close() < 0) fail("closing the file");
-    return summary;
-  } catch (...) {
-    std::error_code ec;
-    if (created) fs::remove(target, ec);
-    throw;
+    writer.add(u, &stored, results, sum);
   }
+  if (times) times->copy += seconds_since(start);
+  return writer.finish(times);
 }
 
 void check_room_for_copy(const std::string& path, const std::string& partial, std::uint64_t available) {
@@ -176,6 +193,77 @@ struct ResultFile::Impl {
   bool finished = false;
   h5::ResultObjects objects;
   std::vector<unsigned char> buf;
+  h5::StoredChunk stored;
+  std::vector<RunResult> scratch;
+  /// The canonical file "<path>.tmp", written while the sweep runs (not for shards or 0 axes):
+  /// unit u goes in once units 0..u are done, so that finish() has only to complete it. Its
+  /// calls are those of the copy at finish(), so it has the same bytes. nullptr once anything
+  /// failed with it (a unit written again after its copy, an I/O error): finish() then copies
+  /// the partial file as before.
+  std::unique_ptr<h5::CanonicalWriter> canon;
+  std::size_t canon_next = 0;  ///< units below are in `canon` or absent
+  struct Waiting {
+    h5::StoredChunk stored;
+    std::vector<RunResult> results;
+    std::uint64_t checksum = 0;
+  };
+  std::map<std::size_t, Waiting> waiting;  ///< done in this session, above canon_next
+
+  /// Start `canon` (after create or resume): an error only means no early copy.
+  void start_canon() {
+    if (shard.sharded() || grid.shape.empty()) return;
+    try {
+      canon = std::make_unique<h5::CanonicalWriter>(path + ".tmp", sweep, grid);
+      advance_canon(false);
+    } catch (...) {
+      drop_canon();
+    }
+  }
+  void drop_canon() noexcept {
+    canon.reset();
+    waiting.clear();
+  }
+  /// Add to `canon` every unit from canon_next on that is done: waiting ones from memory, those
+  /// of earlier sessions from the partial file (verified); stop at the first unit not done, or
+  /// skip it when finishing.
+  void advance_canon(bool finishing) {
+    const std::size_t units = grid.layout.units.size();
+    while (canon && canon_next < units) {
+      const std::size_t u = canon_next;
+      if (auto w = waiting.find(u); w != waiting.end()) {
+        canon->add(u, &w->second.stored, w->second.results, w->second.checksum);
+        waiting.erase(w);
+      } else if (done[u]) {
+        h5::read_stored(objects, h5::unit_slab(grid, u), stored);
+        const std::uint64_t sum = h5::decode_stored(grid, h5::unit_slab(grid, u), stored, scratch, buf);
+        if (sum != checksum[u])
+          throw RuntimeError("work unit " + std::to_string(u) + " no longer matches its checksum");
+        canon->add(u, &stored, scratch, sum);
+      } else if (!finishing) {
+        return;
+      }
+      ++canon_next;
+    }
+  }
+  /// Unit `unit` (just written to the partial file as `stored`) for `canon`.
+  void offer_canon(std::size_t unit, std::span<const RunResult> results, std::uint64_t sum) noexcept {
+    if (!canon) return;
+    try {
+      if (unit < canon_next) {  // written again after its copy: the copy at finish() takes over
+        drop_canon();
+        return;
+      }
+      if (unit == canon_next) {
+        canon->add(unit, &stored, results, sum);
+        ++canon_next;
+      } else {
+        waiting[unit] = Waiting{stored, std::vector<RunResult>(results.begin(), results.end()), sum};
+      }
+      advance_canon(false);
+    } catch (...) {
+      drop_canon();
+    }
+  }
 
   /// An unfinished file keeps the units written since the last checkpoint.
   ~Impl() {
@@ -268,6 +356,7 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
     fs::remove(partial, ec);
     throw;
   }
+  impl->start_canon();
   return ResultFile(std::move(impl));
 }
 
@@ -347,6 +436,7 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
   } catch (const RuntimeError& e) {
     throw damaged(e.what());
   }
+  impl->start_canon();
   return ResultFile(std::move(impl));
 }
 
@@ -360,9 +450,17 @@ void ResultFile::write_unit(std::size_t unit, std::span<const RunResult> results
   if (results.size() != n)
     throw std::invalid_argument("write_unit: unit " + std::to_string(unit) + " has " + std::to_string(n) +
                                 " cells, got " + std::to_string(results.size()) + " results");
+  // The chunk is encoded once, here, and its bytes go to the partial file and to the early
+  // canonical copy.
+  const h5::Slab slab = h5::unit_slab(m.grid, unit);
   h5::with_path(m.partial, [&] {
     try {
-      m.checksum[unit] = h5::write_chunk(m.objects, h5::unit_slab(m.grid, unit), results, m.buf);
+      if (slab.start.empty()) {  // 0 axes: a contiguous scalar
+        m.checksum[unit] = h5::write_chunk(m.objects, slab, results, m.buf);
+      } else {
+        m.checksum[unit] = h5::encode_stored(m.grid, slab, results, m.stored, m.buf);
+        h5::write_stored(m.objects, slab, m.stored);
+      }
     } catch (const RuntimeError& e) {
       throw RuntimeError(std::string(e.what()) + " (work unit " + std::to_string(unit) + ")");
     }
@@ -370,6 +468,7 @@ void ResultFile::write_unit(std::size_t unit, std::span<const RunResult> results
   // The flag and checksum go to disk at the next checkpoint, after the data.
   m.pending.push_back(unit);
   m.done[unit] = 1;
+  m.offer_canon(unit, results, m.checksum[unit]);
 }
 
 void ResultFile::flush() {
@@ -409,17 +508,29 @@ ResultSummary ResultFile::finish(FinishTimes* times) {
     if (times) *times = spent;
     return {};
   }
-  // The copy is written while the partial file exists: room for it first.
-  {
-    std::error_code ec;
-    const fs::space_info space = fs::space(fs::absolute(m.partial, ec).parent_path(), ec);
-    if (!ec) h5::check_room_for_copy(m.path, m.partial, space.available);
-  }
   ResultSummary summary;
-  h5::with_path(tmp, [&] {
-    h5::PartialFileSource source(m.objects, m.grid, m.done, m.checksum);
-    summary = h5::write_canonical(tmp, m.sweep, m.grid, source, &spent);
-  });
+  bool copied = false;
+  if (m.canon) {  // complete the copy made while the sweep ran
+    try {
+      m.advance_canon(true);
+      summary = m.canon->finish(&spent);
+      copied = true;
+    } catch (...) {  // copy the partial file instead
+    }
+    m.drop_canon();
+  }
+  if (!copied) {
+    // The copy is written while the partial file exists: room for it first.
+    {
+      std::error_code ec;
+      const fs::space_info space = fs::space(fs::absolute(m.partial, ec).parent_path(), ec);
+      if (!ec) h5::check_room_for_copy(m.path, m.partial, space.available);
+    }
+    h5::with_path(tmp, [&] {
+      h5::PartialFileSource source(m.objects, m.grid, m.done, m.checksum);
+      summary = h5::write_canonical(tmp, m.sweep, m.grid, source, &spent);
+    });
+  }
   t = h5::Clock::now();
   std::error_code ec;
   m.objects.close_objects();

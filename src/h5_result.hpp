@@ -6,6 +6,7 @@
 /// subset of the chunks) can be merged by a source that asks each shard in turn.
 
 #include <cstddef>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -52,6 +53,37 @@ class PartialFileSource final : public ChunkSource {
   const std::vector<std::uint8_t>& done_;
   const std::vector<std::uint64_t>& checksum_;
   std::vector<unsigned char> buf_;
+};
+
+/// Writes a canonical result file unit by unit, in increasing unit order: the part of
+/// write_canonical() that both the copy at finish() and the copy made while a sweep runs use, so
+/// that both give the same bytes.
+class CanonicalWriter {
+ public:
+  /// Create `target` (truncating) for `sweep` on `grid`.
+  CanonicalWriter(const std::string& target, const Sweep& sweep, const Grid& grid);
+  /// An unfinished writer closes and removes its file.
+  ~CanonicalWriter();
+  CanonicalWriter(const CanonicalWriter&) = delete;
+  CanonicalWriter& operator=(const CanonicalWriter&) = delete;
+  /// Write unit `unit` (above every unit written so far): `stored` as stored, with its
+  /// `checksum`, and `results` for the summary; for 0 axes `stored` is nullptr and `results`
+  /// is written through HDF5 (with the checksum of what it stores).
+  void add(std::size_t unit, const StoredChunk* stored, std::span<const RunResult> results, std::uint64_t checksum);
+  /// Write the flags, checksums, summary and complete = 1, sync and close the file. `times`,
+  /// if given, receives the time of the sync (in `sync`) and of the rest since the last add (in `copy`).
+  ResultSummary finish(FinishTimes* times = nullptr);
+  const std::string& path() const { return target_; }
+
+ private:
+  std::string target_;
+  const Grid& grid_;
+  ResultObjects out_;
+  std::vector<std::uint8_t> done_;
+  std::vector<std::uint64_t> sums_;
+  ResultSummary summary_;
+  std::vector<unsigned char> buf_;
+  bool finished_ = false;
 };
 
 /// Write the canonical result file `target` (created, truncating) for `sweep` on `grid`: every

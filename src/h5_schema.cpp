@@ -448,6 +448,34 @@ std::size_t chunk_positions(const Grid& grid, const Slab& slab, std::vector<std:
   return full;
 }
 
+/// deflate of `n` bytes into `dst` (room for compressBound(n)): the stream compress2() makes at
+/// the datasets' level (HDF5's deflate filter calls compress2), from one z_stream per thread
+/// that is reset, not set up again, per chunk (deflateInit allocates and clears ~256 KiB).
+std::size_t deflate_chunk(const unsigned char* src, std::size_t n, unsigned char* dst, std::size_t room,
+                          std::string_view field) {
+  struct Stream {
+    z_stream z{};
+    bool ready = false;
+    ~Stream() {
+      if (ready) deflateEnd(&z);
+    }
+  };
+  thread_local Stream s;
+  const auto failed = [&] { return RuntimeError("compressing a chunk of '" + std::string(field) + "' failed"); };
+  if (!s.ready) {
+    if (deflateInit(&s.z, kDeflateLevel) != Z_OK) throw failed();
+    s.ready = true;
+  } else if (deflateReset(&s.z) != Z_OK) {
+    throw failed();
+  }
+  s.z.next_in = const_cast<unsigned char*>(src);
+  s.z.avail_in = static_cast<uInt>(n);
+  s.z.next_out = dst;
+  s.z.avail_out = static_cast<uInt>(room);
+  if (deflate(&s.z, Z_FINISH) != Z_STREAM_END) throw failed();
+  return room - s.z.avail_out;
+}
+
 std::vector<hsize_t> chunk_offset(const Slab& slab) {
   if (slab.start.empty()) throw std::logic_error("stored chunks need a chunked dataset (at least one axis)");
   return slab.start;
@@ -521,11 +549,12 @@ std::uint64_t decode_stored(const Grid& grid, const Slab& slab, const StoredChun
   return h;
 }
 
-void encode_stored(const Grid& grid, const Slab& slab, std::span<const RunResult> results, StoredChunk& out,
-                   std::vector<unsigned char>& buf) {
+std::uint64_t encode_stored(const Grid& grid, const Slab& slab, std::span<const RunResult> results, StoredChunk& out,
+                            std::vector<unsigned char>& buf) {
   if (results.size() != slab.cells) throw std::logic_error("encode_stored: result count differs from the chunk's cells");
   std::vector<std::size_t> at;
   const std::size_t full = chunk_positions(grid, slab, at);
+  std::uint64_t h = kFnvOffset;
   std::size_t i = 0;
   for_each_field([&](const FieldInfo& info, auto access) {
     using Stored = typename decltype(access)::Stored;
@@ -537,6 +566,7 @@ void encode_stored(const Grid& grid, const Slab& slab, std::span<const RunResult
     for (std::size_t c = 0; c < slab.cells; ++c) {
       const Stored v = decltype(access)::get(results[c]);
       std::memcpy(&buf[at[c] * size], &v, size);
+      h = fnv1a_stored(h, reinterpret_cast<const unsigned char*>(&v), 1, size);
     }
     std::vector<unsigned char> shuffled(bytes);
     if (size > 1) {
@@ -546,13 +576,11 @@ void encode_stored(const Grid& grid, const Slab& slab, std::span<const RunResult
       shuffled = buf;
     }
     std::vector<unsigned char>& dst = out.bytes[i];
-    uLongf dst_bytes = compressBound(static_cast<uLong>(bytes));
-    dst.resize(dst_bytes);
-    if (compress2(dst.data(), &dst_bytes, shuffled.data(), static_cast<uLong>(bytes), kDeflateLevel) != Z_OK)
-      throw RuntimeError("compressing a chunk of '" + std::string(info.name) + "' failed");
-    dst.resize(dst_bytes);
+    dst.resize(compressBound(static_cast<uLong>(bytes)));
+    dst.resize(deflate_chunk(shuffled.data(), bytes, dst.data(), dst.size(), info.name));
     out.filter_mask[i++] = 0;
   });
+  return h;
 }
 
 }  // namespace h5

@@ -128,7 +128,8 @@ std::uint64_t decode_stored(const Grid& grid, const Slab& slab, const StoredChun
 /// Encode `results` (the cells of `slab`) the way the datasets' filters do: cells outside the
 /// grid hold the fill value, then shuffle, then deflate at the datasets' level. The bytes equal
 /// those that H5Dwrite stores for the same chunk (tests/test_h5_output.cpp compares them).
-void encode_stored(const Grid& grid, const Slab& slab, std::span<const RunResult> results, StoredChunk& out,
+/// Returns the chunk's checksum, as write_chunk() does.
+std::uint64_t encode_stored(const Grid& grid, const Slab& slab, std::span<const RunResult> results, StoredChunk& out,
                    std::vector<unsigned char>& buf);
 
 }  // namespace slipsweep::h5

@@ -1119,7 +1119,7 @@ TEST_CASE("h5: stored chunks: encode_stored gives HDF5's bytes, decode_stored in
     h5::read_stored(objects, slab, written);
     std::vector<RunResult> cells;
     for (std::size_t c = grid.layout.units[u].begin; c < grid.layout.units[u].end; ++c) cells.push_back(synthetic(c));
-    h5::encode_stored(grid, slab, cells, encoded, buf);
+    CHECK(h5::encode_stored(grid, slab, cells, encoded, buf) == sums[u]);
     for (std::size_t i = 0; i < kFields.size(); ++i) {
       CHECK(written.filter_mask[i] == 0);
       CHECK(encoded.bytes[i] == written.bytes[i]);  // the same bytes as HDF5's shuffle + deflate
@@ -1148,6 +1148,55 @@ TEST_CASE("h5: stored chunks: encode_stored gives HDF5's bytes, decode_stored in
   CHECK(message_of<RuntimeError>([&] { h5::write_canonical(target, sweep, grid, source); }) ==
         "work unit 2 no longer matches its checksum");
   CHECK_FALSE(fs::exists(target));
+}
+
+TEST_CASE("h5: the canonical file written while the sweep runs has the bytes of the copy at finish", "[h5]") {
+  TempDir tmp;
+  const Sweep sweep = cube_sweep(kCubeJson);  // 4 units of target 10, unit 1 an edge chunk
+  const auto bytes = [](const std::string& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  // In order in one session: each unit goes to "<path>.tmp" as soon as it is written.
+  const std::string early = tmp.file("early.h5");
+  {
+    ResultFile file = ResultFile::create(early, sweep, false, 10);
+    write_unit(file, 0);
+    CHECK(fs::exists(early + ".tmp"));
+    for (std::size_t u = 1; u < 4; ++u) write_unit(file, u);
+    file.finish();
+  }
+  CHECK_FALSE(fs::exists(early + ".tmp"));
+  {
+    Id f = open_ro(early);
+    check_values(f, std::vector<bool>(30, true));
+  }
+  // A unit written again after it went to the early copy: finish() copies the partial file.
+  const std::string again = tmp.file("again.h5");
+  {
+    ResultFile file = ResultFile::create(again, sweep, false, 10);
+    for (std::size_t u = 0; u < 4; ++u) write_unit(file, u);
+    write_unit(file, 1);
+    file.finish();
+  }
+  CHECK(bytes(again) == bytes(early));
+  // Out of order, interrupted (no temporary file stays), then resumed: the units of the first
+  // session come from the partial file.
+  const std::string resumed = tmp.file("resumed.h5");
+  {
+    ResultFile file = ResultFile::create(resumed, sweep, false, 10);
+    write_unit(file, 2);
+    write_unit(file, 0);
+    file.flush();
+  }
+  CHECK_FALSE(fs::exists(resumed + ".tmp"));
+  {
+    ResultFile file = ResultFile::resume(resumed, sweep);
+    write_unit(file, 3);
+    write_unit(file, 1);
+    file.finish();
+  }
+  CHECK(bytes(resumed) == bytes(early));
 }
 
 // --- the protocol: finish and existing outputs --------------------------------------------------
