@@ -60,8 +60,22 @@ add_library(slipsweep_core
   src/atlas_json.cpp
 )
 target_include_directories(slipsweep_core PUBLIC include PRIVATE ${HDF5_INCLUDE_DIRS})
+# HDF5 linked statically where its -dev package ships the static libraries: the shared
+# libhdf5 loads about 35 more libraries (curl, gnutls, krb5, ...) at every start, about 20 ms
+# of CPU per process before main (docs/performance.md).
+option(SLIPSWEEP_STATIC_HDF5 "Link HDF5 statically when its static libraries are installed" ON)
+set(SLIPSWEEP_HDF5_LINK ${HDF5_LIBRARIES} ${HDF5_HL_LIBRARIES})
+if(SLIPSWEEP_STATIC_HDF5 AND HDF5_C_LIBRARY_hdf5 AND HDF5_C_LIBRARY_hdf5_hl)
+  string(REGEX REPLACE "\\.so$" ".a" hdf5_static "${HDF5_C_LIBRARY_hdf5}")
+  string(REGEX REPLACE "\\.so$" ".a" hdf5_hl_static "${HDF5_C_LIBRARY_hdf5_hl}")
+  find_library(SLIPSWEEP_SZ_LIBRARY sz)
+  if(EXISTS "${hdf5_static}" AND EXISTS "${hdf5_hl_static}" AND SLIPSWEEP_SZ_LIBRARY)
+    set(SLIPSWEEP_HDF5_LINK "${hdf5_hl_static}" "${hdf5_static}" ZLIB::ZLIB ${SLIPSWEEP_SZ_LIBRARY} m dl)
+    message(STATUS "slipsweep: HDF5 linked statically (${hdf5_static})")
+  endif()
+endif()
 target_link_libraries(slipsweep_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
-  PRIVATE ${HDF5_LIBRARIES} ${HDF5_HL_LIBRARIES} ZLIB::ZLIB)
+  PRIVATE ${SLIPSWEEP_HDF5_LINK} ZLIB::ZLIB)
 # EIGEN_FAST_MATH=0: Eigen's AVX-512 psqrt otherwise uses rsqrt14 plus Newton steps, which is
 # not correctly rounded and made SIMD lanes differ from the scalar engine in the last bit.
 target_compile_definitions(slipsweep_core PUBLIC SLIPSWEEP_VERSION="${PROJECT_VERSION}" EIGEN_FAST_MATH=0
