@@ -99,3 +99,14 @@ if(SLIPSWEEP_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# Optional: a second implementation of a plane sweep in the style of Boost.Odeint (fixed-step
+# runge_kutta4 on a std::array state), for the comparison of docs/performance.md. Built only
+# where the Boost headers are installed; slipsweep itself does not use Boost.
+find_package(Boost 1.70 QUIET)
+if(Boost_FOUND)
+  add_executable(odeint_sweep tests/reference/odeint_sweep.cpp)
+  target_include_directories(odeint_sweep PRIVATE ${HDF5_INCLUDE_DIRS})
+  target_link_libraries(odeint_sweep PRIVATE Boost::headers OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
+    ${SLIPSWEEP_HDF5_LINK})
+endif()
