@@ -109,4 +109,10 @@ if(Boost_FOUND)
   target_include_directories(odeint_sweep PRIVATE ${HDF5_INCLUDE_DIRS})
   target_link_libraries(odeint_sweep PRIVATE Boost::headers OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
     ${SLIPSWEEP_HDF5_LINK})
+  if(SLIPSWEEP_TESTS)
+    # The second implementation classifies the quick-start plane like slipsweep (all 4096 cells
+    # agree today; the test allows 0.5% for round-off-level differences on basin boundaries).
+    add_test(NAME odeint_reference COMMAND sh -c
+      "$<TARGET_FILE:slipsweep> run ${PROJECT_SOURCE_DIR}/sweeps/quickstart.json -o odeint_reference.h5 --force --quiet && $<TARGET_FILE:odeint_sweep> ${PROJECT_SOURCE_DIR}/sweeps/quickstart.json --compare odeint_reference.h5 --min-agreement 0.995")
+  endif()
 endif()

@@ -5,12 +5,13 @@
 // closed form, one cell per OpenMP iteration. It shares no code with slipsweep: the model and
 // the classification rules are coded again from docs/model.md.
 //
-//   odeint_sweep SWEEP.json [--threads N] [--compare RESULT.h5]
+//   odeint_sweep SWEEP.json [--threads N] [--compare RESULT.h5 [--min-agreement F]]
 //
 // SWEEP.json: a plane of two linspace axes, "k" x "gamma_td_deg" (the shipped passive sweeps),
 // "energy" and "apex_height" for the start apex; c and tau are honoured. Prints the wall time,
 // RK4 steps and steps/s, and with --compare the share of cells whose outcome, reason and period
-// match those of slipsweep's RESULT.h5 of the same sweep.
+// match those of slipsweep's RESULT.h5 of the same sweep; exit code 1 if the share of matching
+// outcomes is below F (the test of tests/CMakeLists.txt).
 
 #include <hdf5.h>
 #include <omp.h>
@@ -221,14 +222,16 @@ std::vector<std::uint8_t> read_flags(hid_t f, const char* name, std::vector<std:
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: odeint_sweep SWEEP.json [--threads N] [--compare RESULT.h5]\n");
+    std::fprintf(stderr, "usage: odeint_sweep SWEEP.json [--threads N] [--compare RESULT.h5 [--min-agreement F]]\n");
     return 2;
   }
   int threads = omp_get_max_threads();
   std::string compare;
+  double min_agreement = 0;
   for (int i = 2; i + 1 < argc; i += 2) {
     if (std::string(argv[i]) == "--threads") threads = std::stoi(argv[i + 1]);
     else if (std::string(argv[i]) == "--compare") compare = argv[i + 1];
+    else if (std::string(argv[i]) == "--min-agreement") min_agreement = std::stod(argv[i + 1]);
   }
   std::ifstream file(argv[1]);
   const nlohmann::json sweep = nlohmann::json::parse(file);
@@ -308,6 +311,7 @@ int main(int argc, char** argv) {
                 "RK4 step count %zu (%.4f)\n",
                 compare.c_str(), same_outcome, cells, double(same_outcome) / double(cells), same_all,
                 double(same_all) / double(cells), same_steps, double(same_steps) / double(cells));
+    if (double(same_outcome) < min_agreement * double(cells)) return 1;
   }
   return 0;
 }
