@@ -60,6 +60,13 @@ if(SLIPSWEEP_PYTHON)
   set_tests_properties(resume PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS python)
 endif()
 
+# run --verbose: the phase times add up to the run's wall time.
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME verbose COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_verbose.py
+           $<TARGET_FILE:slipsweep> ${PROJECT_SOURCE_DIR}/sweeps/bench.json)
+  set_tests_properties(verbose PROPERTIES SKIP_RETURN_CODE 77 LABELS python)
+endif()
+
 # A disk that fills up during a sweep (needs root to mount a tmpfs; skipped otherwise).
 if(SLIPSWEEP_PYTHON)
   add_test(NAME disk_full COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_disk_full.py
