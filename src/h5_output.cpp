@@ -488,6 +488,41 @@ ResultSummary ResultFile::finish(FinishTimes* times) {
     t = now;
   };
   const std::string tmp = m.path + ".tmp";
+  if (m.canon && !m.shard.sharded()) {
+    // Complete the copy made while the sweep ran and publish it. The partial file's last flags
+    // matter only if that fails: they are committed then, before the error leaves.
+    ResultSummary summary;
+    bool copied = false;
+    try {
+      m.advance_canon(true);
+      summary = m.canon->finish(&spent);
+      copied = true;
+    } catch (...) {  // copy the partial file instead (below)
+    }
+    m.drop_canon();
+    t = h5::Clock::now();
+    if (copied) {
+      try {
+        m.check_not_taken(true);
+        h5::publish(tmp, m.path, m.overwrite);
+      } catch (...) {
+        std::error_code ec;
+        fs::remove(tmp, ec);
+        h5::with_path(m.partial, [&] { m.commit(); });
+        throw;
+      }
+      // Published: the partial file has served its purpose.
+      m.pending.clear();
+      m.objects.close_objects();
+      m.objects.file.close();
+      m.finished = true;
+      std::error_code ec;
+      fs::remove(m.partial, ec);
+      lap(spent.publish);
+      if (times) *times = spent;
+      return summary;
+    }
+  }
   h5::with_path(m.partial, [&] { m.commit(); });
   m.check_not_taken(true);
   lap(spent.commit);
@@ -508,29 +543,17 @@ ResultSummary ResultFile::finish(FinishTimes* times) {
     if (times) *times = spent;
     return {};
   }
+  // The copy is written while the partial file exists: room for it first.
+  {
+    std::error_code ec;
+    const fs::space_info space = fs::space(fs::absolute(m.partial, ec).parent_path(), ec);
+    if (!ec) h5::check_room_for_copy(m.path, m.partial, space.available);
+  }
   ResultSummary summary;
-  bool copied = false;
-  if (m.canon) {  // complete the copy made while the sweep ran
-    try {
-      m.advance_canon(true);
-      summary = m.canon->finish(&spent);
-      copied = true;
-    } catch (...) {  // copy the partial file instead
-    }
-    m.drop_canon();
-  }
-  if (!copied) {
-    // The copy is written while the partial file exists: room for it first.
-    {
-      std::error_code ec;
-      const fs::space_info space = fs::space(fs::absolute(m.partial, ec).parent_path(), ec);
-      if (!ec) h5::check_room_for_copy(m.path, m.partial, space.available);
-    }
-    h5::with_path(tmp, [&] {
-      h5::PartialFileSource source(m.objects, m.grid, m.done, m.checksum);
-      summary = h5::write_canonical(tmp, m.sweep, m.grid, source, &spent);
-    });
-  }
+  h5::with_path(tmp, [&] {
+    h5::PartialFileSource source(m.objects, m.grid, m.done, m.checksum);
+    summary = h5::write_canonical(tmp, m.sweep, m.grid, source, &spent);
+  });
   t = h5::Clock::now();
   std::error_code ec;
   m.objects.close_objects();

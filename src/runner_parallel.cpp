@@ -310,10 +310,11 @@ SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions
   const auto t_end = Clock::now();
   summary.compute_seconds = seconds(t_compute, t_end);
   summary.tail_seconds = polls > 0 ? seconds(last_open, t_end) : 0.0;
-  file.flush();
+  summary.interrupted = summary.cells + done_cells < summary.cells_total;
+  // A stopped sweep checkpoints here; a complete one at finish() (or when the file closes).
+  if (summary.interrupted) file.flush();
   progress.finish();
   summary.last_checkpoint_seconds = seconds(t_end, Clock::now());
-  summary.interrupted = summary.cells + done_cells < summary.cells_total;
   summary.low_disk = low_disk && summary.interrupted;
   summary.wall_seconds = seconds(t0, Clock::now());
   return summary;

@@ -53,7 +53,8 @@ struct SweepSummary {
 };
 
 /// Compute every work unit of `file` not yet done and write it. Thread count never changes a
-/// cell's result.
+/// cell's result. A sweep that stops early (signal, low disk) ends with a checkpoint; a
+/// complete one leaves its last checkpoint to file.finish() (or to the file's destructor).
 SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions& options);
 
 /// Receives the results of one finished work unit (in the unit's cell order).
