@@ -193,7 +193,8 @@ struct ResultFile::Impl {
   bool finished = false;
   h5::ResultObjects objects;
   std::vector<unsigned char> buf;
-  h5::StoredChunk stored;
+  h5::StoredChunk stored;     ///< the unit being written
+  h5::StoredChunk read_back;  ///< a unit of an earlier session, from the partial file
   std::vector<RunResult> scratch;
   /// The canonical file "<path>.tmp", written while the sweep runs (not for shards or 0 axes):
   /// unit u goes in once units 0..u are done, so that finish() has only to complete it. Its
@@ -201,6 +202,7 @@ struct ResultFile::Impl {
   /// failed with it (a unit written again after its copy, an I/O error): finish() then copies
   /// the partial file as before.
   std::unique_ptr<h5::CanonicalWriter> canon;
+  bool canon_tried = false;    ///< started on the first written unit, by the writing thread
   std::size_t canon_next = 0;  ///< units below are in `canon` or absent
   struct Waiting {
     h5::StoredChunk stored;
@@ -209,8 +211,9 @@ struct ResultFile::Impl {
   };
   std::map<std::size_t, Waiting> waiting;  ///< done in this session, above canon_next
 
-  /// Start `canon` (after create or resume): an error only means no early copy.
+  /// Start `canon` (at the first unit written): an error only means no early copy.
   void start_canon() {
+    canon_tried = true;
     if (shard.sharded() || grid.shape.empty()) return;
     try {
       canon = std::make_unique<h5::CanonicalWriter>(path + ".tmp", sweep, grid);
@@ -234,11 +237,11 @@ struct ResultFile::Impl {
         canon->add(u, &w->second.stored, w->second.results, w->second.checksum);
         waiting.erase(w);
       } else if (done[u]) {
-        h5::read_stored(objects, h5::unit_slab(grid, u), stored);
-        const std::uint64_t sum = h5::decode_stored(grid, h5::unit_slab(grid, u), stored, scratch, buf);
+        h5::read_stored(objects, h5::unit_slab(grid, u), read_back);
+        const std::uint64_t sum = h5::decode_stored(grid, h5::unit_slab(grid, u), read_back, scratch, buf);
         if (sum != checksum[u])
           throw RuntimeError("work unit " + std::to_string(u) + " no longer matches its checksum");
-        canon->add(u, &stored, scratch, sum);
+        canon->add(u, &read_back, scratch, sum);
       } else if (!finishing) {
         return;
       }
@@ -247,6 +250,7 @@ struct ResultFile::Impl {
   }
   /// Unit `unit` (just written to the partial file as `stored`) for `canon`.
   void offer_canon(std::size_t unit, std::span<const RunResult> results, std::uint64_t sum) noexcept {
+    if (!canon_tried) start_canon();
     if (!canon) return;
     try {
       if (unit < canon_next) {  // written again after its copy: the copy at finish() takes over
@@ -356,7 +360,6 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
     fs::remove(partial, ec);
     throw;
   }
-  impl->start_canon();
   return ResultFile(std::move(impl));
 }
 
@@ -436,7 +439,6 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
   } catch (const RuntimeError& e) {
     throw damaged(e.what());
   }
-  impl->start_canon();
   return ResultFile(std::move(impl));
 }
 
@@ -465,10 +467,10 @@ void ResultFile::write_unit(std::size_t unit, std::span<const RunResult> results
       throw RuntimeError(std::string(e.what()) + " (work unit " + std::to_string(unit) + ")");
     }
   });
+  m.offer_canon(unit, results, m.checksum[unit]);  // before its flag: not taken for an earlier session's
   // The flag and checksum go to disk at the next checkpoint, after the data.
   m.pending.push_back(unit);
   m.done[unit] = 1;
-  m.offer_canon(unit, results, m.checksum[unit]);
 }
 
 void ResultFile::flush() {
