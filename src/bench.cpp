@@ -255,7 +255,7 @@ class SampleQueue final : public RunQueue {
 
 }  // namespace
 
-RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads) {
+RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads, double budget_steps) {
   // The sweep's work is the sum of its cells' RK4 steps; the batch engine does it kLanes cells
   // at a time with every lane busy (a thread's lanes take the next cell as soon as one ends).
   // So: (1) run a sample of cells on the batch engine on one thread, timed; (2) replay the
@@ -263,14 +263,15 @@ RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads) {
   // free of the sample's tail where few lanes are still running; (3) extrapolate the mean
   // steps per cell to the whole grid at that rate on `threads` threads; (4) scale by the
   // share of a core the sample got (its wall over its CPU time) for the machine's current load.
-  // The sample is about kBudgetSteps RK4 steps whatever the sweep: it ends once its finished
+  // The sample is about kBudgetSteps (budget_steps) RK4 steps whatever the sweep: it ends once its finished
   // cells took that many. When max_strides strides of one cell per lane would exceed it (a
   // tiny dt), the sample runs at a coarser step dt f, its step counts scaled back by f (RK4
   // keeps the strides of a stance sampled by >= kMinStanceSteps steps nearly the same); when
   // that is not enough (a huge max_strides), runs are also cut at a stride cap and the cut
   // ones scaled up to max_strides (an upper bound then: such a run may end earlier).
   // Everything is computed in double and clamped before a conversion to an integer.
-  constexpr double kBudgetSteps = 2e7, kMinStanceSteps = 64;
+  const double kBudgetSteps = std::max(budget_steps, 1.0);
+  constexpr double kMinStanceSteps = 64;
   constexpr std::size_t kMaxSampleCells = 1024;
   const std::size_t cells = sweep.cell_count();
   const ModelParams mid = sweep.cell_params(cells / 2);

@@ -67,8 +67,9 @@ struct RunTimeEstimate {
 
 /// Time the batch engine on a sample of the sweep's cells (at most 1024, spread over the
 /// grid) and extrapolate: mean RK4 steps per cell x cells, at the step rate of full lanes
-/// (from CPU time), on `threads` threads (0: all cores), times the load factor. About 2e7
-/// RK4 steps of work whatever the sweep.
-RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads = 0);
+/// (from CPU time), on `threads` threads (0: all cores), times the load factor. About
+/// `budget_steps` RK4 steps of work whatever the sweep.
+inline constexpr double kEstimateBudgetSteps = 2e7;
+RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads = 0, double budget_steps = kEstimateBudgetSteps);
 
 }  // namespace slipsweep

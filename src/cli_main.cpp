@@ -206,8 +206,13 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
   options.engine = engine == "scalar" ? EngineKind::scalar : EngineKind::batch;
   options.stop = &g_signal;
   options.checkpoint_seconds = checkpoint_seconds;
-  // The progress line starts with validate's estimate as its ETA (costs about 2e7 RK4 steps).
-  if (!quiet) options.estimated_seconds = estimate_run_time(sweep, threads).seconds;
+  // The progress line starts with validate's estimate as its ETA. Its full sample (2e7 RK4
+  // steps, 60 ms on this machine) is most of the work of a small sweep: a sample of a tenth
+  // decides first whether the sweep takes long enough for the full one to matter.
+  if (!quiet) {
+    options.estimated_seconds = estimate_run_time(sweep, threads, kEstimateBudgetSteps / 10).seconds;
+    if (options.estimated_seconds > 2.0) options.estimated_seconds = estimate_run_time(sweep, threads).seconds;
+  }
   const double estimate_seconds = since(t_estimate);
   SweepSummary summary;
   const std::string keep = "; the chunks of earlier checkpoints stay in " + out +
