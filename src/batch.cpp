@@ -79,10 +79,76 @@ EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const Stance
                        : locate_event_lookahead<false>(p, start, end, loaded, dt, event_tol);
 }
 
-/// The lanes of one thread and the RunQueue that feeds them runs and takes their results.
+/// The jobs of the lanes: whole runs from a RunQueue. A lane's job is a RunTracker; the
+/// engine integrates its stances and asks the jobs what follows each one.
+class RunJobs {
+ public:
+  explicit RunJobs(RunQueue& queue) : queue_(queue) {}
+  /// The queue is empty for good once next() says so: idle lanes are not refilled.
+  static constexpr bool kRepoll = false;
+  /// Start the next job that reaches a stance in `run`; runs that end at their start apex are
+  /// finished here. False when there is none.
+  bool start(const RunOptions& o, int /*lane*/, RunTracker& run, std::size_t& id) {
+    ModelParams params;
+    while (queue_.next(id, params)) {
+      if (run.start(params, o)) return true;
+      queue_.done(id, run.result());
+    }
+    return false;
+  }
+  /// A stance of job `id` ended (`end` is the liftoff state for kind liftoff): true when the
+  /// run goes on with another stance, false when it finished.
+  bool stance_ended(int /*lane*/, std::size_t id, RunTracker& run, StanceEndKind kind,
+                    const StanceState<double>& end) {
+    if (kind == StanceEndKind::liftoff && run.on_liftoff(end)) return true;
+    if (kind != StanceEndKind::liftoff) run.on_stance_failure(kind);
+    queue_.done(id, run.result());
+    return false;
+  }
+
+ private:
+  RunQueue& queue_;
+};
+
+/// The jobs of the lanes: single strides from a StrideQueue (the same start checks and
+/// stance as a run's first stride; the next apex is checked by valid_next_apex).
+class StrideJobs {
+ public:
+  StrideJobs(StrideQueue& queue, const RunOptions& o) : queue_(queue), options_(o) {}
+  /// A stride queue may be empty only for now (its jobs wait for strides in flight): idle
+  /// lanes ask again whenever a lane finished a job.
+  static constexpr bool kRepoll = true;
+  bool start(const RunOptions& o, int lane, RunTracker& run, std::size_t& id) {
+    while (queue_.next(id, params_[lane])) {
+      if (run.start(params_[lane], o)) return true;
+      queue_.done(id, StrideOutcome{});  // not a valid start: infeasible, no steps
+    }
+    return false;
+  }
+  bool stance_ended(int lane, std::size_t id, RunTracker& run, StanceEndKind kind, const StanceState<double>& end) {
+    StrideOutcome out;
+    out.steps = run.result().steps;
+    if (kind == StanceEndKind::liftoff) {
+      const ModelParams& p = params_[lane];
+      out.next = apex_after_liftoff(end, p.g);
+      out.feasible = valid_next_apex(p, options_, out.next);
+    }
+    queue_.done(id, out);
+    return false;
+  }
+
+ private:
+  StrideQueue& queue_;
+  const RunOptions& options_;
+  std::array<ModelParams, kLanes> params_{};  // of the stride in each lane
+};
+
+/// The lanes of one thread and the jobs that feed them: kLanes jobs advance together, a lane
+/// whose job ended takes the next.
+template <class Jobs>
 class Batch {
  public:
-  Batch(const RunOptions& options, RunQueue& queue) : options_(options), queue_(queue) {
+  Batch(const RunOptions& options, Jobs& jobs) : options_(options), jobs_(jobs) {
     for (int l = 0; l < kLanes; ++l) active_[l] = refill(l);
     for (int l = 0; l < kLanes; ++l) unloaded_ += active_[l] && !loaded_[l];
   }
@@ -121,7 +187,6 @@ class Batch {
         unloaded_ > 0 || margin.minCoeff() <= 0.0 || !std::isfinite((0.0 * (sum + grf_y)).sum());
     if (!attention) return;  // every lane loaded, no event, finite, no timeout
     bool changed = false;
-    unloaded_ = 0;
     for (int l = 0; l < kLanes; ++l) {
       if (!active_[l]) continue;
       const bool loaded = loaded_[l];
@@ -142,23 +207,27 @@ class Batch {
           changed = true;
         }
       }
-      if (active_[l] && !loaded_[l]) ++unloaded_;
     }
-    // Lanes that landed again or took a new run have a new state (and maybe coefficients).
+    // Jobs that waited for the ones just finished may have work for the idle lanes now.
+    if constexpr (Jobs::kRepoll)
+      if (changed && active_count_ < kLanes)
+        for (int l = 0; l < kLanes; ++l)
+          if (!active_[l]) active_[l] = refill(l);
+    unloaded_ = 0;
+    for (int l = 0; l < kLanes; ++l) unloaded_ += active_[l] && !loaded_[l];
+    // Lanes that landed again or took a new job have a new state (and maybe coefficients).
     if (changed) k1_ = stance_rhs(coeffs_, state_);
   }
 
-  /// A stance of lane l ended: next stance of the same run, or the next run.
+  /// A stance of lane l ended: the next stance of the same job, or the next job.
   void end_stance(int l, StanceEndKind kind, const StanceState<double>& end) {
     RunTracker& run = runs_[l];
     run.add_steps(static_cast<std::uint64_t>(steps_[l]));
     steps_[l] = 0.0;
-    if (kind == StanceEndKind::liftoff && run.on_liftoff(end)) {
+    if (jobs_.stance_ended(l, job_[l], run, kind, end)) {
       begin_stance(l);
       return;
     }
-    if (kind != StanceEndKind::liftoff) run.on_stance_failure(kind);
-    queue_.done(cell_[l], run.result());
     active_[l] = refill(l);
   }
 
@@ -169,19 +238,11 @@ class Batch {
     timeout_steps_[l] = static_cast<double>(runs_[l].timeout_steps());
   }
 
-  /// Give lane l the next cell whose run reaches a stance; cells that end at their start
-  /// apex are written at once. Returns false when the queue is empty.
+  /// Give lane l the next job that reaches a stance. Returns false when there is none.
   bool refill(int l) {
     const bool was_active = active_[l];
-    std::size_t cell;
-    ModelParams params;
-    while (queue_.next(cell, params)) {
-      RunTracker& run = runs_[l];
-      if (!run.start(params, options_)) {
-        queue_.done(cell, run.result());
-        continue;
-      }
-      cell_[l] = cell;
+    RunTracker& run = runs_[l];
+    if (jobs_.start(options_, l, run, job_[l])) {
       set_lane(coeffs_, l, run.coeffs());
       set_general(l, !is_passive(run.coeffs()));
       begin_stance(l);
@@ -206,12 +267,12 @@ class Batch {
   }
 
   const RunOptions& options_;
-  RunQueue& queue_;
+  Jobs& jobs_;
   StanceState<Lanes> state_{};
   StanceState<Lanes> k1_{};  // stance_rhs at state_
   StanceCoeffs<Lanes> coeffs_{};
   std::array<RunTracker, kLanes> runs_{};
-  std::array<std::size_t, kLanes> cell_{};
+  std::array<std::size_t, kLanes> job_{};
   // Per-lane counters and flags as doubles (exact integers), so the common step updates
   // them with vector operations.
   Lanes steps_ = Lanes::Zero();          // RK4 steps of the current stance, bisection included
@@ -221,7 +282,7 @@ class Batch {
   int unloaded_ = 0;                     // active lanes not loaded yet: they need attention
   std::array<bool, kLanes> active_{};
   int active_count_ = 0;
-  std::array<bool, kLanes> general_{};  // the lane's run has c != 0 or tau != 0
+  std::array<bool, kLanes> general_{};  // the lane's job has c != 0 or tau != 0
   int general_count_ = 0;
 };
 
@@ -247,8 +308,21 @@ class ArrayQueue final : public RunQueue {
 }  // namespace
 
 void run_batch(const RunOptions& options, RunQueue& queue) {
-  Batch batch(options, queue);
+  RunJobs jobs(queue);
+  Batch<RunJobs> batch(options, jobs);
   batch.run();
+}
+
+void run_strides_batch(const RunOptions& options, StrideQueue& queue) {
+  StrideJobs jobs(queue, options);
+  Batch<StrideJobs> batch(options, jobs);
+  batch.run();
+}
+
+void run_strides_scalar(const RunOptions& options, StrideQueue& queue) {
+  std::size_t id;
+  ModelParams params;
+  while (queue.next(id, params)) queue.done(id, stride(params, options));
 }
 
 void run_scalar(const RunOptions& options, RunQueue& queue) {

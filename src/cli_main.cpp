@@ -499,10 +499,15 @@ int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads,
   const std::size_t cells = grid.cell_count();
   Atlas atlas(cells, grid.fixed_points.max_fixed_points);
   Progress progress(cells, 0, quiet, -1.0);
-  parallel_indices(
-      threads, cells, [] { return g_signal.load(std::memory_order_relaxed) != 0; },
-      [&](std::size_t i) { atlas.set(i, find_fixed_points(grid.cell_params(i), grid.options, grid.fixed_points)); },
-      [&](std::size_t) { progress.advance(1); });
+  const ChunkLayout layout = chunk_layout(grid.shape());
+  std::vector<std::size_t> todo(layout.units.size());
+  for (std::size_t u = 0; u < todo.size(); ++u) todo[u] = u;
+  run_atlas_units(
+      grid, threads, layout, todo, [] { return g_signal.load(std::memory_order_relaxed) != 0; },
+      [&](std::size_t unit, std::span<const FixedPointResult> results) {
+        for (std::size_t i = 0; i < results.size(); ++i) atlas.set(layout.units[unit].begin + i, results[i]);
+        progress.advance(results.size());
+      });
   progress.finish();
   if (g_signal.load() != 0) {
     std::fprintf(stderr, "slipsweep: interrupted by signal %d: no atlas written (%s untouched)\n", g_signal.load(),

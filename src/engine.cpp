@@ -174,4 +174,18 @@ RunResult simulate(const ModelParams& p, const RunOptions& o) {
   }
 }
 
+StrideOutcome stride(const ModelParams& p, const RunOptions& o) {
+  StrideOutcome out;
+  RunTracker run;  // its start checks and touchdown state; the classification is not used
+  if (!run.start(p, o)) return out;
+  StanceState<double> end{};
+  const StanceEndKind kind = integrate_stance(run.coeffs(), run.touchdown(), run.loaded_at_touchdown(), o.integrator,
+                                              run.timeout_steps(), out.steps, end,
+                                              [](double, const StanceState<double>&) {});
+  if (kind != StanceEndKind::liftoff) return out;
+  out.next = apex_after_liftoff(end, p.g);
+  out.feasible = valid_next_apex(p, o, out.next);
+  return out;
+}
+
 }  // namespace slipsweep

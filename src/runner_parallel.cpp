@@ -15,6 +15,7 @@
 #include "progress.hpp"
 #include "slipsweep/batch.hpp"
 #include "slipsweep/engine.hpp"
+#include "slipsweep/fixedpoints.hpp"
 #include "slipsweep/runner.hpp"
 
 namespace slipsweep {
@@ -24,16 +25,19 @@ constexpr std::uint64_t kDiskReserveBytes = 16ull << 20;
 
 namespace {
 
-/// The cells of the work units `todo`, handed out one at a time to every thread's lanes from
+/// The cells of the work units `todo`, with results of type Result (RunResult: basin runs;
+/// FixedPointResult: the atlas), handed out one at a time to every thread's lanes from
 /// one shared cursor (under a mutex: well under a microsecond per cell of tens of
 /// microseconds). No thread idles while any cell is left, not even in the last unit, and the
 /// cells in flight stay a window of about threads x lanes consecutive cells, so only the
 /// units overlapping it hold result buffers. The thread that finishes a unit's last cell
 /// hands the unit to `sink` (outside the mutex).
+template <class Result>
 class SharedUnits {
  public:
+  using Sink = std::function<void(std::size_t unit, std::span<const Result> results)>;
   SharedUnits(const Sweep& sweep, const ChunkLayout& layout, const std::vector<std::size_t>& todo,
-              const std::function<bool()>& stop, const UnitSink& sink)
+              const std::function<bool()>& stop, const Sink& sink)
       : sweep_(sweep), layout_(layout), todo_(todo), stop_(stop), sink_(sink) {}
 
   bool next(std::size_t& id, ModelParams& params) {
@@ -46,7 +50,7 @@ class SharedUnits {
     return true;
   }
 
-  void done(std::size_t id, const RunResult& result) {
+  void done(std::size_t id, const Result& result) {
     InFlight finished;
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -62,7 +66,7 @@ class SharedUnits {
       }
     }
     if (finished.results.empty()) return;
-    sink_(finished.unit, std::span<const RunResult>(finished.results.data(), finished.results.size()));
+    sink_(finished.unit, std::span<const Result>(finished.results.data(), finished.results.size()));
     std::lock_guard<std::mutex> lock(mutex_);
     spare_.push_back(std::move(finished.results));
   }
@@ -71,7 +75,7 @@ class SharedUnits {
   struct InFlight {
     std::size_t unit = 0;
     std::size_t remaining = 0;
-    std::vector<RunResult> results;
+    std::vector<Result> results;
   };
 
   // Under mutex_: open the next unit of `todo` unless stop() says no new unit may start.
@@ -79,7 +83,7 @@ class SharedUnits {
     if (next_todo_ >= todo_.size() || stop_()) return false;
     const std::size_t unit = todo_[next_todo_++];
     const WorkUnit& u = layout_.units[unit];
-    std::vector<RunResult> buffer;
+    std::vector<Result> buffer;
     if (!spare_.empty()) buffer = std::move(spare_.back()), spare_.pop_back();
     buffer.resize(u.end - u.begin);
     flight_.push_back({unit, u.end - u.begin, std::move(buffer)});
@@ -92,28 +96,32 @@ class SharedUnits {
   const ChunkLayout& layout_;
   const std::vector<std::size_t>& todo_;
   const std::function<bool()>& stop_;
-  const UnitSink& sink_;
+  const Sink& sink_;
   std::mutex mutex_;
   std::size_t next_todo_ = 0, cell_ = 0, end_ = 0;
   std::vector<InFlight> flight_;
-  std::vector<std::vector<RunResult>> spare_;
+  std::vector<std::vector<Result>> spare_;
 };
 
-/// One thread's view of the shared cells.
-class ThreadQueue final : public RunQueue {
+/// One thread's view of the shared cells: a RunQueue (Result = RunResult) or a
+/// FixedPointQueue (Result = FixedPointResult).
+template <class Queue, class Result>
+class ThreadQueue final : public Queue {
  public:
-  explicit ThreadQueue(SharedUnits& units) : units_(units) {}
+  explicit ThreadQueue(SharedUnits<Result>& units) : units_(units) {}
   bool next(std::size_t& id, ModelParams& params) override { return units_.next(id, params); }
-  void done(std::size_t id, const RunResult& result) override { units_.done(id, result); }
+  void done(std::size_t id, const Result& result) override { units_.done(id, result); }
 
  private:
-  SharedUnits& units_;
+  SharedUnits<Result>& units_;
 };
 
-}  // namespace
-
-void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLayout& layout,
-               const std::vector<std::size_t>& todo, const std::function<bool()>& stop, const UnitSink& sink) {
+/// The body of run_units and run_atlas_units: `compute(queue)` on every thread, with the
+/// writer lock around `sink` and the first exception anywhere rethrown after the region.
+template <class Queue, class Result, class Compute>
+void run_units_with(const Sweep& sweep, int threads, const ChunkLayout& layout, const std::vector<std::size_t>& todo,
+                    const std::function<bool()>& stop,
+                    const std::function<void(std::size_t, std::span<const Result>)>& sink, const Compute& compute) {
   std::exception_ptr failure;  // the first exception of any thread, rethrown after the region
   std::atomic<bool> failed{false};
   const auto record_failure = [&] {
@@ -124,7 +132,7 @@ void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLa
     failed.store(true);
   };
   const std::function<bool()> halt = [&] { return failed.load(std::memory_order_relaxed) || stop(); };
-  const UnitSink locked_sink = [&](std::size_t unit, std::span<const RunResult> results) {
+  const typename SharedUnits<Result>::Sink locked_sink = [&](std::size_t unit, std::span<const Result> results) {
 #pragma omp critical(slipsweep_writer)
     {
       if (!failed.load()) {
@@ -136,21 +144,39 @@ void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLa
       }
     }
   };
-  SharedUnits units(sweep, layout, todo, halt, locked_sink);
+  SharedUnits<Result> units(sweep, layout, todo, halt, locked_sink);
   // No exception may leave the parallel region (that would be std::terminate): an exception of
   // the engine or of the queue (e.g. bad_alloc opening a unit) stops this thread, and the
   // others at their next unit boundary, like a failing sink.
 #pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
   {
     try {
-      ThreadQueue queue(units);
-      if (engine == EngineKind::batch) run_batch(sweep.options, queue);
-      else run_scalar(sweep.options, queue);
+      ThreadQueue<Queue, Result> queue(units);
+      compute(queue);
     } catch (...) {
       record_failure();
     }
   }
   if (failure) std::rethrow_exception(failure);
+}
+
+}  // namespace
+
+void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLayout& layout,
+               const std::vector<std::size_t>& todo, const std::function<bool()>& stop, const UnitSink& sink) {
+  run_units_with<RunQueue, RunResult>(sweep, threads, layout, todo, stop, sink, [&](RunQueue& queue) {
+    if (engine == EngineKind::batch) run_batch(sweep.options, queue);
+    else run_scalar(sweep.options, queue);
+  });
+}
+
+void run_atlas_units(const Sweep& grid, int threads, const ChunkLayout& layout, const std::vector<std::size_t>& todo,
+                     const std::function<bool()>& stop, const AtlasUnitSink& sink, EngineKind engine) {
+  run_units_with<FixedPointQueue, FixedPointResult>(grid, threads, layout, todo, stop, sink,
+                                                    [&](FixedPointQueue& queue) {
+                                                      find_fixed_points(grid.options, grid.fixed_points, queue,
+                                                                        engine == EngineKind::batch);
+                                                    });
 }
 
 void run_on_threads(int n, const std::function<void(int)>& body) {

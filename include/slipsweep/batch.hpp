@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <functional>
 
+#include "slipsweep/engine.hpp"
 #include "slipsweep/fields.hpp"
 #include "slipsweep/stance.hpp"
 #include "slipsweep/sweep.hpp"
@@ -63,6 +64,24 @@ class RunQueue {
   /// The result of run `id` (in completion order, not id order).
   virtual void done(std::size_t id, const RunResult& result) = 0;
 };
+
+/// Where the batched strides come from and go to (one thread's queue): the engine's primitive
+/// for the apex map, "one stride from a given apex" (see stride() in engine.hpp).
+class StrideQueue {
+ public:
+  virtual ~StrideQueue() = default;
+  /// The next stride: its cell parameters with the start apex (apex_height; the speed from
+  /// the energy). False when there is none now; the batch engine asks again for its idle
+  /// lanes after every done(), and stops once no lane is busy and next() is false.
+  virtual bool next(std::size_t& id, ModelParams& params) = 0;
+  /// The outcome of stride `id` (in completion order); bit-identical to stride(params, options).
+  virtual void done(std::size_t id, const StrideOutcome& outcome) = 0;
+};
+
+/// Run the strides of the queue on the batch engine: lanes refilled with the next stride.
+void run_strides_batch(const RunOptions& options, StrideQueue& queue);
+/// Run the strides of the queue one after the other on the scalar engine (stride()).
+void run_strides_scalar(const RunOptions& options, StrideQueue& queue);
 
 /// Run every run of the queue on the batch engine: a lane whose run ended takes the next run.
 void run_batch(const RunOptions& options, RunQueue& queue);

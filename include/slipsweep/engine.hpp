@@ -204,4 +204,25 @@ StanceEndKind integrate_stance(const StanceCoeffs<double>& p, StanceState<double
 /// Run one cell with the scalar engine (the reference).
 RunResult simulate(const ModelParams& p, const RunOptions& o);
 
+/// One stride of the apex map (docs/model.md, "The apex return map"): from the start apex of
+/// a cell (height p.apex_height [m], speed from p.energy) through one flight and one stance
+/// to the next apex.
+struct StrideOutcome {
+  /// The stance lifted off and the next apex is a valid start: finite, above the touchdown
+  /// height l0 cos gamma_td, forward speed > 0, at most max_apex_height l0. False too when
+  /// the start apex itself is not a valid start.
+  bool feasible = false;
+  Apex next{};             ///< the next apex (meaningful when feasible)
+  std::uint64_t steps = 0; ///< RK4 steps, event bisection included
+};
+
+/// Whether `a`, the apex after a liftoff of the cell `p`, is a valid start (StrideOutcome::feasible).
+inline bool valid_next_apex(const ModelParams& p, const RunOptions& o, const Apex& a) {
+  return std::isfinite(a.height) && std::isfinite(a.speed) && a.height > touchdown_height(p) && a.speed > 0.0 &&
+         a.height <= o.classify.max_apex_height * p.l0;
+}
+
+/// One stride with the scalar engine (the reference of the batched strides, batch.hpp).
+StrideOutcome stride(const ModelParams& p, const RunOptions& o);
+
 }  // namespace slipsweep

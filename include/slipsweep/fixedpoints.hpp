@@ -42,6 +42,10 @@ class ApexMap {
   bool stride(double y, double vx, Apex& next, std::uint64_t& steps) const;
   /// P_E: one stride from height y with the speed the cell's energy gives there.
   bool stride_at_energy(double y, Apex& next, std::uint64_t& steps) const;
+  /// The cell with the start apex (y [m], vx [m/s]): energy m g y + m vx^2/2.
+  ModelParams start(double y, double vx) const;
+  /// The cell with the start apex height y [m] at its own energy.
+  ModelParams start_at_energy(double y) const;
 
   const ModelParams& params() const { return p_; }
   double y_touchdown() const { return y_td_; }  ///< l0 cos gamma_td [m]
@@ -49,7 +53,6 @@ class ApexMap {
   bool conservative() const { return p_.c == 0.0 && p_.tau == 0.0; }
 
  private:
-  bool stride_from(const ModelParams& q, Apex& next, std::uint64_t& steps) const;
   ModelParams p_;
   RunOptions o_;
   double y_td_ = 0, y_hi_ = 0, max_apex_ = 0;
@@ -73,6 +76,23 @@ struct FixedPointResult {
   std::vector<FixedPoint> points;    ///< ascending apex height, at most max_fixed_points
   std::uint64_t steps = 0;           ///< RK4 steps spent
 };
+
+/// Where a fixed-point search takes its cells from and puts their results (one thread's queue).
+class FixedPointQueue {
+ public:
+  virtual ~FixedPointQueue() = default;
+  /// The next cell: false when there is none for good.
+  virtual bool next(std::size_t& id, ModelParams& params) = 0;
+  /// The fixed points of cell `id` (in completion order, not id order).
+  virtual void done(std::size_t id, const FixedPointResult& result) = 0;
+};
+
+/// Find the fixed points of every cell of the queue. The search of a cell asks for its strides
+/// in rounds (the samples of P_E, one regula falsi step per bracket, one Newton step per seed,
+/// the difference strides of the multipliers); with `batched` the strides of all cells in
+/// flight share the batch engine's SIMD lanes (a new cell starts whenever the lanes would idle),
+/// otherwise they run one after the other on the scalar engine. Same bits either way.
+void find_fixed_points(const RunOptions& o, const FixedPointOptions& f, FixedPointQueue& cells, bool batched);
 
 /// Find the fixed points of the cell `p` (its apex_height is only a seed of the 2-D search).
 FixedPointResult find_fixed_points(const ModelParams& p, const RunOptions& o, const FixedPointOptions& f);
