@@ -234,6 +234,7 @@ class Batch {
   void begin_stance(int l) {
     set_lane(state_, l, runs_[l].touchdown());
     loaded_[l] = runs_[l].loaded_at_touchdown();
+    steps_[l] = 0.0;  // an idle lane's count ran on while it rested
     stance_steps_[l] = 0.0;
     timeout_steps_[l] = static_cast<double>(runs_[l].timeout_steps());
   }

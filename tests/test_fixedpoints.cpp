@@ -5,8 +5,11 @@
 
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <numbers>
+#include <vector>
 
+#include "slipsweep/batch.hpp"
 #include "slipsweep/fixedpoints.hpp"
 #include "slipsweep/sweep.hpp"
 #include "support/reference.hpp"
@@ -274,4 +277,164 @@ TEST_CASE("fixed points: the fixed_points block of a sweep file", "[fixedpoints]
                     "s.json: fixed_points.root_tol: root_tol = -1: must be in (0, 1e-3)");
   CHECK_THROWS_WITH(parse_sweep(head + R"(, "fixed_points": [1]})", "s.json"),
                     Catch::Matchers::StartsWith("s.json: fixed_points: expected an object"));
+}
+
+namespace {
+
+/// Cells of every kind for the batched search: 1-D with two fixed points, none, a band-edge
+/// cell; 2-D damped and torqued; cells that end at the start or fall at once.
+std::vector<ModelParams> mixed_cells() {
+  std::vector<ModelParams> cells;
+  for (double deg : {14.0, 22.0, 27.0, 31.0}) {
+    ModelParams p = seyfarth_cell();
+    p.gamma_td = deg * kDeg;
+    cells.push_back(p);
+  }
+  ModelParams damped = seyfarth_cell();
+  damped.c = 5.0, damped.tau = 5.0;
+  cells.push_back(damped);
+  ModelParams dissipating = seyfarth_cell();
+  dissipating.c = 5.0;
+  cells.push_back(dissipating);
+  cells.push_back(test::cases::band_edge());
+  cells.push_back(test::cases::torque_drift());
+  cells.push_back(test::cases::energy_below_start());
+  cells.push_back(test::cases::steep_leg());
+  cells.push_back(test::cases::slow_run());
+  return cells;
+}
+
+/// The cells of a list, repeated `copies` times, and their results by id.
+class ListQueue final : public FixedPointQueue {
+ public:
+  ListQueue(const std::vector<ModelParams>& cells, std::size_t copies) : out(cells.size() * copies), cells_(cells) {}
+  bool next(std::size_t& id, ModelParams& params) override {
+    if (next_ == out.size()) return false;
+    id = next_++;
+    params = cells_[id % cells_.size()];
+    return true;
+  }
+  void done(std::size_t id, const FixedPointResult& r) override {
+    out[id] = r;
+    ++delivered;
+  }
+  std::vector<FixedPointResult> out;
+  std::size_t delivered = 0;
+
+ private:
+  const std::vector<ModelParams>& cells_;
+  std::size_t next_ = 0;
+};
+
+template <class T>
+bool same_bits(const T& a, const T& b) {
+  return std::memcmp(&a, &b, sizeof(T)) == 0;
+}
+
+bool same_result(const FixedPointResult& a, const FixedPointResult& b) {
+  if (a.two_dimensional != b.two_dimensional || a.found != b.found || a.steps != b.steps ||
+      a.points.size() != b.points.size())
+    return false;
+  for (std::size_t i = 0; i < a.points.size(); ++i) {
+    const FixedPoint &p = a.points[i], &q = b.points[i];
+    if (!same_bits(p.apex_height, q.apex_height) || !same_bits(p.apex_speed, q.apex_speed) ||
+        !same_bits(p.spectral_radius, q.spectral_radius) || p.stable != q.stable)
+      return false;
+    for (int m = 0; m < 2; ++m)
+      if (!same_bits(p.multiplier[m].real(), q.multiplier[m].real()) ||
+          !same_bits(p.multiplier[m].imag(), q.multiplier[m].imag()))
+        return false;
+  }
+  return true;
+}
+
+/// Strides whose next request waits for an earlier outcome: chains of apexes (each stride starts
+/// at the apex the previous one reached), so lanes idle and must be refilled later.
+class ChainQueue final : public StrideQueue {
+ public:
+  ChainQueue(const std::vector<ModelParams>& starts, int length) : length_(length) {
+    for (const ModelParams& p : starts) chains_.push_back({p, 0, false, {}});
+    for (std::size_t c = 0; c < chains_.size(); ++c) ready_.push_back(c);
+  }
+  bool next(std::size_t& id, ModelParams& params) override {
+    if (ready_.empty()) return false;
+    id = ready_.back();
+    ready_.pop_back();
+    params = chains_[id].current;
+    return true;
+  }
+  void done(std::size_t id, const StrideOutcome& o) override {
+    Chain& c = chains_[id];
+    c.outcomes.push_back(o);
+    if (!o.feasible || ++c.done == length_) return;
+    c.current.energy = c.current.m * (c.current.g * o.next.height + 0.5 * o.next.speed * o.next.speed);
+    c.current.apex_height = o.next.height;
+    ready_.push_back(id);
+  }
+  struct Chain {
+    ModelParams current;
+    int done;
+    bool unused;
+    std::vector<StrideOutcome> outcomes;
+  };
+  std::vector<Chain> chains_;
+
+ private:
+  int length_;
+  std::vector<std::size_t> ready_;
+};
+
+}  // namespace
+
+TEST_CASE("batched strides equal scalar strides, also when lanes idle and are refilled", "[fixedpoints][batch]") {
+  const RunOptions o;
+  const std::vector<ModelParams> starts = mixed_cells();  // fewer chains than lanes at the end
+  ChainQueue batched(starts, 5);
+  run_strides_batch(o, batched);
+  std::size_t feasible = 0, strides = 0;
+  for (std::size_t c = 0; c < starts.size(); ++c) {
+    ModelParams q = starts[c];
+    const auto& outs = batched.chains_[c].outcomes;
+    REQUIRE(!outs.empty());
+    for (const StrideOutcome& b : outs) {
+      const StrideOutcome s = stride(q, o);
+      INFO("chain " << c << ", stride " << strides);
+      CHECK(b.feasible == s.feasible);
+      CHECK(b.steps == s.steps);
+      CHECK(same_bits(b.next.height, s.next.height));
+      CHECK(same_bits(b.next.speed, s.next.speed));
+      ++strides;
+      feasible += s.feasible;
+      q.energy = q.m * (q.g * s.next.height + 0.5 * s.next.speed * s.next.speed);
+      q.apex_height = s.next.height;
+    }
+  }
+  CHECK(feasible > 10);          // most chains run
+  CHECK(feasible < strides);     // and some strides fail: both kinds compared
+}
+
+TEST_CASE("the batched atlas search gives the scalar search's bits, cell by cell", "[fixedpoints][batch]") {
+  const RunOptions o;
+  const FixedPointOptions f;
+  const std::vector<ModelParams> cells = mixed_cells();
+  ListQueue batched(cells, 3), scalar(cells, 1);
+  find_fixed_points(o, f, batched, true);
+  find_fixed_points(o, f, scalar, false);
+  REQUIRE(batched.delivered == cells.size() * 3);
+  REQUIRE(scalar.delivered == cells.size());
+  std::size_t points = 0, two_d = 0;
+  for (std::size_t i = 0; i < batched.out.size(); ++i) {
+    INFO("cell " << i % cells.size() << " copy " << i / cells.size());
+    const FixedPointResult &bb = batched.out[i], &ss = scalar.out[i % cells.size()];
+    INFO("steps " << bb.steps << " vs " << ss.steps << ", found " << bb.found << " vs " << ss.found << ", y "
+                  << (bb.points.empty() ? -1.0 : bb.points[0].apex_height) << " vs "
+                  << (ss.points.empty() ? -1.0 : ss.points[0].apex_height));
+    CHECK(same_result(bb, ss));
+    points += batched.out[i].points.size();
+    two_d += batched.out[i].two_dimensional;
+  }
+  CHECK(points >= 3 * 5);  // the cells hold fixed points on both maps
+  CHECK(two_d == 3 * 3);
+  // The single-cell entry point is the same search.
+  for (std::size_t c = 0; c < cells.size(); ++c) CHECK(same_result(find_fixed_points(cells[c], o, f), scalar.out[c]));
 }
