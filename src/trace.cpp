@@ -7,17 +7,6 @@
 
 namespace slipsweep {
 
-bool first_stride(const ModelParams& p, const RunOptions& o, Apex& to, std::uint64_t& steps) {
-  RunTracker run;
-  if (!run.start(p, o)) return false;
-  StanceState<double> lo{};
-  const StanceEndKind kind = integrate_stance(run.coeffs(), run.touchdown(), run.loaded_at_touchdown(), o.integrator,
-                                              run.timeout_steps(), steps, lo, [](double, const StanceState<double>&) {});
-  if (kind != StanceEndKind::liftoff) return false;
-  to = apex_after_liftoff(lo, p.g);
-  return true;
-}
-
 namespace {
 
 TraceSample flight_sample(double t, double x, double y, double vx, double vy, double l0) {
@@ -149,24 +138,6 @@ Trace trace_run(const ModelParams& p, const RunOptions& o, const TraceOptions& o
   trace.result = run.result();
   trace.strides_recorded = opt.strides == 0 ? trace.result.strides : std::min(opt.strides, trace.result.strides);
   return trace;
-}
-
-ReturnMap sample_return_map(const ModelParams& p, const RunOptions& o, std::size_t samples) {
-  ReturnMap map;
-  map.params = p;
-  map.y_touchdown = touchdown_height(p);
-  map.y_max = p.energy / (p.m * p.g);
-  for (std::size_t i = 0; i < samples; ++i) {
-    ModelParams q = p;
-    q.apex_height = map.y_touchdown + (map.y_max - map.y_touchdown) * (double(i) + 0.5) / double(samples);
-    Apex to{std::nan(""), std::nan("")};
-    std::uint64_t steps = 0;
-    if (!first_stride(q, o, to, steps)) to = {std::nan(""), std::nan("")};
-    map.apex_height_in.push_back(q.apex_height);
-    map.apex_height_out.push_back(to.height);
-    map.apex_speed_out.push_back(to.speed);
-  }
-  return map;
 }
 
 }  // namespace slipsweep

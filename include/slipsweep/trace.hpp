@@ -65,24 +65,6 @@ struct Trace {
 /// take more than kMaxFlightSamples samples, or when the trace would exceed max_samples.
 Trace trace_run(const ModelParams& p, const RunOptions& o, const TraceOptions& options = {});
 
-/// The apex return map y_i -> y_{i+1} at the system energy of `p`.
-struct ReturnMap {
-  ModelParams params;
-  double y_touchdown = 0;              ///< l0 cos(gamma_td) [m]: no stride from at or below
-  double y_max = 0;                    ///< E/(m g) [m]: no forward speed above
-  std::vector<double> apex_height_in;  ///< y_i [m]
-  std::vector<double> apex_height_out; ///< y_{i+1} [m], NaN where the stride does not lift off
-  std::vector<double> apex_speed_out;  ///< forward speed at y_{i+1} [m/s], NaN likewise
-};
-
-/// Sample the map at `samples` heights strictly between y_touchdown and y_max.
-ReturnMap sample_return_map(const ModelParams& p, const RunOptions& o, std::size_t samples);
-
-/// The apex after the first stride of a run from the start apex of `p` (height apex_height,
-/// speed from energy), or false when the run ends before (at its start, or by a stance that
-/// does not lift off). Adds the RK4 steps to `steps`.
-bool first_stride(const ModelParams& p, const RunOptions& o, Apex& to, std::uint64_t& steps);
-
 /// A named column for the series writers.
 struct Column {
   std::string name, units, long_name;
