@@ -9,11 +9,14 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <span>
 #include <sstream>
 #include <vector>
 
+#include "slipsweep/atlas.hpp"
 #include "slipsweep/batch.hpp"
 #include "slipsweep/engine.hpp"
+#include "slipsweep/fixedpoints.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/runner.hpp"
 
@@ -72,6 +75,51 @@ struct Kernel {
     return seconds_since(t0);
   }
 };
+
+/// The workload's grid for the atlas row: every axis thinned to at most 32 of its values
+/// (every s-th), so the atlas (about 150 strides per cell) takes about as long as a round of
+/// the other rows; an apex_height axis is dropped (it does not change the map).
+Sweep atlas_workload(const Sweep& sweep) {
+  bool dropped = false;
+  Sweep grid = atlas_sweep(sweep, dropped);
+  for (Axis& a : grid.axes) {
+    const std::size_t step = (a.values.size() + 31) / 32;
+    std::vector<double> kept;
+    for (std::size_t j = 0; j < a.values.size(); j += step) kept.push_back(a.values[j]);
+    a.values = kept;
+  }
+  return grid;
+}
+
+/// One atlas of `grid` on `threads` threads: seconds, with the results in `out`.
+double time_atlas(const Sweep& grid, int threads, std::vector<FixedPointResult>& out) {
+  out.assign(grid.cell_count(), FixedPointResult{});
+  const ChunkLayout layout = chunk_layout(grid.shape(), default_chunk_target(grid.cell_count()));
+  std::vector<std::size_t> todo(layout.units.size());
+  for (std::size_t u = 0; u < todo.size(); ++u) todo[u] = u;
+  const auto t0 = Clock::now();
+  run_atlas_units(grid, threads, layout, todo, [] { return false; },
+                  [&](std::size_t unit, std::span<const FixedPointResult> r) {
+                    std::copy(r.begin(), r.end(), out.begin() + std::ptrdiff_t(layout.units[unit].begin));
+                  });
+  return seconds_since(t0);
+}
+
+bool same_atlas(const std::vector<FixedPointResult>& a, const std::vector<FixedPointResult>& b) {
+  if (a.size() != b.size()) return false;
+  const auto bits = [](double x, double y) { return std::memcmp(&x, &y, sizeof x) == 0; };
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (a[i].steps != b[i].steps || a[i].found != b[i].found || a[i].points.size() != b[i].points.size()) return false;
+    for (std::size_t j = 0; j < a[i].points.size(); ++j) {
+      const FixedPoint &p = a[i].points[j], &q = b[i].points[j];
+      if (!bits(p.apex_height, q.apex_height) || !bits(p.apex_speed, q.apex_speed) ||
+          !bits(p.multiplier[0].real(), q.multiplier[0].real()) || !bits(p.multiplier[1].real(), q.multiplier[1].real()) ||
+          !bits(p.multiplier[0].imag(), q.multiplier[0].imag()) || !bits(p.multiplier[1].imag(), q.multiplier[1].imag()))
+        return false;
+    }
+  }
+  return true;
+}
 
 bool same_results(const std::vector<RunResult>& a, const std::vector<RunResult>& b) {
   if (a.size() != b.size()) return false;
@@ -152,6 +200,8 @@ int run_bench(const BenchOptions& options) {
   const EngineKind engines[] = {EngineKind::scalar, EngineKind::scalar, EngineKind::batch, EngineKind::batch};
   const int threads[] = {1, all, 1, all};
   std::vector<RunResult> reference, other;
+  const Sweep atlas_grid = atlas_workload(sweep);
+  std::vector<FixedPointResult> atlas_reference, atlas_other;
   bool identical = true;
   for (int round = 0; round < kRounds; ++round) {
     for (int i = 0; i < 4; ++i) {
@@ -174,6 +224,20 @@ int run_bench(const BenchOptions& options) {
       }
       m.seconds = std::min(m.seconds, seconds);
       if (&out != &reference) identical = identical && same_results(reference, out);
+    }
+    // The atlas on the thinned grid, batched strides, at 1 thread (the reference) and all.
+    for (int i = 0; i < 2; ++i) {
+      std::vector<FixedPointResult>& out = round == 0 && i == 0 ? atlas_reference : atlas_other;
+      const int t = i == 0 ? 1 : all;
+      const double seconds = time_atlas(atlas_grid, t, out);
+      if (rows.size() < 7) rows.resize(7);
+      BenchRow& m = rows[5 + i];
+      if (round == 0) {
+        m = {"atlas (fixedpoints)", t, seconds, out.size(), 0};
+        for (const FixedPointResult& r : out) m.steps += r.steps;
+      }
+      m.seconds = std::min(m.seconds, seconds);
+      if (&out != &atlas_reference) identical = identical && same_atlas(atlas_reference, out);
     }
   }
   for (const Kernel* k : {&kernel, &roof})
@@ -199,6 +263,9 @@ int run_bench(const BenchOptions& options) {
   report.batch_thread_scaling = runs_per_s(rows[4]) / runs_per_s(rows[3]);
   report.scalar_thread_scaling = runs_per_s(rows[2]) / runs_per_s(rows[1]);
   report.identical = identical;
+  report.atlas_cells = atlas_grid.cell_count();
+  report.atlas_fraction_of_batch = steps_per_s(rows[6]) / steps_per_s(rows[4]);
+  report.atlas_fraction_of_batch_1 = steps_per_s(rows[5]) / steps_per_s(rows[3]);
   std::printf("\nbatch engine, 1 thread: %.0f%% of the passive kernel's steps/s\n",
               100.0 * report.batch_fraction_of_kernel);
   std::printf("batch engine, %d threads: %.0f%% of the passive kernel's, %.0f%% of the sqrt kernel's steps/s (%d threads)\n",
@@ -207,6 +274,9 @@ int run_bench(const BenchOptions& options) {
   std::printf("thread scaling 1 -> %d: batch %.2fx, scalar %.2fx, passive kernel %.2fx, sqrt kernel %.2fx\n", all,
               report.batch_thread_scaling, report.scalar_thread_scaling,
               steps_per_s(ceilings[1]) / steps_per_s(ceilings[0]), steps_per_s(ceilings[3]) / steps_per_s(ceilings[2]));
+  std::printf("atlas (%zu cells of the same plane, runs/s = cells/s): %.0f%% of the batch engine's RK4 steps/s at "
+              "1 thread, %.0f%% at %d threads\n",
+              report.atlas_cells, 100.0 * report.atlas_fraction_of_batch_1, 100.0 * report.atlas_fraction_of_batch, all);
   std::printf("every cell identical across engines and thread counts (all fields, bit for bit): %s\n",
               identical ? "yes" : "NO");
   if (!options.json_path.empty()) write_bench_json(options.json_path, report);

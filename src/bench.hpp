@@ -47,6 +47,9 @@ struct BenchReport {
   double batch_fraction_of_kernel_all = 0, batch_fraction_of_sqrt_kernel = 0;
   double batch_fraction_of_kernel = 0, batch_speedup_over_scalar = 0, batch_thread_scaling = 0,
          scalar_thread_scaling = 0;
+  /// The atlas row: cells of the thinned grid, its steps/s over the batch engine's (1 thread, all).
+  std::size_t atlas_cells = 0;
+  double atlas_fraction_of_batch_1 = 0, atlas_fraction_of_batch = 0;
   bool identical = false;
 };
 

@@ -39,6 +39,9 @@ void write_bench_json(const std::string& path, const BenchReport& r) {
                     {"batch_speedup_over_scalar", r.batch_speedup_over_scalar},
                     {"batch_thread_scaling", r.batch_thread_scaling},
                     {"scalar_thread_scaling", r.scalar_thread_scaling},
+                    {"atlas_cells", r.atlas_cells},
+                    {"atlas_fraction_of_batch_1_thread", r.atlas_fraction_of_batch_1},
+                    {"atlas_fraction_of_batch", r.atlas_fraction_of_batch},
                     {"identical", r.identical}};
   const std::string tmp = path + ".partial";
   {

@@ -424,7 +424,11 @@ class Cli(unittest.TestCase):
         self.assertEqual(doc["sweep"], weird)
         self.assertTrue(doc["identical"])
         self.assertIsNone(doc["rows"][0]["runs_per_s"])
-        self.assertEqual([row["runs"] for row in doc["rows"][1:]], [16] * 4)
+        self.assertEqual([row["runs"] for row in doc["rows"][1:]], [16] * 6)  # 4 engine rows, 2 atlas rows
+        self.assertEqual(doc["atlas_cells"], 16)
+        atlas = [row for row in doc["rows"] if row["name"].startswith("atlas")]
+        self.assertEqual([row["threads"] for row in atlas], [1, 2])
+        self.assertGreater(doc["atlas_fraction_of_batch"], 0)
         kernel = [l for l in r.stdout.splitlines() if l.startswith("bare stance kernel")][0]
         self.assertEqual(kernel.split()[5], "-")  # runs/s does not apply
         # Outside the repository the default workload is still found.
