@@ -55,7 +55,7 @@ add_library(slipsweep_core
   src/progress.cpp
   src/runner_parallel.cpp
   src/fixedpoints.cpp
-  src/h5_atlas.cpp
+  src/records.cpp
   src/atlas_json.cpp
 )
 target_include_directories(slipsweep_core PUBLIC include PRIVATE ${HDF5_INCLUDE_DIRS})

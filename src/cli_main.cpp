@@ -1,4 +1,4 @@
-// slipsweep command line: run, merge, validate, status, trace, returnmap, bench.
+// slipsweep command line: run, merge, validate, status, trace, returnmap, fixedpoints, bench.
 // Exit codes: 0 success, 2 bad input, 1 run-time failure, 130/143 interrupted by SIGINT/SIGTERM.
 #include <CLI/CLI.hpp>
 #if defined(__GLIBC__)
@@ -67,14 +67,16 @@ extern "C" void on_signal(int sig) {  // async-signal-safe only: atomics, alarm,
   _exit(128 + sig);
 }
 
-/// `out`: the file being written; `again`: the -o (and --shard) arguments that resume it.
+/// `out`: the file being written; `again`: the -o (and --shard) arguments that resume it;
+/// `command`: the subcommand that resumes it.
 void install_signal_handlers(const std::string& sweep_path, const std::string& out, const std::string& again,
-                             unsigned grace_seconds) {
+                             unsigned grace_seconds, const char* command = "run") {
   g_grace_seconds = grace_seconds;
   const std::string limit =
       grace_seconds > 0 ? "at most " + std::to_string(grace_seconds) + " s, see --grace-seconds" : "no time limit";
   const std::string resume = "; chunks flushed at the last checkpoint stay in " + out +
-                             ".partial: resume with: slipsweep run " + sweep_path + " " + again + " --resume\n";
+                             ".partial: resume with: slipsweep " + command + " " + sweep_path + " " + again +
+                             " --resume\n";
   std::snprintf(g_first_message, sizeof g_first_message,
                 "slipsweep: signal received: stopping after the chunks in flight (%s); a second signal stops at "
                 "once\n",
@@ -234,21 +236,23 @@ int cmd_validate(const std::string& sweep_path, int threads) {
 
 int cmd_status(const std::string& path) {
   const FileStatus s = read_status(path);
+  const std::string kind = s.command == "fixedpoints" ? "stability atlas of sweep" : "sweep";
   if (s.shard.sharded()) {  // a shard: its own chunks
-    const std::string resume = "slipsweep run SWEEP --shard " + s.shard.text() + " --resume";
+    const std::string resume = "slipsweep " + s.command + " SWEEP --shard " + s.shard.text() + " --resume";
     const std::string state = s.complete                             ? "complete"
                               : s.shard_units_done == s.shard_units ? "all chunks done, not yet renamed (" + resume + ")"
                                                                     : "incomplete (resume with " + resume + ")";
-    std::printf("%s: sweep '%s', shard %s: %zu of its %zu chunks done (%zu of %zu cells, %.1f%%), %s\n", path.c_str(),
-                s.sweep_name.c_str(), s.shard.text().c_str(), s.shard_units_done, s.shard_units, s.shard_cells_done,
+    std::printf("%s: %s '%s', shard %s: %zu of its %zu chunks done (%zu of %zu cells, %.1f%%), %s\n", path.c_str(),
+                kind.c_str(), s.sweep_name.c_str(), s.shard.text().c_str(), s.shard_units_done, s.shard_units, s.shard_cells_done,
                 s.shard_cells, s.shard_cells ? 100.0 * double(s.shard_cells_done) / double(s.shard_cells) : 100.0,
                 state.c_str());
     return 0;
   }
-  std::printf("%s: sweep '%s', %zu of %zu cells done (%.1f%%), %zu of %zu chunks, %s\n", path.c_str(),
+  std::printf("%s: %s '%s', %zu of %zu cells done (%.1f%%), %zu of %zu chunks, %s\n", path.c_str(), kind.c_str(),
               s.sweep_name.c_str(), s.cells_done, s.cells_total,
               s.cells_total ? 100.0 * double(s.cells_done) / double(s.cells_total) : 100.0, s.units_done,
-              s.units_total, s.complete ? "complete" : "incomplete (resume with slipsweep run SWEEP --resume)");
+              s.units_total,
+              s.complete ? "complete" : ("incomplete (resume with slipsweep " + s.command + " SWEEP --resume)").c_str());
   return 0;
 }
 
@@ -329,19 +333,28 @@ std::size_t resolve_at(const Sweep& sweep, const std::string& text) {
   return cell;
 }
 
-/// slipsweep merge: `files` = OUT.h5 SHARD..., or --sweep SWEEP --shards N [-o OUT].
+/// The default atlas path: the sweep's output with "_fixedpoints" before ".h5".
+std::string atlas_path(const std::string& output) {
+  const std::string ext = ".h5";
+  if (output.size() > ext.size() && output.compare(output.size() - ext.size(), ext.size(), ext) == 0)
+    return output.substr(0, output.size() - ext.size()) + "_fixedpoints" + ext;
+  return output + "_fixedpoints.h5";
+}
+
+/// slipsweep merge: `files` = OUT.h5 SHARD..., or --sweep SWEEP --shards N [-o OUT] [--fixedpoints].
 int cmd_merge(const std::vector<std::string>& files, const std::string& sweep_path, std::size_t shards,
-              std::string out, bool force) {
+              std::string out, bool force, bool atlas) {
   MergeOptions options;
   options.force = force;
   options.sweep_path = sweep_path;
+  options.atlas = atlas;
   MergeReport report;
   if (!sweep_path.empty()) {
     if (!files.empty())
       throw InputError("merge: give either OUT.h5 SHARD... or --sweep SWEEP --shards N, not both ('" + files[0] + "')");
     if (shards == 0) throw InputError("merge --sweep " + sweep_path + ": --shards N is required (N >= 1)");
     const Sweep sweep = load_sweep(sweep_path);
-    if (out.empty()) out = sweep.output;
+    if (out.empty()) out = atlas ? atlas_path(sweep.output) : sweep.output;
     report = merge_sweep_shards(out, sweep, shards, options);
   } else {
     if (shards != 0 || !out.empty()) throw InputError("merge: --shards and -o go with --sweep SWEEP");
@@ -467,57 +480,123 @@ int cmd_returnmap(const std::string& sweep_path, const std::string& at, const st
   return 0;
 }
 
-/// The default atlas path: the sweep's output with "_fixedpoints" before ".h5".
-std::string atlas_path(const std::string& output) {
-  const std::string ext = ".h5";
-  if (output.size() > ext.size() && output.compare(output.size() - ext.size(), ext.size(), ext) == 0)
-    return output.substr(0, output.size() - ext.size()) + "_fixedpoints" + ext;
-  return output + "_fixedpoints.h5";
+/// The atlas of the file's units not yet done (of its shard), written unit by unit with
+/// checkpoints, stopping at a unit boundary on a signal or a nearly full disk (as run_sweep).
+struct AtlasRun {
+  AtlasSummary session;            ///< totals of the cells computed in this run
+  std::uint64_t cells_before = 0;  ///< cells already in the file (--resume)
+  std::uint64_t cells_total = 0;   ///< cells of the run: the grid, or its shard
+  double wall_seconds = 0;
+  bool interrupted = false, low_disk = false;
+};
+
+AtlasRun run_atlas(const Sweep& grid, ResultFile& file, int threads, bool quiet, double checkpoint_seconds) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  const ChunkLayout& layout = file.layout();
+  AtlasRun run;
+  std::vector<std::size_t> todo;
+  for (std::size_t u = 0; u < layout.units.size(); ++u) {
+    if (!file.shard().owns(u)) continue;
+    const std::size_t n = layout.units[u].end - layout.units[u].begin;
+    run.cells_total += n;
+    if (file.done()[u]) run.cells_before += n;
+    else todo.push_back(u);
+  }
+  const std::size_t kept = grid.fixed_points.max_fixed_points;
+  Progress progress(run.cells_total, run.cells_before, quiet, -1.0);
+  auto last_flush = Clock::now();
+  std::atomic<bool> low_disk{file.free_bytes() < kLowDiskReserveBytes};
+  const auto stop = [&] { return low_disk.load(std::memory_order_relaxed) || g_signal.load(std::memory_order_relaxed) != 0; };
+  run_atlas_units(grid, threads, layout, todo, stop, [&](std::size_t unit, std::span<const FixedPointResult> results) {
+    const Columns columns = atlas_columns(results, kept);
+    file.write_columns(unit, columns);
+    AtlasTotals totals(kept);
+    totals.add(columns);
+    run.session.add(totals.totals);
+    progress.advance(results.size());
+    const auto now = Clock::now();
+    if (std::chrono::duration<double>(now - last_flush).count() >= checkpoint_seconds) {
+      file.flush();
+      last_flush = now;
+      if (file.free_bytes() < kLowDiskReserveBytes) low_disk = true;
+    }
+  });
+  file.flush();
+  progress.finish();
+  run.interrupted = run.session.cells + run.cells_before < run.cells_total;
+  run.low_disk = low_disk && run.interrupted;
+  run.wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return run;
 }
 
-int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force, bool resume) {
-  const Sweep sweep = load_sweep(sweep_path);
+int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force, bool resume,
+                    double checkpoint_seconds, unsigned grace_seconds, const std::string& shard_text) {
+  // --shard I/N (or slurm): the shard's chunks into OUT.shard-I-of-N.h5, as for run.
+  const ShardSpec shard = shard_text.empty() ? ShardSpec{} : parse_shard(shard_text, std::getenv);
+  const Sweep sweep = load(sweep_path);
   if (out.empty()) out = atlas_path(sweep.output);
-  if (resume)
-    throw InputError("--resume: fixedpoints writes its file whole at the end, there is nothing to resume; run "
-                     "without --resume");
-  std::error_code ec;
-  if (std::filesystem::exists(out, ec) && !force) throw InputError(out + ": exists; use --force to overwrite");
-  bool dropped = false;
-  const Sweep grid = atlas_sweep(sweep, dropped);
-  if (dropped)
+  const AtlasSetup atlas = atlas_setup(sweep);
+  const Sweep& grid = atlas.grid;
+  if (atlas.dropped && !resume)
     std::fprintf(stderr, "slipsweep: note: the apex_height axis is dropped: the start apex does not change the apex "
                          "map (its first value, %g m, only seeds the 2-D search)\n", grid.base.apex_height);
-  const std::filesystem::path parent = std::filesystem::path(out).parent_path();
-  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-
-  install_signal_handlers(sweep_path, out, "-o " + out, 0);
-  std::snprintf(g_first_message, sizeof g_first_message,
-                "slipsweep: signal received: stopping after the cells in flight; nothing is written\n");
-  std::snprintf(g_second_message, sizeof g_second_message, "slipsweep: second signal: stopped at once\n");
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::size_t cells = grid.cell_count();
-  Atlas atlas(cells, grid.fixed_points.max_fixed_points);
-  Progress progress(cells, 0, quiet, -1.0);
-  parallel_indices(
-      threads, cells, [] { return g_signal.load(std::memory_order_relaxed) != 0; },
-      [&](std::size_t i) { atlas.set(i, find_fixed_points(grid.cell_params(i), grid.options, grid.fixed_points)); },
-      [&](std::size_t) { progress.advance(1); });
-  progress.finish();
-  if (g_signal.load() != 0) {
-    std::fprintf(stderr, "slipsweep: interrupted by signal %d: no atlas written (%s untouched)\n", g_signal.load(),
-                 out.c_str());
-    return 128 + g_signal.load();
+  // The -o (and --shard) arguments that continue this run; `out` becomes the file it writes.
+  const std::string again = "-o " + out + (shard.sharded() ? " --shard " + shard.text() : std::string());
+  if (shard.sharded()) out = shard_path(out, shard);
+  install_signal_handlers(sweep_path, out, again, grace_seconds, "fixedpoints");
+  ResultFile file = resume ? ResultFile::resume(out, grid, shard, atlas.schema)
+                           : ResultFile::create(out, grid, force, 0, shard, atlas.schema);
+  if (resume && file.units_rejected() > 0)
+    std::fprintf(stderr, "slipsweep: %zu chunks of %s.partial failed verification and will be recomputed\n",
+                 file.units_rejected(), out.c_str());
+  const std::string keep = "; the chunks of earlier checkpoints stay in " + out +
+                           ".partial unless the failed write damaged it: resume with slipsweep fixedpoints " +
+                           sweep_path + " " + again + " --resume";
+  AtlasRun run;
+  try {
+    run = run_atlas(grid, file, threads, quiet, checkpoint_seconds);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw RuntimeError("out of memory during the atlas" + keep);
+  } catch (const std::exception& e) {
+    throw RuntimeError(std::string(e.what()) + keep);
   }
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  write_atlas(out, sweep, grid, atlas, dropped, force);
-  const AtlasSummary s = summarize(atlas);
-  std::printf("%s: wrote %s\n%llu cells in %.3g s: %.4g cells/s, %.4g RK4 steps/s\n"
-              "  with a stable fixed point: %llu\n  only unstable fixed points: %llu\n  no fixed point: %llu\n"
-              "  (1-D map P_E: %llu cells, 2-D map P(y, vx): %llu cells)\n",
-              sweep.name.c_str(), out.c_str(), (unsigned long long)s.cells, wall, double(s.cells) / wall,
-              double(s.rk4_steps) / wall, (unsigned long long)s.stable, (unsigned long long)s.only_unstable,
-              (unsigned long long)s.none, (unsigned long long)s.map_1d, (unsigned long long)s.map_2d);
+  if (run.low_disk || run.interrupted) {
+    const FileStatus status = own_status(out + ".partial");
+    if (run.low_disk)
+      std::fprintf(stderr,
+                   "slipsweep: failed: the disk holding %s is nearly full (%llu MiB free): stopped at a checkpoint "
+                   "with %zu of %zu cells in %s.partial; free space, then resume with: slipsweep fixedpoints %s %s "
+                   "--resume\n",
+                   out.c_str(), static_cast<unsigned long long>(file.free_bytes() >> 20), status.cells_done,
+                   status.cells_total, out.c_str(), sweep_path.c_str(), again.c_str());
+    else
+      std::fprintf(stderr,
+                   "slipsweep: interrupted by signal %d: %zu of %zu cells are on disk in %s.partial\n"
+                   "resume with: slipsweep fixedpoints %s %s --resume\n",
+                   g_signal.load(), status.cells_done, status.cells_total, out.c_str(), sweep_path.c_str(),
+                   again.c_str());
+    return run.low_disk ? 1 : 128 + g_signal.load();
+  }
+  const std::unique_ptr<RecordSummary> totals = file.finish_records();
+  const double wall = run.wall_seconds > 0 ? run.wall_seconds : 1e-9;
+  const AtlasSummary& now = run.session;
+  std::printf("%s: wrote %s\n%llu cells computed in %.3g s: %.4g cells/s, %.4g RK4 steps/s\n", sweep.name.c_str(),
+              out.c_str(), (unsigned long long)now.cells, run.wall_seconds, double(now.cells) / wall,
+              double(now.rk4_steps) / wall);
+  // The whole file (a shard: its own cells only; the merge writes the totals).
+  const auto* whole = dynamic_cast<const AtlasTotals*>(totals.get());
+  const AtlasSummary& s = whole != nullptr ? whole->totals : now;
+  if (run.cells_before > 0 && whole != nullptr)
+    std::printf("the file has %llu cells: %llu from this session, %llu from earlier ones\n",
+                (unsigned long long)s.cells, (unsigned long long)now.cells, (unsigned long long)run.cells_before);
+  std::printf("  with a stable fixed point: %llu\n  only unstable fixed points: %llu\n  no fixed point: %llu\n"
+              "  (1-D map P_E: %llu cells, 2-D map P(y, vx): %llu cells)%s\n",
+              (unsigned long long)s.stable, (unsigned long long)s.only_unstable, (unsigned long long)s.none,
+              (unsigned long long)s.map_1d, (unsigned long long)s.map_2d,
+              whole == nullptr ? " in this session's cells of the shard" : "");
   return 0;
 }
 
@@ -546,6 +625,7 @@ int main(int argc, char** argv) {
   std::string shard_text;                // run --shard
   std::vector<std::string> merge_files;  // merge OUT.h5 SHARD...
   std::size_t merge_shard_count = 0;     // merge --shards N
+  bool merge_atlas = false;              // merge --fixedpoints
   BenchOptions bench;
 
   auto* run = app.add_subcommand("run", "Run a sweep and write its HDF5 basin maps");
@@ -576,6 +656,10 @@ int main(int argc, char** argv) {
   merge->add_option("--shards", merge_shard_count, "N, the shard count (with --sweep)")->check(CLI::PositiveNumber);
   merge->add_option("-o,--output", out, "Merged file (with --sweep; default: the sweep's \"output\")");
   merge->add_flag("--force", force, "Overwrite an existing merged file");
+  merge->add_flag("--fixedpoints", merge_atlas,
+                  "The shards are of a stability atlas (fixedpoints --shard I/N): with --sweep, the default output "
+                  "is the atlas's (the sweep's output with _fixedpoints before .h5); the kind is also read from the "
+                  "shard files");
 
   auto* validate = app.add_subcommand("validate", "Check a sweep file; print grid size, output size, run time");
   validate->add_option("sweep", sweep_path, "Sweep JSON file")->required();
@@ -613,9 +697,19 @@ int main(int argc, char** argv) {
   fixedpoints->add_option("-o,--output", out, "Output HDF5 file (default: the sweep's output with _fixedpoints before .h5)");
   fixedpoints->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 4096));
   fixedpoints->add_flag("--quiet", quiet, "No progress line");
-  fixedpoints->add_flag("--force", force, "Overwrite an existing output");
-  fixedpoints->add_flag("--resume", resume, "Not supported yet: the atlas is written whole at the end");
+  fixedpoints->add_flag("--force", force, "Overwrite an existing output (or an interrupted .partial)");
+  fixedpoints->add_flag("--resume", resume, "Continue an interrupted atlas from OUT.partial");
+  fixedpoints->add_option("--checkpoint-seconds", checkpoint_seconds,
+                          "Flush finished chunks to disk at least this often (default 5)")
+      ->check(CLI::PositiveNumber);
+  fixedpoints->add_option("--grace-seconds", grace_seconds,
+                          "After a first SIGINT/SIGTERM, wait at most this long for the chunks in flight, then stop "
+                          "at once (default 20; 0: no limit). A second signal always stops at once")
+      ->check(CLI::Range(0u, 86400u));
   fixedpoints->get_option("--force")->excludes("--resume");
+  fixedpoints->add_option("--shard", shard_text,
+                          "Compute only shard I of N (I/N, 0 <= I < N) into OUT.shard-I-of-N.h5, or 'slurm': I and "
+                          "N from the Slurm job array; then slipsweep merge --fixedpoints");
 
   auto* benchcmd = app.add_subcommand("bench", "Throughput benchmark: kernel ceiling, scalar vs batch, threads");
   benchcmd->add_option("--sweep", bench.sweep_path,
@@ -641,7 +735,7 @@ int main(int argc, char** argv) {
     if (*run)
       return cmd_run(sweep_path, out, threads, quiet, force, resume, engine, checkpoint_seconds, grace_seconds,
                      shard_text);
-    if (*merge) return cmd_merge(merge_files, sweep_path, merge_shard_count, out, force);
+    if (*merge) return cmd_merge(merge_files, sweep_path, merge_shard_count, out, force, merge_atlas);
     if (*validate) return cmd_validate(sweep_path, threads);
     if (*status) return cmd_status(file);
     if (*trace) {
@@ -649,7 +743,9 @@ int main(int argc, char** argv) {
       return cmd_trace(sweep_path, at, out, trace_options);
     }
     if (*returnmap) return cmd_returnmap(sweep_path, at, out, samples);
-    if (*fixedpoints) return cmd_fixedpoints(sweep_path, out, threads, quiet, force, resume);
+    if (*fixedpoints)
+      return cmd_fixedpoints(sweep_path, out, threads, quiet, force, resume, checkpoint_seconds, grace_seconds,
+                             shard_text);
     if (*benchcmd) return run_bench(bench);
   } catch (const InputError& e) {
     std::cerr << "slipsweep: error: " << e.what() << "\n";

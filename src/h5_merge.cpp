@@ -2,9 +2,10 @@
 /// merge_shards (shard.hpp): the N shard files of a sweep joined into its canonical result.
 ///
 /// Every shard is opened read-only and checked before anything is written: a slipsweep shard
-/// file (/progress shard attributes, kShardRule) of the same sweep, slipsweep version and chunk
-/// layout; together exactly shards 0 .. N-1 of one N, each complete (all of its chunks done,
-/// none of another shard's, not a .partial). Then write_canonical() (h5_result.hpp) writes
+/// file (/progress shard attributes, kShardRule) of the same sweep, kind (basin results or a
+/// stability atlas: the root attribute `kind`, which selects the record schema), slipsweep
+/// version and chunk layout; together exactly shards 0 .. N-1 of one N, each complete (all of
+/// its chunks done, none of another shard's, not a .partial). Then write_canonical() (h5_result.hpp) writes
 /// "<out>.tmp" taking chunk u from shard u mod N, verifying its checksum as it decodes it; the
 /// same call that finishes a single run, so the bytes are the same. The temporary file is
 /// renamed to `out` in one step (publish). The shards' raw-data chunk caches are off: every
@@ -21,6 +22,7 @@
 #include "h5_result.hpp"
 #include "h5_schema.hpp"
 #include "h5_util.hpp"
+#include "slipsweep/atlas.hpp"
 #include "slipsweep/shard.hpp"
 
 namespace slipsweep {
@@ -35,6 +37,7 @@ struct Shard {
   bool partial = false;
   ShardSpec spec;
   std::string sweep_json;  ///< the stored sweep
+  std::string kind;        ///< the root attribute `kind` ("" for basin results)
   h5::ResultObjects objects;
   h5::Progress progress;
 };
@@ -47,8 +50,13 @@ std::string output_of(const std::string& shard_name) {
   return at == std::string::npos ? "OUT.h5" : s.substr(0, at) + ".h5";
 }
 
+/// What a shard of `kind` is.
+std::string kind_text(const std::string& kind) {
+  return kind == kAtlasKind ? "a stability atlas shard (slipsweep fixedpoints)" : "a basin shard (slipsweep run)";
+}
+
 std::string run_command(const MergeOptions& options, const Shard& s, const char* mode) {
-  return "slipsweep run " + (options.sweep_path.empty() ? std::string("SWEEP.json") : options.sweep_path) +
+  return std::string("slipsweep ") + (s.kind == kAtlasKind ? "fixedpoints " : "run ") + (options.sweep_path.empty() ? std::string("SWEEP.json") : options.sweep_path) +
          " --shard " + s.spec.text() + " -o " + output_of(s.given) + " " + mode;
 }
 
@@ -71,6 +79,7 @@ std::unique_ptr<Shard> open_shard(const std::string& given) {
   s->objects.file = h5::Obj(fid, H5Fclose);
   if (!h5::has_attr(fid, "sweep")) throw InputError(s->name + ": not a slipsweep result file (no 'sweep' attribute)");
   s->sweep_json = h5::read_attr_string(fid, "sweep");
+  s->kind = h5::file_kind(fid);
   const std::string version =
       h5::has_attr(fid, "slipsweep_version") ? h5::read_attr_string(fid, "slipsweep_version") : "?";
   if (version != SLIPSWEEP_VERSION)
@@ -86,14 +95,15 @@ std::unique_ptr<Shard> open_shard(const std::string& given) {
 /// The shards' chunks in grid order, each verified against its checksum.
 class ShardSource final : public h5::ChunkSource {
  public:
-  ShardSource(std::vector<Shard*> by_index, const h5::Grid& grid, const MergeOptions& options)
-      : by_index_(std::move(by_index)), grid_(grid), options_(options) {}
+  ShardSource(std::vector<Shard*> by_index, const RecordSchema& schema, const h5::Grid& grid,
+              const MergeOptions& options)
+      : by_index_(std::move(by_index)), schema_(schema), grid_(grid), options_(options) {}
   bool has_unit(std::size_t) const override { return true; }
-  void read_unit(std::size_t unit, std::vector<RunResult>& out) override {
+  void read_unit(std::size_t unit, Columns& out) override {
     Shard& s = *by_index_[unit % by_index_.size()];
     std::uint64_t sum = 0;
     try {
-      sum = h5::read_chunk(s.objects, h5::unit_slab(grid_, unit), out, buf_);
+      sum = h5::read_chunk(s.objects, schema_, h5::unit_slab(grid_, unit), out);
     } catch (const RuntimeError& e) {
       throw InputError(s.name + ": chunk " + std::to_string(unit) + " cannot be read (" + e.what() +
                        "): the shard is damaged; compute it again with: " + run_command(options_, s, "--force"));
@@ -106,9 +116,9 @@ class ShardSource final : public h5::ChunkSource {
 
  private:
   std::vector<Shard*> by_index_;
+  const RecordSchema& schema_;
   const h5::Grid& grid_;
   const MergeOptions& options_;
-  std::vector<unsigned char> buf_;
 };
 
 }  // namespace
@@ -127,6 +137,11 @@ MergeReport merge_shards(const std::string& out, const std::vector<std::string>&
   for (const std::string& p : paths) shards.push_back(open_shard(p));
   const Shard& first = *shards.front();
   for (const auto& s : shards) {
+    if (options.atlas && s->kind != kAtlasKind)
+      throw InputError(s->name + ": is " + kind_text(s->kind) + ", not a stability atlas shard (merge --fixedpoints)");
+    if (s->kind != first.kind)
+      throw InputError(first.name + " is " + kind_text(first.kind) + ", " + s->name + " is " + kind_text(s->kind) +
+                       ": shards of different computations");
     if (sweep_file) {
       const std::string diff = describe_difference(s->sweep_json, sweep_file->normalized_json);
       if (!diff.empty())
@@ -157,8 +172,11 @@ MergeReport merge_shards(const std::string& out, const std::vector<std::string>&
 
   // The sweep of the merged file: the sweep file if given (its bytes are what a run of it
   // writes), else the shards' stored sweep, kept verbatim.
-  Sweep sweep = sweep_file ? *sweep_file : parse_sweep(first.sweep_json, first.name + ": attribute 'sweep'");
-  if (!sweep_file) sweep.normalized_json = first.sweep_json;
+  Sweep stored = sweep_file ? *sweep_file : parse_sweep(first.sweep_json, first.name + ": attribute 'sweep'");
+  if (!sweep_file) stored.normalized_json = first.sweep_json;
+  // The schema of the shards' kind, and the sweep of their grid (an atlas drops apex_height).
+  Sweep sweep;
+  const RecordSchema schema = h5::schema_of_kind(first.kind, stored, sweep);
   h5::Grid grid;
   const std::vector<std::size_t> shape = sweep.shape();
   grid.shape.assign(shape.begin(), shape.end());
@@ -166,7 +184,7 @@ MergeReport merge_shards(const std::string& out, const std::vector<std::string>&
   // Each shard complete: its own chunks all done (and nobody else's), and finished.
   std::uint64_t shard_bytes = 0;
   for (Shard* s : by_index) {
-    h5::open_fields(s->objects, s->name, sweep, grid.shape);
+    h5::open_fields(s->objects, s->name, sweep, grid.shape, schema);
     s->progress = h5::read_progress(s->objects.file.get(), s->name, grid.shape, &s->objects);
     if (s == by_index.front()) {
       grid.layout = s->progress.layout;
@@ -204,8 +222,8 @@ MergeReport merge_shards(const std::string& out, const std::vector<std::string>&
                        std::to_string(space.available >> 20) + " MiB free)");
 
   const std::string tmp = out + ".tmp";
-  ShardSource source(by_index, grid, options);
-  h5::with_path(tmp, [&] { h5::write_canonical(tmp, sweep, grid, source); });
+  ShardSource source(by_index, schema, grid, options);
+  h5::with_path(tmp, [&] { h5::write_canonical(tmp, sweep, grid, schema, source); });
   shards.clear();  // close the shard files
   try {
     h5::publish(tmp, out, options.force);
@@ -232,7 +250,8 @@ MergeReport merge_sweep_shards(const std::string& out, const Sweep& sweep, std::
     paths.push_back(shard_path(out, {i, count}));
     if (!fs::exists(paths.back(), ec) && !fs::exists(paths.back() + ".partial", ec))
       throw InputError("shard " + std::to_string(i) + " of " + std::to_string(count) + " is missing: no " +
-                       paths.back() + " (nor .partial); compute it with: slipsweep run " +
+                       paths.back() + " (nor .partial); compute it with: slipsweep " +
+                       (options.atlas ? "fixedpoints " : "run ") +
                        (options.sweep_path.empty() ? std::string("SWEEP.json") : options.sweep_path) + " --shard " +
                        std::to_string(i) + "/" + std::to_string(count) + " -o " + out);
   }

@@ -29,6 +29,7 @@
 #include "h5_result.hpp"
 #include "h5_schema.hpp"
 #include "h5_util.hpp"
+#include "slipsweep/atlas.hpp"
 #include "slipsweep/output.hpp"
 
 namespace slipsweep {
@@ -46,32 +47,32 @@ std::string megabytes(std::uint64_t bytes) { return std::to_string((bytes + (1u 
 
 // --- the canonical copy ----------------------------------------------------------------------
 
-void PartialFileSource::read_unit(std::size_t unit, std::vector<RunResult>& out) {
-  const std::uint64_t sum = read_chunk(objects_, unit_slab(grid_, unit), out, buf_);
+void PartialFileSource::read_unit(std::size_t unit, Columns& out) {
+  const std::uint64_t sum = read_chunk(objects_, schema_, unit_slab(grid_, unit), out);
   if (sum != checksum_.at(unit))
     throw RuntimeError("work unit " + std::to_string(unit) + " no longer matches its checksum");
 }
 
-ResultSummary write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source) {
+std::unique_ptr<RecordSummary> write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid,
+                                               const RecordSchema& schema, ChunkSource& source) {
   bool created = false;
   try {
-    ResultObjects out = create_result(target, sweep, grid);
+    ResultObjects out = create_result(target, sweep, grid, schema);
     created = true;
     const std::size_t units = grid.layout.units.size();
     std::vector<std::uint8_t> done(units, 0);
     std::vector<std::uint64_t> sums(units, 0);
-    ResultSummary summary;
-    std::vector<RunResult> results;
-    std::vector<unsigned char> buf;
+    std::unique_ptr<RecordSummary> summary = schema.new_summary();
+    Columns records;
     for (std::size_t u = 0; u < units; ++u) {
       if (!source.has_unit(u)) continue;
-      source.read_unit(u, results);
-      sums[u] = write_chunk(out, unit_slab(grid, u), results, buf);
+      source.read_unit(u, records);
+      sums[u] = write_chunk(out, schema, unit_slab(grid, u), records);
       done[u] = 1;
-      for (const RunResult& r : results) summary.add(r);
+      summary->add(records);
     }
     write_progress(out, done, sums);
-    write_attr_string(out.file.get(), "summary", summary_json(summary));
+    write_attr_string(out.file.get(), "summary", summary->json());
     write_attr_u8(out.file.get(), "complete", 1);
     out.close_objects();
     sync_file(out.file.get(), target);
@@ -131,6 +132,7 @@ struct ResultFile::Impl {
   std::string path;
   std::string partial;
   Sweep sweep;                   ///< what the file is for (finish writes the canonical file)
+  RecordSchema schema;           ///< what it stores per cell
   h5::Grid grid;
   bool overwrite = false;        ///< the run was forced: finish() may replace an existing `path`
   ShardSpec shard;               ///< the chunks this file is for (count 0: all)
@@ -184,6 +186,7 @@ ResultFile& ResultFile::operator=(ResultFile&&) noexcept = default;
 ResultFile::~ResultFile() = default;
 
 const ChunkLayout& ResultFile::layout() const { return impl_->grid.layout; }
+const RecordSchema& ResultFile::schema() const { return impl_->schema; }
 const ShardSpec& ResultFile::shard() const { return impl_->shard; }
 const std::vector<std::uint8_t>& ResultFile::done() const { return impl_->done; }
 std::size_t ResultFile::units_rejected() const { return impl_->rejected; }
@@ -194,14 +197,14 @@ std::uint64_t ResultFile::free_bytes() const {
 }
 
 ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool force, std::size_t chunk_target,
-                              const ShardSpec& shard) {
+                              const ShardSpec& shard, const RecordSchema& schema) {
   h5::quiet();
   const std::string partial = path + ".partial";
   std::error_code ec;
   if (!force && fs::exists(path, ec)) throw InputError(path + ": exists; use --force to overwrite");
   if (!force && fs::exists(partial, ec))
     throw InputError(partial + ": an interrupted run exists; use --resume to continue it or --force to start over");
-  h5::check_names(path, sweep);
+  h5::check_names(path, sweep, schema);
 
   const fs::path parent = fs::path(path).parent_path();
   if (!parent.empty() && !fs::is_directory(parent, ec)) {
@@ -214,6 +217,7 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
   impl->partial = partial;
   impl->overwrite = force;
   impl->sweep = sweep;
+  impl->schema = schema;
   impl->grid = h5::grid_of(sweep, chunk_target);
   impl->shard = shard;
   check_shard_count(shard, impl->grid.layout.units.size());
@@ -221,7 +225,7 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
   impl->checksum.assign(impl->grid.layout.units.size(), 0);
   try {
     h5::with_path(partial, [&] {
-      impl->objects = h5::create_result(partial, sweep, impl->grid);
+      impl->objects = h5::create_result(partial, sweep, impl->grid, schema);
       // Protocol state of the partial file only (the canonical copy does not have it).
       h5::Obj group = h5::open_group(impl->objects.file.get(), h5::kProgressGroup);
       h5::write_attr_u8(group.get(), h5::kOverwriteAttr, force ? 1 : 0);
@@ -236,17 +240,19 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
   return ResultFile(std::move(impl));
 }
 
-ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const ShardSpec& shard) {
+ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const ShardSpec& shard,
+                              const RecordSchema& schema) {
   h5::quiet();
   const std::string partial = path + ".partial";
   std::error_code ec;
   if (!fs::exists(partial, ec)) throw InputError(partial + ": nothing to resume (no interrupted run found)");
-  h5::check_names(path, sweep);
+  h5::check_names(path, sweep, schema);
 
   auto impl = std::make_unique<Impl>();
   impl->path = path;
   impl->partial = partial;
   impl->sweep = sweep;
+  impl->schema = schema;
   const std::vector<std::size_t> shape = sweep.shape();
   impl->grid.shape.assign(shape.begin(), shape.end());
 
@@ -268,7 +274,16 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
     if (!h5::has_attr(f, "sweep")) throw InputError(partial + ": not a slipsweep result file (no 'sweep' attribute)");
     const std::string diff = describe_difference(h5::read_attr_string(f, "sweep"), sweep.normalized_json);
     if (!diff.empty()) throw InputError(partial + ": the file was written for a different sweep: " + diff);
-    h5::open_fields(impl->objects, partial, sweep, impl->grid.shape);
+    // The same kind of records: a basin run does not continue an atlas, nor the reverse.
+    const std::string kind = h5::file_kind(f);
+    std::string want;
+    for (const auto& [attr, value] : schema.attributes)
+      if (attr == "kind") want = value;
+    if (kind != want)
+      throw InputError(partial + ": holds " + (kind == kAtlasKind ? "a stability atlas" : "basin results") +
+                       ", not " + (want == kAtlasKind ? "a stability atlas" : "basin results") +
+                       "; resume it with slipsweep " + (kind == kAtlasKind ? "fixedpoints" : "run") + " SWEEP --resume");
+    h5::open_fields(impl->objects, partial, sweep, impl->grid.shape, schema);
     h5::Progress progress = h5::read_progress(f, partial, impl->grid.shape, &impl->objects);
     impl->grid.layout = std::move(progress.layout);
     impl->grid.chunk_target = static_cast<std::size_t>(progress.chunk_target);
@@ -294,7 +309,8 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
       if (!impl->done[u]) continue;
       bool ok = false;
       try {
-        ok = h5::stored_checksum(impl->objects, h5::unit_slab(impl->grid, u), impl->buf) == impl->checksum[u];
+        ok = h5::stored_checksum(impl->objects, impl->schema, h5::unit_slab(impl->grid, u), impl->buf) ==
+             impl->checksum[u];
       } catch (const RuntimeError&) {  // unreadable: as good as wrong
       }
       if (!ok) {
@@ -316,18 +332,24 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
 }
 
 void ResultFile::write_unit(std::size_t unit, std::span<const RunResult> results) {
+  if (impl_->schema.command != basin_schema().command)
+    throw std::logic_error("write_unit: basin results for a file of another schema");
+  write_columns(unit, basin_columns(results));
+}
+
+void ResultFile::write_columns(std::size_t unit, const Columns& columns) {
   Impl& m = *impl_;
   m.open_check();
   const std::vector<WorkUnit>& units = m.grid.layout.units;
   if (unit >= units.size())
     throw std::out_of_range("write_unit: unit " + std::to_string(unit) + " of " + std::to_string(units.size()));
   const std::size_t n = units[unit].end - units[unit].begin;
-  if (results.size() != n)
+  if (columns.cells != n)
     throw std::invalid_argument("write_unit: unit " + std::to_string(unit) + " has " + std::to_string(n) +
-                                " cells, got " + std::to_string(results.size()) + " results");
+                                " cells, got " + std::to_string(columns.cells) + " records");
   h5::with_path(m.partial, [&] {
     try {
-      m.checksum[unit] = h5::write_chunk(m.objects, h5::unit_slab(m.grid, unit), results, m.buf);
+      m.checksum[unit] = h5::write_chunk(m.objects, m.schema, h5::unit_slab(m.grid, unit), columns);
     } catch (const RuntimeError& e) {
       throw RuntimeError(std::string(e.what()) + " (work unit " + std::to_string(unit) + ")");
     }
@@ -344,6 +366,12 @@ void ResultFile::flush() {
 }
 
 ResultSummary ResultFile::finish() {
+  const std::unique_ptr<RecordSummary> totals = finish_records();
+  const auto* basin = dynamic_cast<const BasinSummary*>(totals.get());
+  return basin != nullptr ? basin->totals : ResultSummary{};
+}
+
+std::unique_ptr<RecordSummary> ResultFile::finish_records() {
   Impl& m = *impl_;
   m.open_check();
   const std::string tmp = m.path + ".tmp";
@@ -361,7 +389,7 @@ ResultSummary ResultFile::finish() {
     m.finished = true;
     if (closed < 0) h5::fail(m.partial + ": closing the file");
     h5::publish(m.partial, m.path, m.overwrite);
-    return {};
+    return nullptr;
   }
   // The copy is written while the partial file exists: room for it first.
   {
@@ -369,10 +397,10 @@ ResultSummary ResultFile::finish() {
     const fs::space_info space = fs::space(fs::absolute(m.partial, ec).parent_path(), ec);
     if (!ec) h5::check_room_for_copy(m.path, m.partial, space.available);
   }
-  ResultSummary summary;
+  std::unique_ptr<RecordSummary> summary;
   h5::with_path(tmp, [&] {
-    h5::PartialFileSource source(m.objects, m.grid, m.done, m.checksum);
-    summary = h5::write_canonical(tmp, m.sweep, m.grid, source);
+    h5::PartialFileSource source(m.objects, m.schema, m.grid, m.done, m.checksum);
+    summary = h5::write_canonical(tmp, m.sweep, m.grid, m.schema, source);
   });
   std::error_code ec;
   m.objects.close_objects();
@@ -423,7 +451,14 @@ FileStatus read_status(const std::string& file) {
       throw InputError(name + ": not a slipsweep result file (no 'sweep' attribute)");
     FileStatus st;
     st.sweep_name = h5::read_attr_string(f.get(), "title");
-    const std::string first(kFields[0].name);
+    // The grid's shape from the first field of the file's schema (one value per cell in both).
+    const bool atlas = h5::file_kind(f.get()) == kAtlasKind;
+    if (atlas) {
+      st.command = "fixedpoints";
+      const std::string suffix = kAtlasTitleSuffix;
+      if (st.sweep_name.ends_with(suffix)) st.sweep_name.resize(st.sweep_name.size() - suffix.size());
+    }
+    const std::string first = atlas ? kAtlasCountField : std::string(kFields[0].name);
     if (!h5::link_exists(f.get(), first.c_str()))
       throw InputError(name + ": not a complete slipsweep result file (no dataset '" + first + "')");
     std::vector<hsize_t> shape;

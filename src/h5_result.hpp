@@ -6,6 +6,7 @@
 /// subset of the chunks) can be merged by a source that asks each shard in turn.
 
 #include <cstddef>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -15,41 +16,42 @@
 
 namespace slipsweep::h5 {
 
-/// Provider of the finished chunks (work units) of one grid.
+/// Provider of the finished chunks (work units) of one grid, as columns of the file's schema.
 class ChunkSource {
  public:
   virtual ~ChunkSource() = default;
   /// Whether chunk `unit` is available (done).
   virtual bool has_unit(std::size_t unit) const = 0;
-  /// The results of available chunk `unit`, C order within the chunk, into `out` (resized to its
+  /// The records of available chunk `unit`, C order within the chunk, into `out` (sized for its
   /// cells), verified; RuntimeError if it cannot be read or fails verification.
-  virtual void read_unit(std::size_t unit, std::vector<RunResult>& out) = 0;
+  virtual void read_unit(std::size_t unit, Columns& out) = 0;
 };
 
 /// The chunks of an open partial file, each checked against its known checksum on reading.
 class PartialFileSource final : public ChunkSource {
  public:
-  /// `objects` with its fields open, on `grid`; `done` and `checksum` per unit.
-  PartialFileSource(const ResultObjects& objects, const Grid& grid, const std::vector<std::uint8_t>& done,
-                    const std::vector<std::uint64_t>& checksum)
-      : objects_(objects), grid_(grid), done_(done), checksum_(checksum) {}
+  /// `objects` with the fields of `schema` open, on `grid`; `done` and `checksum` per unit.
+  PartialFileSource(const ResultObjects& objects, const RecordSchema& schema, const Grid& grid,
+                    const std::vector<std::uint8_t>& done, const std::vector<std::uint64_t>& checksum)
+      : objects_(objects), schema_(schema), grid_(grid), done_(done), checksum_(checksum) {}
   bool has_unit(std::size_t unit) const override { return done_.at(unit) != 0; }
-  void read_unit(std::size_t unit, std::vector<RunResult>& out) override;
+  void read_unit(std::size_t unit, Columns& out) override;
 
  private:
   const ResultObjects& objects_;
+  const RecordSchema& schema_;
   const Grid& grid_;
   const std::vector<std::uint8_t>& done_;
   const std::vector<std::uint64_t>& checksum_;
-  std::vector<unsigned char> buf_;
 };
 
-/// Write the canonical result file `target` (created, truncating) for `sweep` on `grid`: every
-/// unit `source` has, in grid order, its done flag and checksum, the `summary` attribute and
-/// complete = 1; synced and closed. On failure `target` is removed if this call created it.
-/// The bytes depend only on the sweep, the grid and the chunks' contents.
-/// Returns the totals it stored in the `summary` attribute.
-ResultSummary write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source);
+/// Write the canonical result file `target` (created, truncating) of `schema` for `sweep` on
+/// `grid`: every unit `source` has, in grid order, its done flag and checksum, the `summary`
+/// attribute (the schema's RecordSummary) and complete = 1; synced and closed. On failure
+/// `target` is removed if this call created it. The bytes depend only on the sweep, the schema,
+/// the grid and the chunks' contents. Returns the totals it stored in the `summary` attribute.
+std::unique_ptr<RecordSummary> write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid,
+                                               const RecordSchema& schema, ChunkSource& source);
 
 /// Bytes to have free before the canonical copy of the partial file: its size (the copy holds
 /// the same chunks and objects, without the space the partial lost to rewritten metadata) plus

@@ -1,6 +1,6 @@
 /// @file h5_schema.cpp
-/// The result schema of h5_schema.hpp: objects, attributes and the chunk codec, all driven by
-/// the field table (fields.hpp).
+/// The objects of a result file (h5_schema.hpp): attributes, coordinates, fields and the chunk
+/// transfer, all driven by a record schema (records.hpp).
 
 #include "h5_schema.hpp"
 
@@ -12,6 +12,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "slipsweep/atlas.hpp"
 #include "slipsweep/model.hpp"
 #include "slipsweep/output.hpp"
 
@@ -30,10 +31,6 @@ std::string coordinate_name(const Axis& axis) {
 namespace h5 {
 namespace {
 
-constexpr const char* kModelConventions =
-    "SLIP point mass on a massless spring leg (docs/model.md of slipsweep " SLIPSWEEP_VERSION
-    "): gamma_td from vertical with the foot ahead (+x); stance state relative to the foot; apex = vertex of "
-    "the flight parabola; energy = m v^2/2 + m g y + k (l-l0)^2/2; outcome/reason as CF flags";
 constexpr int kDeflateLevel = 4;
 constexpr unsigned kCreationOrder = H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED;
 
@@ -62,6 +59,22 @@ constexpr T missing_value() {
   else return std::numeric_limits<T>::max();
 }
 
+/// The missing value of a stored type, in native byte order (8 bytes, the first field_bytes used).
+struct Missing {
+  unsigned char bytes[8];
+};
+Missing missing_of(FieldType t) {
+  Missing m{};
+  const auto put = [&](auto v) { std::memcpy(m.bytes, &v, sizeof v); };
+  switch (t) {
+    case FieldType::u8: put(missing_value<std::uint8_t>()); break;
+    case FieldType::u32: put(missing_value<std::uint32_t>()); break;
+    case FieldType::u64: put(missing_value<std::uint64_t>()); break;
+    case FieldType::f64: put(missing_value<double>()); break;
+  }
+  return m;
+}
+
 /// Continue FNV-1a hash `h` over `n` values of `size` bytes held in native order, taking each
 /// value's bytes as stored in the file (little-endian).
 std::uint64_t fnv1a_stored(std::uint64_t h, const unsigned char* p, std::size_t n, std::size_t size) {
@@ -74,9 +87,9 @@ std::uint64_t fnv1a_stored(std::uint64_t h, const unsigned char* p, std::size_t 
   return h;
 }
 
-std::string join(std::span<const std::string_view> words) {
+std::string join(const std::vector<std::string>& words) {
   std::string s;
-  for (std::string_view w : words) {
+  for (const std::string& w : words) {
     if (!s.empty()) s += ' ';
     s += w;
   }
@@ -89,13 +102,12 @@ Obj creation_plist(hid_t cls, const std::string& what) {
   return p;
 }
 
-/// One field dataset with its CF attributes; `Stored` is the C++ type of its values.
-template <class Stored>
-Obj create_field(hid_t f, const FieldInfo& info, const std::vector<hsize_t>& shape, const std::vector<hsize_t>& chunk) {
-  const std::string name(info.name);
+/// One field dataset with its CF attributes.
+Obj create_field(hid_t f, const RecordField& info, const std::vector<hsize_t>& shape, const std::vector<hsize_t>& chunk) {
+  const std::string& name = info.name;
   const std::string what = "creating dataset '" + name + "'";
   const TypeSpec spec = type_spec(info.type);
-  const Stored fill = missing_value<Stored>();
+  const Missing fill = missing_of(info.type);
   Obj dcpl = plist(H5P_DATASET_CREATE, "creating a dataset creation property list");
   check(H5Pset_attr_creation_order(dcpl.get(), kCreationOrder), what);
   check(H5Pset_obj_track_times(dcpl.get(), false), what);
@@ -104,14 +116,14 @@ Obj create_field(hid_t f, const FieldInfo& info, const std::vector<hsize_t>& sha
     check(H5Pset_shuffle(dcpl.get()), what);
     check(H5Pset_deflate(dcpl.get(), kDeflateLevel), what);
   }
-  check(H5Pset_fill_value(dcpl.get(), spec.mem_type, &fill), what);
+  check(H5Pset_fill_value(dcpl.get(), spec.mem_type, fill.bytes), what);
   Obj space = simple_space(shape);
   Obj ds{check_id(H5Dcreate2(f, name.c_str(), spec.file_type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
                   what),
          H5Dclose};
   write_attr_string(ds.get(), "units", info.units);
   write_attr_string(ds.get(), "long_name", info.long_name);
-  write_attr(ds.get(), "_FillValue", spec.file_type, spec.mem_type, &fill);
+  write_attr(ds.get(), "_FillValue", spec.file_type, spec.mem_type, fill.bytes);
   if (!info.flags.empty()) {
     std::vector<std::uint8_t> values(info.flags.size());
     for (std::size_t k = 0; k < values.size(); ++k) values[k] = static_cast<std::uint8_t>(k);
@@ -134,15 +146,36 @@ Obj create_zeroed_1d(hid_t group, const char* name, hid_t file_type, hid_t mem_t
   return ds;
 }
 
+/// The grid's shape plus the trailing dimensions of field `f`.
+std::vector<hsize_t> field_shape(const std::vector<hsize_t>& grid_shape, const RecordSchema& schema, std::size_t f) {
+  std::vector<hsize_t> shape = grid_shape;
+  for (std::size_t d : schema.fields[f].dims) shape.push_back(schema.dimensions[d].size);
+  return shape;
+}
+
+/// `slab` of the grid extended over the whole trailing dimensions of field `f` (for 0 axes
+/// and no trailing dimension: the whole scalar dataset).
+Slab field_slab(const Slab& slab, const RecordSchema& schema, std::size_t f) {
+  Slab s = slab;
+  if (schema.fields[f].dims.empty()) return s;
+  for (std::size_t d : schema.fields[f].dims) {
+    s.start.push_back(0);
+    s.count.push_back(schema.dimensions[d].size);
+    s.cells *= schema.dimensions[d].size;
+  }
+  return s;
+}
+
 }  // namespace
 
-void check_names(const std::string& path, const Sweep& sweep) {
+void check_names(const std::string& path, const Sweep& sweep, const RecordSchema& schema) {
   for (std::size_t a = 0; a < sweep.axes.size(); ++a) {
     const std::string& name = sweep.axes[a].name;
     for (std::size_t b = 0; b < a; ++b)
       if (sweep.axes[b].name == name) throw InputError(path + ": axis '" + name + "' appears twice");
     const std::string coord = coordinate_name(sweep.axes[a]);
-    bool taken = is_field_name(coord) || coord == kProgressGroup;
+    bool taken = is_field_name(coord) || schema.has_field(coord) || coord == kProgressGroup;
+    for (const IndexDimension& d : schema.dimensions) taken = taken || d.name == coord;
     for (std::size_t b = 0; b < a; ++b) taken = taken || coordinate_name(sweep.axes[b]) == coord;
     if (taken || name.empty() || name.find('/') != std::string::npos)
       throw InputError(path + ": axis '" + name +
@@ -166,7 +199,20 @@ Grid grid_of(const Sweep& sweep, std::size_t chunk_target) {
   return g;
 }
 
-ResultObjects create_result(const std::string& name, const Sweep& sweep, const Grid& grid) {
+RecordSchema schema_of_kind(const std::string& kind, const Sweep& stored, Sweep& grid) {
+  if (kind == kAtlasKind) {
+    AtlasSetup setup = atlas_setup(stored);
+    grid = std::move(setup.grid);
+    return std::move(setup.schema);
+  }
+  grid = stored;
+  return basin_schema();
+}
+
+std::string file_kind(hid_t f) { return has_attr(f, "kind") ? read_attr_string(f, "kind") : std::string(); }
+
+ResultObjects create_result(const std::string& name, const Sweep& sweep, const Grid& grid,
+                            const RecordSchema& schema) {
   if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) <= 0 || H5Zfilter_avail(H5Z_FILTER_SHUFFLE) <= 0)
     throw RuntimeError("the HDF5 library has no deflate/shuffle filter");
   Obj fcpl = creation_plist(H5P_FILE_CREATE, "creating a file creation property list");
@@ -180,11 +226,12 @@ ResultObjects create_result(const std::string& name, const Sweep& sweep, const G
   const hid_t f = fid;
 
   // Root attributes.
-  write_attr_string(f, "title", sweep.name);
+  write_attr_string(f, "title", sweep.name + schema.title_suffix);
   write_attr_string(f, "sweep", sweep.normalized_json);
   write_attr_string(f, "slipsweep_version", SLIPSWEEP_VERSION);
-  write_attr_string(f, "model_conventions", kModelConventions);
+  write_attr_string(f, "model_conventions", schema.model_conventions);
   write_attr_string(f, "Conventions", "CF-1.8");
+  for (const auto& [attr, value] : schema.attributes) write_attr_string(f, attr.c_str(), value);
   write_attr_u8(f, "complete", 0);
 
   // Coordinates: one float64 dimension scale per axis.
@@ -207,17 +254,41 @@ ResultObjects create_result(const std::string& name, const Sweep& sweep, const G
     coords.push_back(std::move(ds));
   }
 
+  // Index dimensions: int32 0 .. n-1, dimension scales.
+  std::vector<Obj> indices;
+  for (const IndexDimension& dim : schema.dimensions) {
+    Obj space = simple_space({static_cast<hsize_t>(dim.size)});
+    const std::string what = "creating index dimension '" + dim.name + "'";
+    Obj ds{check_id(H5Dcreate2(f, dim.name.c_str(), H5T_STD_I32LE, space.get(), H5P_DEFAULT, coord_dcpl.get(),
+                               H5P_DEFAULT),
+                    what),
+           H5Dclose};
+    std::vector<std::int32_t> index(dim.size);
+    for (std::size_t k = 0; k < dim.size; ++k) index[k] = static_cast<std::int32_t>(k);
+    write_all(ds.get(), H5T_NATIVE_INT32, index.data(), what);
+    check(H5DSset_scale(ds.get(), dim.name.c_str()), "making '" + dim.name + "' a dimension scale");
+    write_attr_string(ds.get(), "units", dim.units);
+    write_attr_string(ds.get(), "long_name", dim.long_name);
+    indices.push_back(std::move(ds));
+  }
+
   // Fields, each with the scales attached.
-  const std::vector<hsize_t> chunk(grid.layout.chunk_dims.begin(), grid.layout.chunk_dims.end());
-  std::size_t i = 0;
-  for_each_field([&](const FieldInfo& info, auto access) {
-    using Stored = typename decltype(access)::Stored;
-    Obj ds = create_field<Stored>(f, info, grid.shape, chunk);
+  const std::vector<hsize_t> grid_chunk(grid.layout.chunk_dims.begin(), grid.layout.chunk_dims.end());
+  out.fields.clear();
+  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+    const RecordField& info = schema.fields[i];
+    std::vector<hsize_t> chunk = grid_chunk;
+    for (std::size_t d : info.dims) chunk.push_back(schema.dimensions[d].size);
+    Obj ds = create_field(f, info, field_shape(grid.shape, schema, i), chunk);
     for (std::size_t a = 0; a < coords.size(); ++a)
       check(H5DSattach_scale(ds.get(), coords[a].get(), static_cast<unsigned>(a)),
-            "attaching scale '" + coordinate_name(sweep.axes[a]) + "' to '" + std::string(info.name) + "'");
-    out.fields[i++] = std::move(ds);
-  });
+            "attaching scale '" + coordinate_name(sweep.axes[a]) + "' to '" + info.name + "'");
+    for (std::size_t e = 0; e < info.dims.size(); ++e)
+      check(H5DSattach_scale(ds.get(), indices[info.dims[e]].get(), static_cast<unsigned>(coords.size() + e)),
+            "attaching scale '" + schema.dimensions[info.dims[e]].name + "' to '" + info.name + "'");
+    out.fields.push_back(std::move(ds));
+  }
+  indices.clear();
   coords.clear();
 
   // Progress.
@@ -240,18 +311,22 @@ ResultObjects create_result(const std::string& name, const Sweep& sweep, const G
 }
 
 void open_fields(ResultObjects& objects, const std::string& file, const Sweep& sweep,
-                 const std::vector<hsize_t>& shape) {
+                 const std::vector<hsize_t>& shape, const RecordSchema& schema) {
   const hid_t f = objects.file.get();
-  for (std::size_t i = 0; i < kFields.size(); ++i) {
-    const FieldInfo& info = kFields[i];
-    const std::string name(info.name);
+  objects.fields.clear();
+  objects.fields.resize(schema.fields.size());
+  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+    const RecordField& info = schema.fields[i];
+    const std::string& name = info.name;
     if (!link_exists(f, name.c_str()))
       throw InputError(file + ": not a complete slipsweep result file (no dataset '" + name + "')");
     Obj ds = open_dataset(f, name);
     const std::vector<hsize_t> dims = dataset_dims(ds.get(), name);
-    if (dims != shape)
-      throw InputError(file + ": dataset '" + name + "' has shape " + shape_text(dims) + ", the sweep's grid is " +
-                       shape_text(shape));
+    const std::vector<hsize_t> want = field_shape(shape, schema, i);
+    if (dims != want)
+      throw InputError(file + ": dataset '" + name + "' has shape " + shape_text(dims) + ", the sweep's grid" +
+                       (info.dims.empty() ? std::string(" is ") : std::string(" and its dimensions make ")) +
+                       shape_text(want));
     const TypeSpec spec = type_spec(info.type);
     Obj type{check_id(H5Dget_type(ds.get()), "reading the type of '" + name + "'"), H5Tclose};
     if (H5Tget_class(type.get()) != spec.cls || H5Tget_size(type.get()) != field_bytes(info.type) ||
@@ -358,63 +433,52 @@ Slab unit_slab(const Grid& grid, std::size_t unit) {
   return slab;
 }
 
-// --- chunk codec -------------------------------------------------------------------------------
+// --- chunk transfer ----------------------------------------------------------------------------
 
-std::uint64_t write_chunk(const ResultObjects& objects, const Slab& slab, std::span<const RunResult> results,
-                          std::vector<unsigned char>& buf) {
-  const std::size_t n = slab.cells;
-  if (results.size() != n) throw std::logic_error("write_chunk: result count differs from the chunk's cells");
+std::uint64_t write_chunk(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab,
+                          const Columns& columns) {
+  if (columns.cells != slab.cells || columns.data.size() != schema.fields.size())
+    throw std::logic_error("write_chunk: the columns do not match the chunk's cells or the schema's fields");
   std::uint64_t h = kFnvOffset;
-  std::size_t i = 0;
-  for_each_field([&](const FieldInfo& info, auto access) {
-    using Access = decltype(access);
-    using Stored = typename Access::Stored;
-    buf.resize(n * sizeof(Stored));
-    for (std::size_t j = 0; j < n; ++j) {
-      const Stored v = Access::get(results[j]);
-      std::memcpy(&buf[j * sizeof(Stored)], &v, sizeof v);
-    }
-    const std::string name(info.name);
-    transfer_slab(true, objects.fields[i++].get(), name, type_spec(info.type).mem_type, slab, buf.data(),
-                  "writing '" + name + "'");
-    h = fnv1a_stored(h, buf.data(), n, sizeof(Stored));
-  });
+  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+    const RecordField& info = schema.fields[i];
+    const std::size_t size = field_bytes(info.type), n = slab.cells * schema.values_per_cell(i);
+    if (columns.data[i].size() != n * size) throw std::logic_error("write_chunk: column '" + info.name + "' size");
+    // HDF5 takes a non-const buffer for both directions; writing does not modify it.
+    void* data = const_cast<unsigned char*>(columns.data[i].data());
+    transfer_slab(true, objects.fields[i].get(), info.name, type_spec(info.type).mem_type,
+                  field_slab(slab, schema, i), data, "writing '" + info.name + "'");
+    h = fnv1a_stored(h, columns.data[i].data(), n, size);
+  }
   return h;
 }
 
-std::uint64_t read_chunk(const ResultObjects& objects, const Slab& slab, std::vector<RunResult>& results,
-                         std::vector<unsigned char>& buf) {
-  const std::size_t n = slab.cells;
-  results.assign(n, RunResult{});
+std::uint64_t read_chunk(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab,
+                         Columns& columns) {
+  columns.cells = slab.cells;
+  columns.data.resize(schema.fields.size());
   std::uint64_t h = kFnvOffset;
-  std::size_t i = 0;
-  for_each_field([&](const FieldInfo& info, auto access) {
-    using Access = decltype(access);
-    using Stored = typename Access::Stored;
-    buf.resize(n * sizeof(Stored));
-    const std::string name(info.name);
-    transfer_slab(false, objects.fields[i++].get(), name, type_spec(info.type).mem_type, slab, buf.data(),
-                  "reading '" + name + "'");
-    h = fnv1a_stored(h, buf.data(), n, sizeof(Stored));
-    for (std::size_t j = 0; j < n; ++j) {
-      Stored v;
-      std::memcpy(&v, &buf[j * sizeof(Stored)], sizeof v);
-      Access::set(results[j], v);
-    }
-  });
+  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+    const RecordField& info = schema.fields[i];
+    const std::size_t size = field_bytes(info.type), n = slab.cells * schema.values_per_cell(i);
+    columns.data[i].resize(n * size);
+    transfer_slab(false, objects.fields[i].get(), info.name, type_spec(info.type).mem_type,
+                  field_slab(slab, schema, i), columns.data[i].data(), "reading '" + info.name + "'");
+    h = fnv1a_stored(h, columns.data[i].data(), n, size);
+  }
   return h;
 }
 
-std::uint64_t stored_checksum(const ResultObjects& objects, const Slab& slab, std::vector<unsigned char>& buf) {
+std::uint64_t stored_checksum(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab,
+                              std::vector<unsigned char>& buf) {
   std::uint64_t h = kFnvOffset;
-  for (std::size_t i = 0; i < kFields.size(); ++i) {
-    const FieldInfo& info = kFields[i];
-    const std::size_t size = field_bytes(info.type);
-    buf.resize(slab.cells * size);
-    const std::string name(info.name);
-    transfer_slab(false, objects.fields[i].get(), name, type_spec(info.type).mem_type, slab, buf.data(),
-                  "reading back '" + name + "'");
-    h = fnv1a_stored(h, buf.data(), slab.cells, size);
+  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+    const RecordField& info = schema.fields[i];
+    const std::size_t size = field_bytes(info.type), n = slab.cells * schema.values_per_cell(i);
+    buf.resize(n * size);
+    transfer_slab(false, objects.fields[i].get(), info.name, type_spec(info.type).mem_type,
+                  field_slab(slab, schema, i), buf.data(), "reading back '" + info.name + "'");
+    h = fnv1a_stored(h, buf.data(), n, size);
   }
   return h;
 }

@@ -1,19 +1,24 @@
 #pragma once
 /// @file h5_schema.hpp
-/// The result schema: which objects a result file holds and how a chunk of results maps onto
-/// them, all from the field table of fields.hpp.
+/// The objects of a result file and how a chunk of records maps onto them, all from a record
+/// schema (records.hpp: the basin results of fields.hpp, or the stability atlas).
 ///
-///   /<field>            one dataset per row of kFields, the grid's shape (C order), chunked like
-///                       chunk_layout(), shuffle + deflate 4, fill value = _FillValue = "missing"
-///                       (the type's maximum, NaN for float64); scalar and contiguous for 0 axes;
-///                       units, long_name, and for flag fields CF flag_values / flag_meanings
 ///   /<coordinate>       float64 coordinate per axis (axis units), an H5DS dimension scale
 ///                       attached to every field at the axis's dimension; named coordinate_name()
+///   /<dimension>        int32 index 0 .. n-1 per index dimension of the schema, a dimension scale
+///                       attached at the trailing dimensions of the fields that have it
+///   /<field>            one dataset per field of the schema, the grid's shape (C order) plus the
+///                       field's trailing dimensions, chunked like chunk_layout() over the grid
+///                       (whole trailing dimensions), shuffle + deflate 4, fill value =
+///                       _FillValue = "missing" (the type's maximum, NaN for float64); scalar and
+///                       contiguous for 0 axes and no trailing dimension; units, long_name, and
+///                       for flag fields CF flag_values / flag_meanings
 ///   /progress/done      uint8 flag per work unit; group attribute chunk_target (uint64)
 ///   /progress/checksum  uint64 FNV-1a per work unit of its stored field bytes (0: none)
 ///   /progress attrs     shard files only: shard_index, shard_count (uint64), shard_rule (the
 ///                       assignment rule, kShardRule of shard.hpp)
-///   root attributes     title, sweep, slipsweep_version, model_conventions, Conventions,
+///   root attributes     title (sweep name + the schema's suffix), sweep, slipsweep_version,
+///                       model_conventions, Conventions, the schema's own (the atlas: kind, ...),
 ///                       complete (0/1), summary (canonical files)
 /// No object times are stored, so the same calls give the same bytes.
 
@@ -25,6 +30,7 @@
 
 #include "h5_util.hpp"
 #include "slipsweep/fields.hpp"
+#include "slipsweep/records.hpp"
 #include "slipsweep/shard.hpp"
 #include "slipsweep/sweep.hpp"
 
@@ -34,14 +40,22 @@ inline constexpr const char* kProgressGroup = "progress";
 inline constexpr const char* kDoneName = "done";
 inline constexpr const char* kChecksumName = "checksum";
 
-/// Refuse axes whose coordinate datasets would clash with each other or with the fields, and
-/// a sweep without cells (InputError naming `path`).
-void check_names(const std::string& path, const Sweep& sweep);
+/// Refuse axes whose coordinate datasets would clash with each other or with the fields (of
+/// fields.hpp and of `schema`) or index dimensions, and a sweep without cells (InputError naming
+/// `path`).
+void check_names(const std::string& path, const Sweep& sweep, const RecordSchema& schema);
+
+/// The schema of an open file from its root attribute `kind` (atlas files) and its stored sweep
+/// `stored`: `grid` becomes the sweep of its grid (atlas_sweep for an atlas, `stored` itself for
+/// basin results).
+RecordSchema schema_of_kind(const std::string& kind, const Sweep& stored, Sweep& grid);
+/// The root attribute `kind` of an open file ("" when it has none: basin results).
+std::string file_kind(hid_t f);
 
 /// The open objects of a result file. Destroyed in reverse order: datasets before the file.
 struct ResultObjects {
   Obj file;
-  std::array<Obj, kFields.size()> fields;
+  std::vector<Obj> fields;  ///< one per field of the schema
   Obj done_ds;
   Obj checksum_ds;
   /// Close everything but the file.
@@ -56,14 +70,16 @@ struct Grid {
 };
 Grid grid_of(const Sweep& sweep, std::size_t chunk_target);
 
-/// Create `name` (truncating) with every object of the schema for `sweep` on `grid`: root
-/// attributes (complete = 0), coordinates, empty fields, progress all 0; flushed.
-ResultObjects create_result(const std::string& name, const Sweep& sweep, const Grid& grid);
+/// Create `name` (truncating) with every object of `schema` for `sweep` on `grid`: root
+/// attributes (complete = 0), coordinates, index dimensions, empty fields, progress all 0; flushed.
+ResultObjects create_result(const std::string& name, const Sweep& sweep, const Grid& grid,
+                            const RecordSchema& schema);
 
-/// Open the fields of an open file and check that they and the coordinates of `sweep` exist with
-/// the grid's shape and the table's types; InputError naming `file` otherwise.
+/// Open the fields of `schema` in an open file and check that they and the coordinates of
+/// `sweep` exist with the grid's shape (plus their trailing dimensions) and the schema's types;
+/// InputError naming `file` otherwise.
 void open_fields(ResultObjects& objects, const std::string& file, const Sweep& sweep,
-                 const std::vector<hsize_t>& shape);
+                 const std::vector<hsize_t>& shape, const RecordSchema& schema);
 
 /// /progress of an open file.
 struct Progress {
@@ -93,19 +109,21 @@ ShardSpec read_shard(hid_t f, const std::string& file);
 /// The part of the grid that work unit `unit` covers: one chunk (nothing for 0 axes).
 Slab unit_slab(const Grid& grid, std::size_t unit);
 
-// --- chunk codec (typed, from the field table) ------------------------------------------------
+// --- chunk transfer (columns of the schema) ----------------------------------------------------
 
 constexpr std::uint64_t kFnvOffset = 14695981039346656037ull;
 
-/// Write `results` (one per cell of `slab`, C order) into every field; returns the chunk's
-/// checksum: 64-bit FNV-1a of the stored little-endian bytes of each field's part, in table order.
-std::uint64_t write_chunk(const ResultObjects& objects, const Slab& slab, std::span<const RunResult> results,
-                          std::vector<unsigned char>& buf);
-/// Read `slab` of every field into `results` (resized to slab.cells); returns the checksum of
-/// the bytes read.
-std::uint64_t read_chunk(const ResultObjects& objects, const Slab& slab, std::vector<RunResult>& results,
-                         std::vector<unsigned char>& buf);
-/// The checksum of `slab` as stored, without decoding it.
-std::uint64_t stored_checksum(const ResultObjects& objects, const Slab& slab, std::vector<unsigned char>& buf);
+/// Write `columns` (one record per cell of `slab`, C order) into every field of `schema`;
+/// returns the chunk's checksum: 64-bit FNV-1a of the stored little-endian bytes of each field's
+/// part, in schema order.
+std::uint64_t write_chunk(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab,
+                          const Columns& columns);
+/// Read `slab` of every field into `columns` (sized for slab.cells); returns the checksum of the
+/// bytes read.
+std::uint64_t read_chunk(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab,
+                         Columns& columns);
+/// The checksum of `slab` as stored, without keeping it.
+std::uint64_t stored_checksum(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab,
+                              std::vector<unsigned char>& buf);
 
 }  // namespace slipsweep::h5

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <exception>
 #include <functional>
+#include <list>
 #include <mutex>
 #include <span>
 #include <sstream>
@@ -15,6 +16,7 @@
 #include "progress.hpp"
 #include "slipsweep/batch.hpp"
 #include "slipsweep/engine.hpp"
+#include "slipsweep/fixedpoints.hpp"
 #include "slipsweep/runner.hpp"
 
 namespace slipsweep {
@@ -146,6 +148,77 @@ void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLa
       ThreadQueue queue(units);
       if (engine == EngineKind::batch) run_batch(sweep.options, queue);
       else run_scalar(sweep.options, queue);
+    } catch (...) {
+      record_failure();
+    }
+  }
+  if (failure) std::rethrow_exception(failure);
+}
+
+void run_atlas_units(const Sweep& grid, int threads, const ChunkLayout& layout, const std::vector<std::size_t>& todo,
+                     const std::function<bool()>& stop, const AtlasUnitSink& sink) {
+  // The cells of the units of `todo`, in order, from one shared cursor (under `mutex`); the
+  // thread that finishes a unit's last cell hands it to `sink` under the writer lock.
+  struct Open {
+    std::size_t unit = 0, begin = 0, remaining = 0;
+    std::vector<FixedPointResult> results;
+  };
+  std::mutex mutex;
+  std::list<Open> open;  // units in flight (stable addresses)
+  Open* current = nullptr;
+  std::size_t next_todo = 0, cell = 0, end = 0;
+  std::exception_ptr failure;
+  std::atomic<bool> failed{false};
+  const auto record_failure = [&] {
+#pragma omp critical(slipsweep_failure)
+    {
+      if (!failure) failure = std::current_exception();
+    }
+    failed.store(true);
+  };
+#pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
+  {
+    try {
+      for (;;) {
+        Open* slot = nullptr;
+        std::size_t id = 0;
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          if (cell == end) {  // open the next unit, unless stopped
+            if (failed.load() || next_todo >= todo.size() || stop()) break;
+            const WorkUnit& u = layout.units[todo[next_todo++]];
+            current = &open.emplace_back();
+            current->unit = todo[next_todo - 1];
+            current->begin = u.begin;
+            current->remaining = u.end - u.begin;
+            current->results.resize(u.end - u.begin);
+            cell = u.begin;
+            end = u.end;
+          }
+          id = cell++;
+          slot = current;
+        }
+        FixedPointResult r = find_fixed_points(grid.cell_params(id), grid.options, grid.fixed_points);
+        bool finished = false;
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          slot->results[id - slot->begin] = std::move(r);
+          finished = --slot->remaining == 0;
+        }
+        if (!finished) continue;
+#pragma omp critical(slipsweep_writer)
+        {
+          if (!failed.load()) {
+            try {
+              sink(slot->unit, std::span<const FixedPointResult>(slot->results.data(), slot->results.size()));
+            } catch (...) {
+              record_failure();
+            }
+          }
+        }
+        std::lock_guard<std::mutex> lock(mutex);
+        open.remove_if([&](const Open& o) { return &o == slot; });
+      }
     } catch (...) {
       record_failure();
     }

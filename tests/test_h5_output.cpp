@@ -1028,10 +1028,11 @@ struct SyntheticSource final : h5::ChunkSource {
   std::vector<std::size_t> asked;
   SyntheticSource(const ChunkLayout& l, std::vector<bool> h) : layout(l), have(std::move(h)) {}
   bool has_unit(std::size_t u) const override { return have.at(u); }
-  void read_unit(std::size_t u, std::vector<RunResult>& out) override {
+  void read_unit(std::size_t u, Columns& out) override {
     asked.push_back(u);
-    out.clear();
-    for (std::size_t c = layout.units[u].begin; c < layout.units[u].end; ++c) out.push_back(synthetic(c));
+    std::vector<RunResult> rs;
+    for (std::size_t c = layout.units[u].begin; c < layout.units[u].end; ++c) rs.push_back(synthetic(c));
+    out = basin_columns(rs);
   }
 };
 }  // namespace
@@ -1044,7 +1045,7 @@ TEST_CASE("h5: write_canonical takes the chunks a source has, in grid order", "[
   REQUIRE(grid.layout.units.size() == 4);
   SyntheticSource source(grid.layout, {true, false, true, true});
   const std::string path = tmp.file("canon.h5");
-  h5::write_canonical(path, sweep, grid, source);
+  h5::write_canonical(path, sweep, grid, basin_schema(), source);
   CHECK(source.asked == std::vector<std::size_t>{0, 2, 3});
   Id f = open_ro(path);
   std::vector<bool> w(30, true);
@@ -1085,12 +1086,12 @@ TEST_CASE("h5: write_canonical takes the chunks a source has, in grid order", "[
   // A source that fails leaves no file behind.
   struct Failing final : h5::ChunkSource {
     bool has_unit(std::size_t) const override { return true; }
-    void read_unit(std::size_t u, std::vector<RunResult>&) override {
+    void read_unit(std::size_t u, Columns&) override {
       throw RuntimeError("unit " + std::to_string(u) + " unreadable");
     }
   } failing;
   const std::string bad = tmp.file("bad.h5");
-  CHECK(message_of<RuntimeError>([&] { h5::write_canonical(bad, sweep, grid, failing); }) == "unit 0 unreadable");
+  CHECK(message_of<RuntimeError>([&] { h5::write_canonical(bad, sweep, grid, basin_schema(), failing); }) == "unit 0 unreadable");
   CHECK_FALSE(fs::exists(bad));
   CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 1);  // only `f`
 }

@@ -1,10 +1,12 @@
 #pragma once
 /// @file output.hpp
-/// The HDF5 result file: one dataset per field of fields.hpp shaped like the grid, a
-/// dimension-scale coordinate per axis, CF attributes, and per-chunk `done` flags and checksums
-/// so that a sweep streams chunk by chunk and can resume. HDF5 code lives in the h5_*.cpp files:
-/// h5_util (handles, errors, attributes), h5_schema (the objects of a result file, from the field
-/// table) and h5_output (this interface: the partial-file protocol and the canonical copy).
+/// The HDF5 result file: one dataset per field of a record schema (records.hpp: the basin
+/// results of fields.hpp, or the stability atlas) shaped like the grid plus the field's trailing
+/// index dimensions, a dimension-scale coordinate per axis, CF attributes, and per-chunk `done`
+/// flags and checksums so that a sweep streams chunk by chunk and can resume. HDF5 code lives in
+/// the h5_*.cpp files: h5_util (handles, errors, attributes), h5_schema (the objects of a result
+/// file, from the schema) and h5_output (this interface: the partial-file protocol and the
+/// canonical copy).
 
 #include <array>
 #include <cstdint>
@@ -14,6 +16,7 @@
 #include <vector>
 
 #include "slipsweep/fields.hpp"
+#include "slipsweep/records.hpp"
 #include "slipsweep/shard.hpp"
 #include "slipsweep/sweep.hpp"
 
@@ -45,6 +48,19 @@ struct ResultSummary {
 /// "rk4_steps": N} (summary_json.cpp).
 std::string summary_json(const ResultSummary& s);
 
+/// The basin schema's RecordSummary (records.hpp): a ResultSummary over the units added.
+class BasinSummary final : public RecordSummary {
+ public:
+  void add(const Columns& unit) override;
+  std::string json() const override;
+  ResultSummary totals;
+};
+
+/// Free space below which a sweep stops at its next checkpoint, resumable [bytes].
+inline constexpr std::uint64_t kLowDiskReserveBytes = 16ull << 20;
+
+/// A result file being written: its records follow `schema` (default: basin results). Every
+/// file of every schema goes through the same protocol.
 class ResultFile {
  public:
   /// Start a new result for `sweep` at `path`. Writes to "<path>.partial" until finish().
@@ -54,15 +70,18 @@ class ResultFile {
   /// it is stored in the file. With `shard` (sharded()), the file is that shard: only its chunks
   /// are to be written (shard()), `path` is its shard file (shard_path), and the shard count must
   /// not exceed the chunks (InputError).
+  /// The file's records follow `schema`.
   static ResultFile create(const std::string& path, const Sweep& sweep, bool force, std::size_t chunk_target = 0,
-                           const ShardSpec& shard = {});
+                           const ShardSpec& shard = {}, const RecordSchema& schema = basin_schema());
   /// Reopen "<path>.partial" of an interrupted run. Throws InputError if it is missing, not a
   /// slipsweep file, truncated, or its stored sweep differs from `sweep` (naming the difference).
   /// Every unit flagged done on disk is read back and checked against its stored checksum; a
   /// mismatch or read error makes it not done (to be recomputed), see units_rejected().
   /// Throws InputError if `path` exists and the interrupted run was not started with force, or
-  /// if the partial file is not the shard `shard` asks for (or a shard when none is asked for).
-  static ResultFile resume(const std::string& path, const Sweep& sweep, const ShardSpec& shard = {});
+  /// if the partial file is not the shard `shard` asks for (or a shard when none is asked for),
+  /// or if it holds records of another schema (its fields differ from `schema`'s).
+  static ResultFile resume(const std::string& path, const Sweep& sweep, const ShardSpec& shard = {},
+                           const RecordSchema& schema = basin_schema());
 
   ResultFile(ResultFile&&) noexcept;
   ResultFile& operator=(ResultFile&&) noexcept;
@@ -71,6 +90,7 @@ class ResultFile {
   ~ResultFile();
 
   const ChunkLayout& layout() const;
+  const RecordSchema& schema() const;
   /// The chunks this run computes: all, or those of its shard (shard().owns(unit)).
   const ShardSpec& shard() const;
   /// One flag per work unit: 1 when its results were written (by write_unit, or verified by
@@ -81,17 +101,20 @@ class ResultFile {
   std::size_t units_rejected() const;
   /// Free bytes on the file system that holds the file (checked at checkpoints).
   std::uint64_t free_bytes() const;
-  /// Write the results of work unit `unit` (results.size() == unit's cell count) and mark it done
-  /// in done(); its flag and checksum (64-bit FNV-1a of the stored little-endian bytes of each
-  /// field's part of the unit, in kFields order) go to disk at the next flush().
-  /// Not thread-safe: call from one thread at a time.
+  /// Write the records of work unit `unit` as columns of the schema (columns.cells == unit's
+  /// cell count) and mark it done in done(); its flag and checksum (64-bit FNV-1a of the stored
+  /// little-endian bytes of each field's part of the unit, in schema order) go to disk at the
+  /// next flush(). Not thread-safe: call from one thread at a time.
+  void write_columns(std::size_t unit, const Columns& columns);
+  /// write_columns of basin results (basin_columns; the file must have the basin schema).
   void write_unit(std::size_t unit, std::span<const RunResult> results);
   /// Checkpoint: flush the data written so far, then write the done flags and checksums of the
   /// units written since the last flush and flush again, so a flag on disk always follows its data.
   void flush();
   /// Write the canonical result: a fresh file "<path>.tmp" with the same layout, filled chunk
   /// by chunk in grid order from "<path>.partial" (each chunk checked against its checksum),
-  /// with the `summary` attribute (summary_json) computed from the data and no object times;
+  /// with the `summary` attribute (the schema's RecordSummary) computed from the data and no
+  /// object times;
   /// then rename it to `path` (atomically replacing an existing result only if the run was
   /// forced) and remove the partial file. Its bytes depend only on the sweep and its results,
   /// never on the thread count, the schedule or interruptions and resumes.
@@ -101,7 +124,9 @@ class ResultFile {
   /// A shard file is not copied: once all of its chunks are done, the partial file (with its
   /// /progress flags and checksums, which the merge checks) is synced and renamed to `path`;
   /// RuntimeError if some of its chunks are not done.
-  /// Returns the totals of the whole file (those of its `summary`; empty for a shard).
+  /// Returns the totals of the whole file (those of its `summary`; nullptr for a shard).
+  std::unique_ptr<RecordSummary> finish_records();
+  /// finish_records() of a basin file: its totals (empty for a shard or another schema).
   ResultSummary finish();
 
  private:
@@ -125,6 +150,8 @@ struct FileStatus {
   std::size_t shard_cells = 0;   ///< cells of the shard's chunks
   std::size_t shard_cells_done = 0;
   bool partial = false;          ///< read from "<file>.partial"
+  std::string command = "run";   ///< the subcommand that computes the file: "run", or
+                                 ///< "fixedpoints" for a stability atlas (RecordSchema::command)
 };
 FileStatus read_status(const std::string& file);
 

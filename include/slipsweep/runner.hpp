@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "slipsweep/batch.hpp"
+#include "slipsweep/fixedpoints.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/sweep.hpp"
 
@@ -62,6 +63,14 @@ using UnitSink = std::function<void(std::size_t unit, std::span<const RunResult>
 /// every thread at its next unit boundary and is rethrown here once they have stopped.
 void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLayout& layout,
                const std::vector<std::size_t>& todo, const std::function<bool()>& stop, const UnitSink& sink);
+
+/// Receives the fixed points of one finished work unit (in the unit's cell order).
+using AtlasUnitSink = std::function<void(std::size_t unit, std::span<const FixedPointResult> results)>;
+/// As run_units, for the stability atlas: the cells of the units `todo` of `layout` (cells of the
+/// atlas sweep `grid`), fixed points by find_fixed_points(grid.cell_params(i), grid.options, grid.fixed_points)
+/// or an implementation giving the same bits; same threading, stop and exception contract as run_units.
+void run_atlas_units(const Sweep& grid, int threads, const ChunkLayout& layout, const std::vector<std::size_t>& todo,
+                     const std::function<bool()>& stop, const AtlasUnitSink& sink);
 
 /// Run every cell of the sweep into out[0 .. cell_count) with `threads` threads (0: all),
 /// in memory (for benchmarks and tests; sweeps go through run_sweep).

@@ -56,6 +56,8 @@ struct MergeOptions {
   bool force = false;       ///< replace an existing output
   std::string sweep_path;   ///< the sweep file the shards must match ("" in the list form); also
                             ///< named in the resume/run commands of the refusals
+  bool atlas = false;       ///< the shards must be of a stability atlas (merge --fixedpoints);
+                            ///< otherwise their kind is read from the files
 };
 
 /// What merge_shards did.
@@ -68,8 +70,9 @@ struct MergeReport {
 };
 
 /// Write the canonical result `out` from the shard files `shards` (any order; together they
-/// must be shards 0 .. N-1 of one N, all complete, of one sweep; with `sweep` given, of that
-/// sweep). Every chunk is checked against its checksum while it is copied. Refusals are
+/// must be shards 0 .. N-1 of one N, all complete, of one sweep and one kind -- basin results or
+/// a stability atlas, read from the files; with `sweep` given, of that sweep, the original sweep
+/// file for an atlas). Every chunk is checked against its checksum while it is copied. Refusals are
 /// InputError naming the problem (a missing shard and which index, an incomplete shard with its
 /// missing chunk count and the command that resumes it, shards of different sweeps with the
 /// first difference, different shard counts, a shard given twice, `out` existing without
