@@ -538,15 +538,15 @@ int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads,
   if (out.empty()) out = atlas_path(sweep.output);
   const AtlasSetup atlas = atlas_setup(sweep);
   const Sweep& grid = atlas.grid;
-  if (atlas.dropped && !resume)
-    std::fprintf(stderr, "slipsweep: note: the apex_height axis is dropped: the start apex does not change the apex "
-                         "map (its first value, %g m, only seeds the 2-D search)\n", grid.base.apex_height);
   // The -o (and --shard) arguments that continue this run; `out` becomes the file it writes.
   const std::string again = "-o " + out + (shard.sharded() ? " --shard " + shard.text() : std::string());
   if (shard.sharded()) out = shard_path(out, shard);
   install_signal_handlers(sweep_path, out, again, grace_seconds, "fixedpoints");
   ResultFile file = resume ? ResultFile::resume(out, grid, shard, atlas.schema)
                            : ResultFile::create(out, grid, force, 0, shard, atlas.schema);
+  if (atlas.dropped && !resume)
+    std::fprintf(stderr, "slipsweep: note: the apex_height axis is dropped: the start apex does not change the apex "
+                         "map (its first value, %g m, only seeds the 2-D search)\n", grid.base.apex_height);
   if (resume && file.units_rejected() > 0)
     std::fprintf(stderr, "slipsweep: %zu chunks of %s.partial failed verification and will be recomputed\n",
                  file.units_rejected(), out.c_str());

@@ -1,19 +1,27 @@
 #!/usr/bin/env python3
 """`slipsweep fixedpoints` end to end: the file read back with xarray (named dimensions, the
 Seyfarth cell's fixed points), bit-identical across thread counts, the apex_height axis
-dropped with a note, bad input (exit 2, one line, no output), SIGINT (exit 130, no file) and
-plot_stability.py on it.
+dropped with a note, bad input (exit 2, one line, no output), plot_stability.py on it; and the
+result-file protocol it shares with `slipsweep run`: SIGINT/SIGTERM stop at a chunk boundary
+(exit 130/143, a resumable OUT.partial that `status` reads), --resume gives the file of an
+uninterrupted run byte for byte, shards merged (both merge forms) equal the single atlas byte
+for byte, and the refusals (resume without a partial file, a basin partial file, missing,
+mixed or incomplete shards) are one line, exit 2, and write nothing.
 
 Usage: test_fixedpoints_cli.py SLIPSWEEP_BINARY
 """
 
+import filecmp
 import json
 import os
+import signal
 import subprocess
+import time
 
 import testlib
+import test_resume  # Resume.wait_until_open: signal only once the run holds its file
 
-np, xr = testlib.require("numpy", "xarray")
+np, xr, h5py = testlib.require("numpy", "xarray", "h5py")
 
 ANALYSIS = os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "analysis")
 
@@ -85,9 +93,9 @@ class FixedPointsCommand(testlib.TempDirCase):
         r = testlib.slipsweep("fixedpoints", self.sweep, "-o", self.path("t2.h5"), "--quiet")
         self.assert_input_error(r, "exists", "--force")
 
-    def test_resume_is_refused(self):
+    def test_resume_without_partial_is_refused(self):
         r = testlib.slipsweep("fixedpoints", self.sweep, "-o", self.path("new.h5"), "--resume")
-        self.assert_input_error(r, "--resume")
+        self.assert_input_error(r, "new.h5.partial", "nothing to resume")
         self.assertFalse(os.path.exists(self.path("new.h5")))
 
     def test_bad_option_block(self):
@@ -101,24 +109,6 @@ class FixedPointsCommand(testlib.TempDirCase):
             json.dump(dict(SWEEP, fixed_points={"sample": 100}), f)
         r = testlib.slipsweep("fixedpoints", bad, "-o", self.path("bad.h5"))
         self.assert_input_error(r, "fixed_points", "unknown key 'sample'")
-
-    def test_interrupt_writes_nothing(self):
-        import signal
-        import time
-        big = self.path("big.json")
-        with open(big, "w") as f:
-            json.dump(dict(SWEEP, model=dict(SWEEP["model"], apex_height=1.0),
-                           axes=[{"param": "k", "linspace": [10000, 30000, 40]},
-                                 {"param": "gamma_td_deg", "linspace": [18, 28, 40]}]), f)
-        out = self.path("big.h5")
-        p = testlib.slipsweep_popen("fixedpoints", big, "-o", out, "--threads", 1)
-        time.sleep(1.0)
-        p.send_signal(signal.SIGINT)
-        _, err = p.communicate(timeout=300)
-        self.assertEqual(p.returncode, 130, err)
-        self.assertIn("no atlas written", err)
-        self.assertFalse(os.path.exists(out))
-        self.assertFalse(os.path.exists(out + ".tmp"))
 
     def test_plot_stability(self):
         out, stats = self.path("atlas.png"), self.path("atlas.json")
@@ -136,6 +126,204 @@ class FixedPointsCommand(testlib.TempDirCase):
         self.assertEqual(counts["cells_without_fixed_point"], summary["without_fixed_point"])
         r = testlib.run([testlib.PYTHON, os.path.join(ANALYSIS, "plot_stability.py"), self.sweep, "-o", out])
         self.assert_input_error(r, "not an HDF5 file")
+
+
+# 400 cells (7 chunks of 60, 40) at dt 5e-4: about a second on two threads, several chunks to
+# interrupt between.
+QUICK = {
+    "name": "fp_quick",
+    "model": {"m": 80, "l0": 1.0, "g": 9.81, "c": 0, "tau": 0, "energy": 1860, "apex_height": 1.0},
+    "axes": [{"param": "k", "linspace": [10000, 30000, 20]},
+             {"param": "gamma_td_deg", "linspace": [18, 28, 20]}],
+    "integrator": {"dt": 5e-4},
+    "fixed_points": {"max_fixed_points": 3},
+}
+UNITS = 7
+
+
+def same_bytes(a, b):
+    return filecmp.cmp(a, b, shallow=False)
+
+
+class AtlasProtocol(testlib.TempDirCase):
+    """The partial-file protocol of `run`, on the atlas: interrupt, resume, status, shards, merge."""
+
+    @classmethod
+    def setUpClass(cls):
+        super().setUpClass()
+        cls.sweep = os.path.join(cls.dir, "quick.json")
+        with open(cls.sweep, "w") as f:
+            json.dump(dict(QUICK, output=os.path.join(cls.dir, "quick.h5")), f)
+        cls.single = os.path.join(cls.dir, "single.h5")
+        cls.r1 = testlib.slipsweep("fixedpoints", cls.sweep, "-o", cls.single, "--threads", 1, "--quiet")
+        cls.two = os.path.join(cls.dir, "two.h5")
+        cls.r2 = testlib.slipsweep("fixedpoints", cls.sweep, "-o", cls.two, "--threads", 2, "--quiet")
+
+    def interrupt(self, out, sig, threads, delay=0.3):
+        """Start the atlas, signal it `delay` s after it holds its partial file open."""
+        p = testlib.slipsweep_popen("fixedpoints", self.sweep, "-o", out, "--quiet", "--threads", threads,
+                                    "--checkpoint-seconds", "0.05")
+        test_resume.Resume.wait_until_open(p, out + ".partial")
+        time.sleep(delay)
+        p.send_signal(sig)
+        _, err = p.communicate(timeout=600)
+        return p.returncode, err
+
+    def test_single_run_and_threads(self):
+        self.assert_ok(self.r1)
+        self.assert_ok(self.r2)
+        self.assertTrue(same_bytes(self.single, self.two), "1 and 2 threads give different files")
+        self.assertFalse(os.path.exists(self.single + ".partial"))
+        st = testlib.slipsweep("status", self.single)
+        self.assert_ok(st)
+        self.assertIn("stability atlas of sweep 'fp_quick', 400 of 400 cells done (100.0%), "
+                      f"{UNITS} of {UNITS} chunks, complete", st.stdout)
+        with h5py.File(self.single, "r") as f:
+            self.assertEqual(list(f["progress/done"][()]), [1] * UNITS)
+            self.assertEqual(int(f.attrs["complete"]), 1)
+            summary = json.loads(f.attrs["summary"])
+            count, stable = f["fixed_point_count"][()], f["fixed_point_stable"][()]
+            # The summary counts what the datasets hold.
+            self.assertEqual(summary["cells"], 400)
+            self.assertEqual(summary["with_stable_fixed_point"], int(np.sum(np.any(stable == 1, axis=-1))))
+            self.assertEqual(summary["without_fixed_point"], int(np.sum(count == 0)))
+            self.assertEqual(summary["rk4_steps"], int(f["steps"][()].sum()))
+            self.assertGreater(summary["with_stable_fixed_point"], 0)
+
+    def test_interrupt_and_resume(self):
+        """SIGINT at one thread, then SIGTERM of the resumed run at two, then a last resume:
+        the file equals the uninterrupted run byte for byte."""
+        out = self.path("resumed.h5")
+        code, err = self.interrupt(out, signal.SIGINT, 1)
+        self.assertEqual(code, 130, err)
+        self.assertIn(f"resume with: slipsweep fixedpoints {self.sweep} -o {out} --resume", err)
+        self.assertFalse(os.path.exists(out))
+        partial = out + ".partial"
+        st = testlib.slipsweep("status", out)
+        self.assert_ok(st)
+        self.assertIn("stability atlas of sweep 'fp_quick'", st.stdout)
+        self.assertIn("incomplete (resume with slipsweep fixedpoints SWEEP --resume)", st.stdout)
+        with h5py.File(partial, "r") as f:
+            done = f["progress/done"][()]
+            count = f["fixed_point_count"][()].reshape(-1)
+            height = f["fixed_point_apex_height"][()].reshape(400, 3)
+        self.assertLess(int(done.sum()), UNITS)
+        with h5py.File(self.single, "r") as f:
+            ref_count = f["fixed_point_count"][()].reshape(-1)
+            ref_height = f["fixed_point_apex_height"][()].reshape(400, 3)
+        # Chunks of 60 cells (3 rows of 20): done chunks hold the reference, the others the fill value.
+        for u in range(UNITS):
+            cells = slice(60 * u, min(400, 60 * (u + 1)))
+            if done[u]:
+                self.assertTrue(np.array_equal(count[cells], ref_count[cells]))
+                self.assertTrue(np.array_equal(height[cells], ref_height[cells], equal_nan=True))
+            else:
+                self.assertTrue(np.all(count[cells] == 255))
+        # The resumed run, stopped again (SIGTERM), then finished.
+        p = testlib.slipsweep_popen("fixedpoints", self.sweep, "-o", out, "--quiet", "--threads", 2, "--resume",
+                                    "--checkpoint-seconds", "0.05")
+        test_resume.Resume.wait_until_open(p, partial)
+        time.sleep(0.1)
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=600)
+        self.assertIn(p.returncode, (0, 143), err)  # a fast machine may finish the rest first
+        if p.returncode == 143:
+            r = testlib.slipsweep("fixedpoints", self.sweep, "-o", out, "--quiet", "--resume")
+            self.assert_ok(r)
+            self.assertIn("from earlier ones", r.stdout)
+        self.assertFalse(os.path.exists(partial))
+        self.assertTrue(same_bytes(out, self.single), "the resumed atlas differs from the uninterrupted one")
+
+    def test_resume_refusals(self):
+        # A basin run's file is not an atlas to continue (a complete basin file as the partial file).
+        basin = self.path("basin.h5")
+        self.assert_ok(testlib.slipsweep("run", self.sweep, "-o", self.path("basin_run.h5"), "--quiet"))
+        os.rename(self.path("basin_run.h5"), basin + ".partial")
+        r = testlib.slipsweep("fixedpoints", self.sweep, "-o", basin, "--resume")
+        self.assert_input_error(r, basin + ".partial", "holds basin results, not a stability atlas")
+        self.assertFalse(os.path.exists(basin))
+        # Another sweep's partial atlas.
+        out = self.path("other.h5")
+        code, err = self.interrupt(out, signal.SIGINT, 1, delay=0.05)
+        self.assertEqual(code, 130, err)
+        other = self.path("other.json")
+        doc = json.loads(json.dumps(QUICK))
+        doc["axes"][0]["linspace"][1] = 31000
+        with open(other, "w") as f:
+            json.dump(doc, f)
+        r = testlib.slipsweep("fixedpoints", other, "-o", out, "--resume")
+        self.assert_input_error(r, "written for a different sweep", "31000")
+        # Nor is a partial atlas continued by a basin run.
+        r = testlib.slipsweep("run", self.sweep, "-o", out, "--resume")
+        self.assert_input_error(r, "holds a stability atlas, not basin results", "slipsweep fixedpoints")
+        # Starting over needs --force.
+        r = testlib.slipsweep("fixedpoints", self.sweep, "-o", out)
+        self.assert_input_error(r, "an interrupted run exists", "--resume", "--force")
+        self.assertFalse(os.path.exists(out))
+
+    def shards(self, out, n, threads=1):
+        paths = []
+        for i in range(n):
+            r = testlib.slipsweep("fixedpoints", self.sweep, "--shard", f"{i}/{n}", "-o", out, "--quiet",
+                                  "--threads", threads)
+            self.assert_ok(r)
+            paths.append(f"{out[:-3]}.shard-{i}-of-{n}.h5")
+            self.assertTrue(os.path.exists(paths[-1]), r.stdout)
+        return paths
+
+    def test_shards_merge(self):
+        out = self.path("sharded.h5")
+        paths = self.shards(out, 3, threads=2)
+        st = testlib.slipsweep("status", paths[1])
+        self.assertIn("stability atlas of sweep 'fp_quick', shard 1/3: 2 of its 2 chunks done", st.stdout)
+        self.assertIn("complete", st.stdout)
+        r = testlib.slipsweep("merge", out, *reversed(paths))
+        self.assert_ok(r)
+        self.assertTrue(same_bytes(out, self.single), "merged atlas differs from the single run")
+        # The --sweep form: the default output is the atlas's (the sweep's output + _fixedpoints).
+        default = self.path("quick_fixedpoints.h5")
+        dpaths = self.shards(default, 2)
+        r = testlib.slipsweep("merge", "--sweep", self.sweep, "--shards", 2, "--fixedpoints")
+        self.assert_ok(r)
+        self.assertTrue(same_bytes(default, self.single))
+
+    def test_merge_refusals(self):
+        out = self.path("refused.h5")
+        paths = self.shards(out, 3)
+        self.assert_input_error(testlib.slipsweep("merge", out, paths[0], paths[2]), "shard 1 of 3 is missing")
+        self.assert_input_error(testlib.slipsweep("merge", "--sweep", self.sweep, "--shards", 4, "--fixedpoints",
+                                                  "-o", out),
+                                "shard 0 of 4 is missing", f"slipsweep fixedpoints {self.sweep} --shard 0/4 -o {out}")
+        # Basin shards of the same sweep do not mix with atlas shards.
+        basin = self.path("basin_shards.h5")
+        bpaths = []
+        for i in range(3):
+            r = testlib.slipsweep("run", self.sweep, "--shard", f"{i}/3", "-o", basin, "--quiet")
+            self.assert_ok(r)
+            bpaths.append(f"{basin[:-3]}.shard-{i}-of-3.h5")
+        self.assert_input_error(testlib.slipsweep("merge", out, paths[0], paths[1], bpaths[2]),
+                                "a stability atlas shard", "a basin shard", "different computations")
+        self.assert_input_error(testlib.slipsweep("merge", "--fixedpoints", out, *bpaths),
+                                "not a stability atlas shard")
+        # An incomplete shard: stopped early, its .partial named with the resume command.
+        code, err = self.interrupt_shard(out, 1, 3)
+        self.assertEqual(code, 143, err)
+        self.assert_input_error(testlib.slipsweep("merge", "--sweep", self.sweep, "--shards", 3, "--fixedpoints",
+                                                      "-o", out),
+                                "shard 1/3 is incomplete",
+                                f"slipsweep fixedpoints {self.sweep} --shard 1/3 -o {out} --resume")
+        self.assertFalse(os.path.exists(out))
+        self.assertFalse(os.path.exists(out + ".tmp"))
+
+    def interrupt_shard(self, out, i, n):
+        shard = f"{out[:-3]}.shard-{i}-of-{n}.h5"
+        os.remove(shard)
+        p = testlib.slipsweep_popen("fixedpoints", self.sweep, "--shard", f"{i}/{n}", "-o", out, "--quiet",
+                                    "--threads", 1, "--checkpoint-seconds", "0.05")
+        test_resume.Resume.wait_until_open(p, shard + ".partial")
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=600)
+        return p.returncode, err
 
 
 if __name__ == "__main__":
