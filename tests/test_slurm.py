@@ -2,7 +2,8 @@
 """The Slurm path end to end on a real single-node Slurm cluster (tests/slurm_cluster.py):
 scripts/slurm/submit.sh runs a sweep as a job array of shards plus an afterok merge job, and the
 merged file must equal a single-machine `slipsweep run` byte for byte, also after a task that
-failed and after a task cancelled mid-run, each resubmitted with `submit.sh --only I`.
+failed and after a task cancelled mid-run, each resubmitted with `submit.sh --only I`; and
+`submit.sh --fixedpoints` does the same for the stability atlas (`slipsweep fixedpoints`).
 
 Usage: test_slurm.py SLIPSWEEP [--sweep SWEEP.json] [--keep] [--auth auto|munge|none]
        test_slurm.py --selftest     (the cluster alone: a 4-task array of hostname)
@@ -281,6 +282,45 @@ def real_test(cluster, workdir, binary, sweep_path, shards=4):
     check(cluster.tasks(merge) == {None: ("COMPLETED", "0:0")}, f"C: merge {cluster.tasks(merge)}")
     check(same_bytes(out, big_single), "C: merged file after the resume differs from the single run")
     phase("C: submit.sh --only 1 resumes the .partial, merge, merged == single", t0)
+    atlas_test(cluster, workdir, binary)
+
+
+# A small stability atlas (100 cells, 2 chunks of 64 and 36: about a second of compute).
+ATLAS_SWEEP = {
+    "name": "slurm_atlas",
+    "model": {"m": 80, "l0": 1.0, "g": 9.81, "c": 0, "tau": 0, "energy": 1860, "apex_height": 1.0},
+    "axes": [{"param": "k", "linspace": [12000, 28000, 10]}, {"param": "gamma_td_deg", "linspace": [18, 28, 10]}],
+    "integrator": {"dt": 5e-4},
+    "fixed_points": {"max_fixed_points": 3},
+}
+
+
+def atlas_test(cluster, workdir, binary, shards=2):
+    """D: submit.sh --fixedpoints: the array runs `slipsweep fixedpoints --shard`, the merge job
+    `merge --fixedpoints`; the default output is the sweep's with _fixedpoints before .h5."""
+    t0 = time.monotonic()
+    d = os.path.join(workdir, "d")
+    os.makedirs(d)
+    sweep_path = os.path.join(d, "atlas.json")
+    with open(sweep_path, "w") as f:
+        json.dump(dict(ATLAS_SWEEP, output=os.path.join(d, "atlas.h5")), f)
+    single = os.path.join(d, "single_atlas.h5")
+    r = subprocess.run([binary, "fixedpoints", sweep_path, "-o", single, "--quiet"], capture_output=True, text=True)
+    if not check(r.returncode == 0, f"D: single-machine fixedpoints exited {r.returncode}: {r.stderr.strip()}"):
+        return
+    out = os.path.join(d, "atlas_fixedpoints.h5")
+    array, merge, text = submit(cluster, sweep_path, "--shards", shards, "--fixedpoints", "--slipsweep", binary)
+    check(f"-> {out}" in text, f"D: submit.sh --fixedpoints did not default to {out}: {text!r}")
+    cluster.wait([array, merge], timeout=300)
+    logs = os.path.join(d, "slurm-logs")
+    if not (require_ok(cluster, "D: atlas array", array, logs) and require_ok(cluster, "D: atlas merge", merge, logs)):
+        return
+    check(log_of(logs, r"slipsweep-atlas_fixedpoints-\d+_\d+\.out").count("slipsweep fixedpoints shard") == shards,
+          "D: the array tasks did not run slipsweep fixedpoints")
+    for i in range(shards):
+        check(os.path.isfile(shard(out, i, shards)), f"D: no atlas shard file {shard(out, i, shards)}")
+    check(same_bytes(out, single), "D: merged atlas differs from the single-machine fixedpoints")
+    phase(f"D: submit.sh --fixedpoints --shards {shards}, array + merge, merged atlas == single", t0)
 
 
 def main():

@@ -36,5 +36,9 @@ sweep_output() {
   echo "$out"
 }
 
+# atlas_output OUT: the default stability atlas file of a sweep whose output is OUT (the rule
+# of slipsweep fixedpoints: _fixedpoints before .h5).
+atlas_output() { case $1 in *.h5) echo "${1%.h5}_fixedpoints.h5" ;; *) echo "$1_fixedpoints.h5" ;; esac; }
+
 # shard_path OUT I N: the file shard I of N writes (the same rule as slipsweep run --shard).
 shard_path() { echo "${1%.h5}.shard-$2-of-$3.h5"; }

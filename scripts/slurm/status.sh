@@ -6,10 +6,11 @@ prog=status.sh
 here=$(cd "$(dirname "$0")" && pwd)
 . "$here/lib.sh"
 
-sweep="" shards="" out="" bin=""
+sweep="" shards="" out="" bin="" atlas=0
 while (($#)); do
   case $1 in
-    -h|--help) echo "usage: status.sh SWEEP.json --shards N [--output OUT.h5] [--slipsweep PATH]"; exit 0 ;;
+    -h|--help) echo "usage: status.sh SWEEP.json --shards N [--output OUT.h5] [--fixedpoints] [--slipsweep PATH]"; exit 0 ;;
+    --fixedpoints) atlas=1; shift ;;
     --shards) need_value "$1" $#; shards=$2; shift 2 ;;
     --output|-o) need_value "$1" $#; out=$2; shift 2 ;;
     --slipsweep) need_value "$1" $#; bin=$2; shift 2 ;;
@@ -22,7 +23,12 @@ done
 positive_int --shards "$shards"
 [ -f "$sweep" ] || die "sweep file $sweep: no such file"
 bin=$(find_slipsweep "$bin")
-[ -n "$out" ] || out=$(sweep_output "$bin" "$sweep")
+if [ -z "$out" ]; then
+  out=$(sweep_output "$bin" "$sweep")
+  ((atlas)) && out=$(atlas_output "$out")
+fi
+kind=()
+((atlas)) && kind=(--fixedpoints)
 
 todo=()
 for ((i = 0; i < shards; i++)); do
@@ -39,8 +45,8 @@ if [ -f "$out" ]; then
   echo "merged: $("$bin" status "$out" 2>&1 || true)"
 elif ((${#todo[@]})); then
   list=$(IFS=,; echo "${todo[*]}")
-  echo "merged: not yet; ${#todo[@]} of $shards shards not complete; resubmit them with: $here/submit.sh $sweep --shards $shards --output $out --only $list"
+  echo "merged: not yet; ${#todo[@]} of $shards shards not complete; resubmit them with: $here/submit.sh $sweep --shards $shards --output $out --only $list${kind:+ ${kind[*]}}"
   exit 1
 else
-  echo "merged: not yet; all $shards shards complete; merge with: $bin merge --sweep $sweep --shards $shards -o $out"
+  echo "merged: not yet; all $shards shards complete; merge with: $bin merge --sweep $sweep --shards $shards ${kind[*]}${kind:+ }-o $out"
 fi

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Submits a sweep to Slurm as a job array of N shards plus a merge job that runs once every
-# shard has succeeded (afterok) and writes the canonical OUT.h5.
+# shard has succeeded (afterok) and writes the canonical OUT.h5: the basin maps (slipsweep run)
+# or, with --fixedpoints, the stability atlas (slipsweep fixedpoints).
 set -euo pipefail
 prog=submit.sh
 here=$(cd "$(dirname "$0")" && pwd)
@@ -13,7 +14,10 @@ usage: submit.sh SWEEP.json --shards N [options] [-- SBATCH_OPTION...]
   --partition P        Slurm partition (default: the cluster's default)
   --time T             time limit of each task and of the merge job (sbatch --time)
   --cpus-per-task C    cores per task = slipsweep --threads (default 1)
-  --output OUT.h5      merged result (default: the sweep's "output"); shards are OUT.shard-I-of-N.h5
+  --output OUT.h5      merged result (default: the sweep's "output", or its atlas file with
+                       --fixedpoints); shards are OUT.shard-I-of-N.h5
+  --fixedpoints        compute the stability atlas (slipsweep fixedpoints --shard) instead of the
+                       basin maps; the default output is the sweep's output with _fixedpoints before .h5
   --slipsweep PATH     the binary (default: slipsweep on PATH, else build/slipsweep)
   --only LIST          submit only these tasks, e.g. 2 or 1,3 or 0-2 (a resubmission), and a new merge job
   --max-running K      at most K tasks at a time (sbatch --array=...%K)
@@ -23,7 +27,7 @@ usage: submit.sh SWEEP.json --shards N [options] [-- SBATCH_OPTION...]
 USAGE
 }
 
-sweep="" shards="" partition="" time_limit="" cpus=1 out="" bin="" only="" max_running="" logs="" dry=0
+sweep="" shards="" partition="" time_limit="" cpus=1 out="" bin="" only="" max_running="" logs="" dry=0 atlas=0
 extra=()
 while (($#)); do
   case $1 in
@@ -38,6 +42,7 @@ while (($#)); do
     --max-running) need_value "$1" $#; max_running=$2; shift 2 ;;
     --logs) need_value "$1" $#; logs=$2; shift 2 ;;
     --dry-run) dry=1; shift ;;
+    --fixedpoints) atlas=1; shift ;;
     --) shift; extra=("$@"); break ;;
     --*=*) die "write '${1%%=*} ${1#*=}' (a space, not '='), see submit.sh --help" ;;
     -*) die "unknown option $1 (see submit.sh --help)" ;;
@@ -66,7 +71,10 @@ fi
 bin=$(find_slipsweep "$bin")
 sweep=$(absolute "$sweep")
 sweep_out=$(sweep_output "$bin" "$sweep")    # validates the sweep first
+((atlas)) && sweep_out=$(atlas_output "$sweep_out")
 [ -n "$out" ] || out=$sweep_out
+kind=()          # the scripts' first argument: what the tasks compute
+((atlas)) && kind=(--fixedpoints)
 out=$(absolute "$out")
 [[ $out == *.h5 ]] || die "--output $out: must end in .h5"
 outdir=$(dirname "$out")
@@ -90,11 +98,11 @@ common+=("${extra[@]}")
 
 array_cmd=(sbatch --parsable --array="$array" --job-name="slipsweep-$name" --cpus-per-task="$cpus"
            --output="$logs/slipsweep-$name-%A_%a.out" "${common[@]}"
-           "$here/slipsweep-array.sbatch" "$bin" "$sweep" "$out" "$shards")
+           "$here/slipsweep-array.sbatch" "${kind[@]}" "$bin" "$sweep" "$out" "$shards")
 merge_cmd=(sbatch --parsable --dependency=afterok:ARRAY_JOB --kill-on-invalid-dep=yes
            --job-name="slipsweep-$name-merge" --cpus-per-task=1
            --output="$logs/slipsweep-$name-merge-%j.out" "${common[@]}"
-           "$here/slipsweep-merge.sbatch" "$bin" "$sweep" "$out" "$shards")
+           "$here/slipsweep-merge.sbatch" "${kind[@]}" "$bin" "$sweep" "$out" "$shards")
 if ((dry)); then
   printf '%q ' "${array_cmd[@]}"; echo
   printf '%q ' "${merge_cmd[@]}"; echo
@@ -106,7 +114,7 @@ array_job=$("${array_cmd[@]}") || { echo "$prog: sbatch of the array job failed 
 array_job=${array_job%%;*}
 merge_cmd=("${merge_cmd[@]/ARRAY_JOB/$array_job}")
 merge_job=$("${merge_cmd[@]}") || {
-  echo "$prog: array job $array_job is submitted, but the sbatch of the merge job failed (its message is above); merge by hand when the array is done: $bin merge --sweep $sweep --shards $shards -o $out" >&2
+  echo "$prog: array job $array_job is submitted, but the sbatch of the merge job failed (its message is above); merge by hand when the array is done: $bin merge --sweep $sweep --shards $shards ${kind[*]} -o $out" >&2
   exit 1
 }
 merge_job=${merge_job%%;*}
@@ -115,4 +123,4 @@ echo "array job: $array_job (tasks $array of --shards $shards, $cpus threads eac
 echo "merge job: $merge_job (runs after every task succeeded) -> $out"
 echo "logs: $logs"
 echo "watch: squeue -j $array_job,$merge_job"
-echo "shards: $here/status.sh $sweep --shards $shards --output $out"
+echo "shards: $here/status.sh $sweep --shards $shards --output $out${kind:+ ${kind[*]}}"
