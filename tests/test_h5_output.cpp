@@ -26,6 +26,7 @@
 #include "slipsweep/output.hpp"
 #include "slipsweep/sweep.hpp"
 #include "support/message_of.hpp"
+#include "support/synthetic.hpp"
 #include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
@@ -69,34 +70,8 @@ const std::string kCubeJson =
     R"({"name":"h5_cube","model":{"m":80,"l0":1},"axes":[{"name":"k","values":[18000,22000]},)"
     R"({"name":"gamma_td_deg","values":[20,22,24]},{"name":"energy","values":[1700,1800,1900,2000,2100]}]})";
 
-// The synthetic result of cell `flat` and its fields, computed independently of fields.hpp.
-constexpr std::uint8_t kOutcomeOfReason[9] = {0, 1, 1, 1, 2, 2, 2, 3, 0};
-std::uint8_t reason_at(std::size_t f) { return static_cast<std::uint8_t>(f % 9); }
-std::uint8_t outcome_at(std::size_t f) { return kOutcomeOfReason[f % 9]; }
-std::uint8_t period_at(std::size_t f) { return static_cast<std::uint8_t>(f % 5); }
-std::uint32_t strides_at(std::size_t f) { return static_cast<std::uint32_t>(1000 + 3 * f); }
-double height_at(std::size_t f) { return 0.5 + 0.001 * double(f); }
-double speed_at(std::size_t f) { return -2.0 + 0.25 * double(f); }
-std::uint64_t steps_at(std::size_t f) { return (std::uint64_t{1} << 40) + 7 * f; }  // > 2^32
-
-RunResult synthetic(std::size_t f) {
-  RunResult r;
-  r.reason = static_cast<Reason>(reason_at(f));
-  r.outcome = static_cast<Outcome>(outcome_at(f));
-  r.period = period_at(f);
-  r.strides = strides_at(f);
-  r.apex_height = height_at(f);
-  r.apex_speed = speed_at(f);
-  r.steps = steps_at(f);
-  return r;
-}
-
-void write_unit(ResultFile& file, std::size_t unit) {
-  const WorkUnit u = file.layout().units.at(unit);
-  std::vector<RunResult> rs;
-  for (std::size_t f = u.begin; f < u.end; ++f) rs.push_back(synthetic(f));
-  file.write_unit(unit, rs);
-}
+// The synthetic records of every cell (support/synthetic.hpp).
+using namespace slipsweep::test;
 
 // --- HDF5 reading (independent of h5_output.cpp) ----------------------------------------------
 

@@ -22,6 +22,7 @@
 #include "slipsweep/shard.hpp"
 #include "slipsweep/sweep.hpp"
 #include "support/message_of.hpp"
+#include "support/synthetic.hpp"
 #include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
@@ -42,25 +43,7 @@ std::string plane_json(double k_last = 50000) {
 constexpr std::size_t kChunk = 16;
 constexpr std::size_t kUnits = 30;
 
-/// A result that is a known function of the flat cell index (no physics needed).
-RunResult synthetic(std::size_t f) {
-  RunResult r;
-  r.reason = static_cast<Reason>(f % 8);
-  r.outcome = static_cast<Outcome>(f % 4);
-  r.period = static_cast<std::uint8_t>(f % 5);
-  r.strides = static_cast<std::uint32_t>(1000 + 3 * f);
-  r.apex_height = 0.5 + 0.001 * double(f);
-  r.apex_speed = -2.0 + 0.25 * double(f);
-  r.steps = (std::uint64_t{1} << 40) + 7 * f;
-  return r;
-}
-
-void write_unit(ResultFile& file, std::size_t unit) {
-  const WorkUnit u = file.layout().units.at(unit);
-  std::vector<RunResult> rs;
-  for (std::size_t f = u.begin; f < u.end; ++f) rs.push_back(synthetic(f));
-  file.write_unit(unit, rs);
-}
+using slipsweep::test::write_unit;  // the synthetic results of support/synthetic.hpp
 
 /// The whole sweep in one file (what `slipsweep run` writes), the reference of every merge.
 void write_single(const std::string& path, const Sweep& sweep) {
