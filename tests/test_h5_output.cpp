@@ -1249,3 +1249,172 @@ TEST_CASE("h5: sync_file gets the descriptor from the driver it checked", "[h5]"
   Id f(H5Fcreate(mem.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl), H5Fclose);
   CHECK(message_of<RuntimeError>([&] { h5::sync_file(f, mem); }) == "opening for fsync: No such file or directory");
 }
+
+// --- the atlas schema ---------------------------------------------------------------------------
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// The stored values of synthetic cell f (support/synthetic.hpp), written out here from its
+/// definition rather than through Atlas::set: fixed point i < min(f % 5, 3) at
+/// 0.9 + 0.001 f + 0.1 i, speed 5 - 0.01 f, multiplier m = re -+ 0.1 i j, re = 0.5 - 0.2 i - 0.3 (f % 3),
+/// the second NaN (real and imaginary) on the 1-D map (even f).
+struct AtlasCell {
+  std::uint8_t count, map_dimension;
+  std::uint64_t steps;
+  double height[3], speed[3], radius[3], re[3][2], im[3][2];
+  std::uint8_t stable[3];
+};
+AtlasCell atlas_cell(std::size_t f) {
+  AtlasCell c{};
+  c.count = static_cast<std::uint8_t>(f % 5);
+  c.map_dimension = f % 2 == 1 ? 2 : 1;
+  c.steps = (std::uint64_t{1} << 40) + 11 * f;
+  for (int i = 0; i < 3; ++i) {
+    const bool there = i < c.count;
+    const double re = 0.5 - 0.2 * i - 0.3 * double(f % 3);
+    c.height[i] = there ? 0.9 + 0.001 * double(f) + 0.1 * i : kNaN;
+    c.speed[i] = there ? 5.0 - 0.01 * double(f) : kNaN;
+    c.radius[i] = there ? std::hypot(re, 0.1 * i) : kNaN;
+    c.stable[i] = there ? (c.radius[i] < 1 ? 1 : 0) : 255;
+    c.re[i][0] = there ? re : kNaN;
+    c.im[i][0] = there ? 0.1 * i : kNaN;
+    c.re[i][1] = there && c.map_dimension == 2 ? re : kNaN;
+    c.im[i][1] = there && c.map_dimension == 2 ? -0.1 * i : kNaN;
+  }
+  return c;
+}
+bool same_double(double a, double b) { return std::memcmp(&a, &b, 8) == 0 || (std::isnan(a) && std::isnan(b)); }
+
+/// FNV-1a of cells [begin, end) as the atlas stores them, field by field in the schema's order.
+std::uint64_t expected_atlas_checksum(std::size_t begin, std::size_t end) {
+  std::uint64_t h = 14695981039346656037ull;
+  const auto put = [&](std::uint64_t v, int size) {
+    for (int b = 0; b < size; ++b) h = (h ^ ((v >> (8 * b)) & 0xFF)) * 1099511628211ull;
+  };
+  const auto d = [&](double x) {
+    std::uint64_t u;
+    if (std::isnan(x)) x = kNaN;  // the library's NaN: the quiet NaN of std::numeric_limits
+    std::memcpy(&u, &x, 8);
+    put(u, 8);
+  };
+  std::vector<AtlasCell> cells;
+  for (std::size_t f = begin; f < end; ++f) cells.push_back(atlas_cell(f));
+  for (const AtlasCell& c : cells) put(c.count, 1);
+  for (const AtlasCell& c : cells) for (double x : c.height) d(x);
+  for (const AtlasCell& c : cells) for (double x : c.speed) d(x);
+  for (const AtlasCell& c : cells) for (auto& m : c.re) d(m[0]), d(m[1]);
+  for (const AtlasCell& c : cells) for (auto& m : c.im) d(m[0]), d(m[1]);
+  for (const AtlasCell& c : cells) for (double x : c.radius) d(x);
+  for (const AtlasCell& c : cells) for (std::uint8_t s : c.stable) put(s, 1);
+  for (const AtlasCell& c : cells) put(c.map_dimension, 1);
+  for (const AtlasCell& c : cells) put(c.steps, 8);
+  return h;
+}
+}  // namespace
+
+TEST_CASE("h5: an atlas file: trailing dimensions, index scales, values, checksums, resume", "[h5]") {
+  TempDir tmp;
+  Sweep sweep = plane_sweep();  // 3 x 5 in chunks of 4: units [0,4) [4,5) [5,9) [9,10) [10,14) [14,15)
+  sweep.fixed_points.max_fixed_points = 3;
+  const RecordSchema schema = atlas_schema(sweep, false);
+  const std::string path = tmp.file("atlas.h5");
+  {
+    ResultFile file = ResultFile::create(path, sweep, false, 4, {}, schema);
+    REQUIRE(file.layout().units.size() == 6);
+    CHECK_THROWS_AS(write_unit(file, 0), std::logic_error);  // basin records into an atlas
+    for (std::size_t u : {3, 0, 5}) write_atlas_unit(file, u, 3);
+    file.flush();
+  }
+  // A basin run does not continue it; the atlas does, with the flushed units verified.
+  CHECK(message_of<InputError>([&] { ResultFile::resume(path, sweep); }) ==
+        path + ".partial: holds a stability atlas, not basin results; resume it with slipsweep fixedpoints SWEEP "
+               "--resume");
+  {
+    const FileStatus st = read_status(path);
+    CHECK(st.command == "fixedpoints");
+    CHECK(st.sweep_name == "h5_plane");
+    CHECK(st.units_done == 3);
+    CHECK(st.cells_done == 6);
+    ResultFile file = ResultFile::resume(path, sweep, {}, schema);
+    CHECK(file.done() == std::vector<std::uint8_t>{1, 0, 0, 1, 0, 1});
+    CHECK(file.units_rejected() == 0);
+    write_atlas_unit(file, 1, 3);
+    write_atlas_unit(file, 4, 3);  // unit 2 (cells 5 .. 8) never written
+    const auto totals = file.finish_records();
+    REQUIRE(dynamic_cast<const AtlasTotals*>(totals.get()) != nullptr);
+  }
+  Id f = open_ro(path);
+  CHECK(str_attr(f, "title") == "h5_plane (stability atlas)");
+  CHECK(str_attr(f, "kind") == "slipsweep fixedpoints");
+  CHECK(str_attr(f, "dropped_axes").empty());
+  CHECK(dims_of(dset(f, "fixed_point_count")) == std::vector<hsize_t>{3, 5});
+  CHECK(dims_of(dset(f, "fixed_point_apex_height")) == std::vector<hsize_t>{3, 5, 3});
+  CHECK(dims_of(dset(f, "fixed_point_multiplier_imag")) == std::vector<hsize_t>{3, 5, 3, 2});
+  CHECK(read_all<std::int32_t>(f, "fixed_point", H5T_NATIVE_INT32) == std::vector<std::int32_t>{0, 1, 2});
+  CHECK(read_all<std::int32_t>(f, "multiplier", H5T_NATIVE_INT32) == std::vector<std::int32_t>{0, 1});
+  {  // the scales sit at their dimensions
+    Id ds = dset(f, "fixed_point_multiplier_real");
+    Id k = dset(f, "k"), fp = dset(f, "fixed_point"), mu = dset(f, "multiplier");
+    CHECK(H5DSis_attached(ds, k, 0) > 0);
+    CHECK(H5DSis_attached(ds, fp, 2) > 0);
+    CHECK(H5DSis_attached(ds, mu, 3) > 0);
+    CHECK(H5DSis_attached(dset(f, "fixed_point_stable"), fp, 2) > 0);
+  }
+  const auto count = read_all<std::uint8_t>(f, "fixed_point_count", H5T_NATIVE_UINT8);
+  const auto dim = read_all<std::uint8_t>(f, "fixed_point_map_dimension", H5T_NATIVE_UINT8);
+  const auto steps = read_all<std::uint64_t>(f, "steps", H5T_NATIVE_UINT64);
+  const auto height = read_all<double>(f, "fixed_point_apex_height", H5T_NATIVE_DOUBLE);
+  const auto speed = read_all<double>(f, "fixed_point_apex_speed", H5T_NATIVE_DOUBLE);
+  const auto radius = read_all<double>(f, "fixed_point_spectral_radius", H5T_NATIVE_DOUBLE);
+  const auto stable = read_all<std::uint8_t>(f, "fixed_point_stable", H5T_NATIVE_UINT8);
+  const auto re = read_all<double>(f, "fixed_point_multiplier_real", H5T_NATIVE_DOUBLE);
+  const auto im = read_all<double>(f, "fixed_point_multiplier_imag", H5T_NATIVE_DOUBLE);
+  std::uint64_t with_stable = 0, only_unstable = 0, none = 0, map_2d = 0, rk4 = 0, cells = 0;
+  for (std::size_t c = 0; c < 15; ++c) {
+    INFO("cell " << c);
+    if (c >= 5 && c < 9) {  // unit 2: missing everywhere
+      CHECK(count[c] == 255);
+      CHECK(dim[c] == 255);
+      CHECK(steps[c] == 18446744073709551615ull);
+      for (std::size_t i = 0; i < 3; ++i) CHECK((std::isnan(height[3 * c + i]) && stable[3 * c + i] == 255));
+      continue;
+    }
+    const AtlasCell e = atlas_cell(c);
+    CHECK(count[c] == e.count);
+    CHECK(dim[c] == e.map_dimension);
+    CHECK(steps[c] == e.steps);
+    bool any_stable = false;
+    for (std::size_t i = 0; i < 3; ++i) {
+      CHECK(same_double(height[3 * c + i], e.height[i]));
+      CHECK(same_double(speed[3 * c + i], e.speed[i]));
+      CHECK(same_double(radius[3 * c + i], e.radius[i]));
+      CHECK(stable[3 * c + i] == e.stable[i]);
+      any_stable = any_stable || e.stable[i] == 1;
+      for (std::size_t m = 0; m < 2; ++m) {
+        CHECK(same_double(re[6 * c + 2 * i + m], e.re[i][m]));
+        CHECK(same_double(im[6 * c + 2 * i + m], e.im[i][m]));
+      }
+    }
+    ++cells, rk4 += e.steps, map_2d += e.map_dimension == 2;
+    (any_stable ? with_stable : e.count > 0 ? only_unstable : none)++;
+  }
+  CHECK(done_flags(f) == std::vector<std::uint8_t>{1, 1, 0, 1, 1, 1});
+  CHECK(checksums(f) == std::vector<std::uint64_t>{expected_atlas_checksum(0, 4), expected_atlas_checksum(4, 5), 0,
+                                                   expected_atlas_checksum(9, 10), expected_atlas_checksum(10, 14),
+                                                   expected_atlas_checksum(14, 15)});
+  CHECK(str_attr(f, "summary") ==
+        "{\"cells\":" + std::to_string(cells) + ",\"with_stable_fixed_point\":" + std::to_string(with_stable) +
+            ",\"only_unstable_fixed_points\":" + std::to_string(only_unstable) + ",\"without_fixed_point\":" +
+            std::to_string(none) + ",\"map_1d_cells\":" + std::to_string(cells - map_2d) + ",\"map_2d_cells\":" +
+            std::to_string(map_2d) + ",\"rk4_steps\":" + std::to_string(rk4) + "}");
+
+  // The same units in another order, without a resume: the same bytes.
+  const std::string again = tmp.file("again.h5");
+  {
+    ResultFile file = ResultFile::create(again, sweep, false, 4, {}, schema);
+    for (std::size_t u : {5, 4, 3, 1, 0}) write_atlas_unit(file, u, 3);
+    file.finish_records();
+  }
+  CHECK(file_bytes(again) == file_bytes(path));
+}

@@ -356,3 +356,65 @@ TEST_CASE("shard: merge refuses what does not make one complete sweep, writing n
   }
   require_nothing_written(out);
 }
+
+TEST_CASE("shard: atlas shards merge to the single atlas's bytes; basin and atlas shards do not mix", "[shard]") {
+  TempDir tmp;
+  // The plane with an apex_height axis: the atlas drops it (3 values: the stored sweep keeps it).
+  const std::string json = R"({"name": "atlas_plane", "model": {"m": 80, "l0": 1, "g": 9.81, "energy": 1860},
+    "axes": [{"param": "k", "linspace": [5000, 50000, 10]}, {"param": "gamma_td_deg", "linspace": [10, 40, 37]},
+             {"param": "apex_height", "values": [1.0, 1.1, 1.2]}],
+    "fixed_points": {"max_fixed_points": 3}, "output": "results/atlas_plane.h5"})";
+  const Sweep sweep = parse_sweep(json, "atlas.json");
+  const AtlasSetup atlas = atlas_setup(sweep);
+  REQUIRE(atlas.dropped);
+  REQUIRE(atlas.grid.cell_count() == 370);
+  const auto write = [&](const std::string& path, const ShardSpec& spec) {
+    ResultFile file = ResultFile::create(path, atlas.grid, false, kChunk, spec, atlas.schema);
+    REQUIRE(file.layout().units.size() == kUnits);
+    for (std::size_t u = 0; u < kUnits; ++u)
+      if (spec.owns(u)) slipsweep::test::write_atlas_unit(file, u, 3);
+    file.finish_records();
+  };
+  const std::string single = tmp.file("single.h5");
+  write(single, {});
+  const std::string reference = bytes_of(single);
+  for (std::size_t n : {2, 7}) {
+    const std::string out = tmp.file("a") + std::to_string(n) + ".h5";
+    std::vector<std::string> paths;
+    for (std::size_t i = 0; i < n; ++i) {
+      paths.push_back(shard_path(out, {i, n}));
+      write(paths.back(), {i, n});
+    }
+    const FileStatus st = read_status(paths[1]);
+    CHECK(st.command == "fixedpoints");
+    CHECK(st.sweep_name == "atlas_plane");
+    CHECK(st.complete);
+    merge_shards(out, {paths.rbegin(), paths.rend()}, nullptr, {});
+    CHECK(bytes_of(out) == reference);
+    // --sweep form, with the original sweep (its apex_height axis included).
+    fs::remove(out);
+    MergeOptions options{false, "atlas.json", true};
+    const MergeReport r = merge_sweep_shards(out, sweep, n, options);
+    CHECK(r.cells == 370);
+    CHECK(bytes_of(out) == reference);
+  }
+  // Basin shards of the same sweep's grid do not join atlas shards, nor satisfy --fixedpoints.
+  const std::string basin = tmp.file("basin.h5");
+  const std::string basin1 = shard_path(basin, {1, 2});
+  {
+    ResultFile file = ResultFile::create(basin1, atlas.grid, false, kChunk, {1, 2});
+    for (std::size_t u = 1; u < kUnits; u += 2) write_unit(file, u);
+    file.finish();
+  }
+  const std::string atlas0 = shard_path(tmp.file("a2.h5"), {0, 2});
+  const std::string out = tmp.file("mixed.h5");
+  CHECK(message_of<InputError>([&] { merge_shards(out, {atlas0, basin1}, nullptr, {}); }) ==
+        atlas0 + " is a stability atlas shard (slipsweep fixedpoints), " + basin1 +
+            " is a basin shard (slipsweep run): shards of different computations");
+  MergeOptions atlas_only;
+  atlas_only.atlas = true;
+  CHECK(message_of<InputError>([&] { merge_shards(out, {basin1}, nullptr, atlas_only); }) ==
+        basin1 + ": is a basin shard (slipsweep run), not a stability atlas shard (merge --fixedpoints)");
+  CHECK_FALSE(fs::exists(out));
+  CHECK_FALSE(fs::exists(out + ".tmp"));
+}
