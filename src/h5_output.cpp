@@ -1,5 +1,7 @@
 /// @file h5_output.cpp
-/// The result-file protocol of output.hpp and h5_result.hpp, on the schema of h5_schema.hpp.
+/// The result-file protocol of output.hpp and h5_result.hpp, on the objects of h5_schema.hpp,
+/// for any record schema (records.hpp): the h5 layer moves a unit's records as columns of
+/// stored bytes and never looks inside them, except through the schema's RecordSummary.
 ///
 /// A run writes "<path>.partial": write_unit() only writes a chunk's data; flush() syncs it,
 /// then writes the flags and checksums of those chunks and syncs again, so a flag on disk always
@@ -275,10 +277,7 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
     const std::string diff = describe_difference(h5::read_attr_string(f, "sweep"), sweep.normalized_json);
     if (!diff.empty()) throw InputError(partial + ": the file was written for a different sweep: " + diff);
     // The same kind of records: a basin run does not continue an atlas, nor the reverse.
-    const std::string kind = h5::file_kind(f);
-    std::string want;
-    for (const auto& [attr, value] : schema.attributes)
-      if (attr == "kind") want = value;
+    const std::string kind = h5::file_kind(f), want = schema.kind();
     if (kind != want)
       throw InputError(partial + ": holds " + (kind == kAtlasKind ? "a stability atlas" : "basin results") +
                        ", not " + (want == kAtlasKind ? "a stability atlas" : "basin results") +
@@ -332,7 +331,7 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
 }
 
 void ResultFile::write_unit(std::size_t unit, std::span<const RunResult> results) {
-  if (impl_->schema.command != basin_schema().command)
+  if (!impl_->schema.kind().empty())
     throw std::logic_error("write_unit: basin results for a file of another schema");
   write_columns(unit, basin_columns(results));
 }

@@ -22,7 +22,6 @@
 ///                       complete (0/1), summary (canonical files)
 /// No object times are stored, so the same calls give the same bytes.
 
-#include <array>
 #include <cstdint>
 #include <span>
 #include <string>

@@ -35,6 +35,12 @@ Columns RecordSchema::columns(std::size_t cells) const {
   return c;
 }
 
+std::string RecordSchema::kind() const {
+  for (const auto& [name, value] : attributes)
+    if (name == "kind") return value;
+  return "";
+}
+
 bool RecordSchema::has_field(std::string_view name) const {
   return std::any_of(fields.begin(), fields.end(), [&](const RecordField& f) { return f.name == name; });
 }

@@ -103,6 +103,9 @@ struct RecordSchema {
   Columns columns(std::size_t cells) const;
   /// Whether some field is named `name`.
   bool has_field(std::string_view name) const;
+  /// The value of the root attribute `kind` among `attributes` ("" when there is none: basin
+  /// results); resume and merge compare it with the file's.
+  std::string kind() const;
 };
 
 /// The `kind` root attribute that marks a stability atlas (atlas files only; basin files have none).
