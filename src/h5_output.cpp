@@ -457,7 +457,7 @@ FileStatus read_status(const std::string& file) {
       const std::string suffix = kAtlasTitleSuffix;
       if (st.sweep_name.ends_with(suffix)) st.sweep_name.resize(st.sweep_name.size() - suffix.size());
     }
-    const std::string first = atlas ? kAtlasCountField : std::string(kFields[0].name);
+    const std::string first = atlas ? std::string(kAtlasCountField) : basin_schema().fields[0].name;
     if (!h5::link_exists(f.get(), first.c_str()))
       throw InputError(name + ": not a complete slipsweep result file (no dataset '" + first + "')");
     std::vector<hsize_t> shape;
