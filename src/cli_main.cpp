@@ -243,7 +243,8 @@ int cmd_status(const std::string& path) {
                               : s.shard_units_done == s.shard_units ? "all chunks done, not yet renamed (" + resume + ")"
                                                                     : "incomplete (resume with " + resume + ")";
     std::printf("%s: %s '%s', shard %s: %zu of its %zu chunks done (%zu of %zu cells, %.1f%%), %s\n", path.c_str(),
-                kind.c_str(), s.sweep_name.c_str(), s.shard.text().c_str(), s.shard_units_done, s.shard_units, s.shard_cells_done,
+                kind.c_str(), s.sweep_name.c_str(), s.shard.text().c_str(), s.shard_units_done, s.shard_units,
+                s.shard_cells_done,
                 s.shard_cells, s.shard_cells ? 100.0 * double(s.shard_cells_done) / double(s.shard_cells) : 100.0,
                 state.c_str());
     return 0;
@@ -252,7 +253,8 @@ int cmd_status(const std::string& path) {
               s.sweep_name.c_str(), s.cells_done, s.cells_total,
               s.cells_total ? 100.0 * double(s.cells_done) / double(s.cells_total) : 100.0, s.units_done,
               s.units_total,
-              s.complete ? "complete" : ("incomplete (resume with slipsweep " + s.command + " SWEEP --resume)").c_str());
+              s.complete ? "complete"
+                         : ("incomplete (resume with slipsweep " + s.command + " SWEEP --resume)").c_str());
   return 0;
 }
 
@@ -507,7 +509,9 @@ AtlasRun run_atlas(const Sweep& grid, ResultFile& file, int threads, bool quiet,
   Progress progress(run.cells_total, run.cells_before, quiet, -1.0);
   auto last_flush = Clock::now();
   std::atomic<bool> low_disk{file.free_bytes() < kLowDiskReserveBytes};
-  const auto stop = [&] { return low_disk.load(std::memory_order_relaxed) || g_signal.load(std::memory_order_relaxed) != 0; };
+  const auto stop = [&] {
+    return low_disk.load(std::memory_order_relaxed) || g_signal.load(std::memory_order_relaxed) != 0;
+  };
   run_atlas_units(grid, threads, layout, todo, stop, [&](std::size_t unit, std::span<const FixedPointResult> results) {
     const Columns columns = atlas_columns(results, kept);
     file.write_columns(unit, columns);

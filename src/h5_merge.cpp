@@ -56,7 +56,8 @@ std::string kind_text(const std::string& kind) {
 }
 
 std::string run_command(const MergeOptions& options, const Shard& s, const char* mode) {
-  return std::string("slipsweep ") + (s.kind == kAtlasKind ? "fixedpoints " : "run ") + (options.sweep_path.empty() ? std::string("SWEEP.json") : options.sweep_path) +
+  return std::string("slipsweep ") + (s.kind == kAtlasKind ? "fixedpoints " : "run ") +
+         (options.sweep_path.empty() ? std::string("SWEEP.json") : options.sweep_path) +
          " --shard " + s.spec.text() + " -o " + output_of(s.given) + " " + mode;
 }
 

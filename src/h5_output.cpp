@@ -281,7 +281,8 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
     if (kind != want)
       throw InputError(partial + ": holds " + (kind == kAtlasKind ? "a stability atlas" : "basin results") +
                        ", not " + (want == kAtlasKind ? "a stability atlas" : "basin results") +
-                       "; resume it with slipsweep " + (kind == kAtlasKind ? "fixedpoints" : "run") + " SWEEP --resume");
+                       "; resume it with slipsweep " + (kind == kAtlasKind ? "fixedpoints" : "run") +
+                       " SWEEP --resume");
     h5::open_fields(impl->objects, partial, sweep, impl->grid.shape, schema);
     h5::Progress progress = h5::read_progress(f, partial, impl->grid.shape, &impl->objects);
     impl->grid.layout = std::move(progress.layout);

@@ -103,7 +103,8 @@ Obj creation_plist(hid_t cls, const std::string& what) {
 }
 
 /// One field dataset with its CF attributes.
-Obj create_field(hid_t f, const RecordField& info, const std::vector<hsize_t>& shape, const std::vector<hsize_t>& chunk) {
+Obj create_field(hid_t f, const RecordField& info, const std::vector<hsize_t>& shape,
+                 const std::vector<hsize_t>& chunk) {
   const std::string& name = info.name;
   const std::string what = "creating dataset '" + name + "'";
   const TypeSpec spec = type_spec(info.type);

@@ -135,7 +135,9 @@ constexpr const char* kAtlasConventions =
     "stable when every multiplier has modulus < 1";
 
 // Field order of the atlas schema (= the member order of Atlas the codec copies).
-enum AtlasField : std::size_t { kCount, kHeight, kSpeed, kMultRe, kMultIm, kRadius, kStable, kMapDim, kSteps, kAtlasFields };
+enum AtlasField : std::size_t {
+  kCount, kHeight, kSpeed, kMultRe, kMultIm, kRadius, kStable, kMapDim, kSteps, kAtlasFields
+};
 
 template <class T>
 void copy_column(std::vector<unsigned char>& col, const std::vector<T>& v) {

@@ -1066,7 +1066,8 @@ TEST_CASE("h5: write_canonical takes the chunks a source has, in grid order", "[
     }
   } failing;
   const std::string bad = tmp.file("bad.h5");
-  CHECK(message_of<RuntimeError>([&] { h5::write_canonical(bad, sweep, grid, basin_schema(), failing); }) == "unit 0 unreadable");
+  CHECK(message_of<RuntimeError>([&] { h5::write_canonical(bad, sweep, grid, basin_schema(), failing); }) ==
+        "unit 0 unreadable");
   CHECK_FALSE(fs::exists(bad));
   CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 1);  // only `f`
 }
