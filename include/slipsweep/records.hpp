@@ -53,15 +53,6 @@ struct Columns {
   std::size_t cells = 0;
   std::vector<std::vector<unsigned char>> data;  ///< one per field
 
-  /// Column `f` as values of type T (its stored type).
-  template <class T>
-  std::span<T> as(std::size_t f) {
-    return {reinterpret_cast<T*>(data[f].data()), data[f].size() / sizeof(T)};
-  }
-  template <class T>
-  std::span<const T> as(std::size_t f) const {
-    return {reinterpret_cast<const T*>(data[f].data()), data[f].size() / sizeof(T)};
-  }
   /// Value `i` of column `f`, of type T (copied out, no alignment needed).
   template <class T>
   T at(std::size_t f, std::size_t i) const {
