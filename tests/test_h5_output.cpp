@@ -1418,4 +1418,31 @@ TEST_CASE("h5: an atlas file: trailing dimensions, index scales, values, checksu
     file.finish_records();
   }
   CHECK(file_bytes(again) == file_bytes(path));
+
+  // A done chunk changed behind the file's back (one multiplier of cell 11, the second of its
+  // trailing dimensions, in unit 4) fails its checksum on resume and is recomputed.
+  const std::string damaged = tmp.file("damaged.h5");
+  {
+    ResultFile file = ResultFile::create(damaged, sweep, false, 4, {}, schema);
+    for (std::size_t u : {0, 1, 3, 4, 5}) write_atlas_unit(file, u, 3);
+    file.flush();
+  }
+  {
+    Id f2(H5Fopen((damaged + ".partial").c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+    Id ds = dset(f2, "fixed_point_multiplier_imag");
+    Id space(H5Dget_space(ds), H5Sclose);
+    const hsize_t start[4] = {2, 1, 1, 1}, count[4] = {1, 1, 1, 1};  // cell (2, 1) = flat 11
+    REQUIRE(H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, count, nullptr) >= 0);
+    Id mem(H5Screate_simple(1, count, nullptr), H5Sclose);
+    const double v = 42.0;
+    REQUIRE(H5Dwrite(ds, H5T_NATIVE_DOUBLE, mem, space, H5P_DEFAULT, &v) >= 0);
+  }
+  {
+    ResultFile file = ResultFile::resume(damaged, sweep, {}, schema);
+    CHECK(file.units_rejected() == 1);
+    CHECK(file.done() == std::vector<std::uint8_t>{1, 1, 0, 1, 0, 1});
+    write_atlas_unit(file, 4, 3);
+    file.finish_records();
+  }
+  CHECK(file_bytes(damaged) == file_bytes(path));
 }
