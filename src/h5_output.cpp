@@ -1,5 +1,7 @@
 /// @file h5_output.cpp
-/// The result-file protocol of output.hpp and h5_result.hpp, on the schema of h5_schema.hpp.
+/// The result-file protocol of output.hpp and h5_result.hpp, on the objects of h5_schema.hpp,
+/// for any record schema (records.hpp): the h5 layer moves a unit's records as columns of
+/// stored bytes and never looks inside them, except through the schema's RecordSummary.
 ///
 /// A run writes "<path>.partial": write_unit() only writes a chunk's data; flush() syncs it,
 /// then writes the flags and checksums of those chunks and syncs again, so a flag on disk always
@@ -32,6 +34,7 @@
 #include "h5_result.hpp"
 #include "h5_schema.hpp"
 #include "h5_util.hpp"
+#include "slipsweep/atlas.hpp"
 #include "slipsweep/output.hpp"
 
 namespace slipsweep {
@@ -52,26 +55,26 @@ std::string megabytes(std::uint64_t bytes) { return std::to_string((bytes + (1u 
 
 // --- the canonical copy ----------------------------------------------------------------------
 
-void PartialFileSource::read_unit(std::size_t unit, std::vector<RunResult>& out) {
-  const std::uint64_t sum = read_chunk(objects_, unit_slab(grid_, unit), out, buf_);
+void PartialFileSource::read_unit(std::size_t unit, Columns& out) {
+  const std::uint64_t sum = read_chunk(objects_, schema_, unit_slab(grid_, unit), out);
   if (sum != checksum_.at(unit))
     throw RuntimeError("work unit " + std::to_string(unit) + " no longer matches its checksum");
 }
 
-bool PartialFileSource::read_stored(std::size_t unit, StoredChunk& stored, std::vector<RunResult>& out,
-                                    std::uint64_t& checksum) {
+bool PartialFileSource::read_stored(std::size_t unit, StoredChunk& stored, Columns& out, std::uint64_t& checksum) {
   const Slab slab = unit_slab(grid_, unit);
-  if (slab.start.empty()) return false;  // 0 axes: one contiguous cell, no chunk
-  h5::read_stored(objects_, slab, stored);
-  checksum = decode_stored(grid_, slab, stored, out, buf_);
+  if (slab.start.empty()) return false;  // 0 axes: not chunked over the grid
+  h5::read_stored(objects_, schema_, slab, stored);
+  checksum = decode_stored(grid_, schema_, slab, stored, out);
   if (checksum != checksum_.at(unit))
     throw RuntimeError("work unit " + std::to_string(unit) + " no longer matches its checksum");
   return true;
 }
 
-CanonicalWriter::CanonicalWriter(const std::string& target, const Sweep& sweep, const Grid& grid)
-    : target_(target), grid_(grid), out_(create_result(target, sweep, grid)),
-      done_(grid.layout.units.size(), 0), sums_(grid.layout.units.size(), 0) {}
+CanonicalWriter::CanonicalWriter(const std::string& target, const Sweep& sweep, const Grid& grid,
+                                 const RecordSchema& schema)
+    : target_(target), grid_(grid), schema_(schema), out_(create_result(target, sweep, grid, schema)),
+      done_(grid.layout.units.size(), 0), sums_(grid.layout.units.size(), 0), summary_(schema.new_summary()) {}
 
 CanonicalWriter::~CanonicalWriter() {
   if (finished_) return;
@@ -81,20 +84,20 @@ CanonicalWriter::~CanonicalWriter() {
   fs::remove(target_, ec);
 }
 
-void CanonicalWriter::add(std::size_t unit, const StoredChunk* stored, std::span<const RunResult> results,
+void CanonicalWriter::add(std::size_t unit, const StoredChunk* stored, const Columns& records,
                           std::uint64_t checksum) {
   const Slab slab = unit_slab(grid_, unit);
-  if (stored) write_stored(out_, slab, *stored);
-  else checksum = write_chunk(out_, slab, results, buf_);
+  if (stored) write_stored(out_, schema_, slab, *stored);
+  else checksum = write_chunk(out_, schema_, slab, records);
   done_[unit] = 1;
   sums_[unit] = checksum;
-  for (const RunResult& r : results) summary_.add(r);
+  summary_->add(records);
 }
 
-ResultSummary CanonicalWriter::finish(FinishTimes* times) {
+std::unique_ptr<RecordSummary> CanonicalWriter::finish(FinishTimes* times) {
   const auto start = Clock::now();
   write_progress(out_, done_, sums_);
-  write_attr_string(out_.file.get(), "summary", summary_json(summary_));
+  write_attr_string(out_.file.get(), "summary", summary_->json());
   write_attr_u8(out_.file.get(), "complete", 1);
   out_.close_objects();
   const auto synced = Clock::now();
@@ -105,15 +108,14 @@ ResultSummary CanonicalWriter::finish(FinishTimes* times) {
   }
   if (out_.file.close() < 0) fail("closing the file");
   finished_ = true;
-  return summary_;
+  return std::move(summary_);
 }
 
-ResultSummary write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source,
-                              FinishTimes* times) {
+std::unique_ptr<RecordSummary> write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid,
+                                               const RecordSchema& schema, ChunkSource& source, FinishTimes* times) {
   const auto start = Clock::now();
-  CanonicalWriter writer(target, sweep, grid);
-  std::vector<RunResult> results;
-  std::vector<unsigned char> buf;
+  CanonicalWriter writer(target, sweep, grid, schema);
+  Columns records;
   StoredChunk stored;
   // Each chunk is copied as stored: decoded once (to verify it and for the summary), never
   // encoded again. A source without stored bytes is encoded here the way HDF5's filters do.
@@ -121,16 +123,16 @@ ResultSummary write_canonical(const std::string& target, const Sweep& sweep, con
     if (!source.has_unit(u)) continue;
     const Slab slab = unit_slab(grid, u);
     std::uint64_t sum = 0;
-    if (slab.start.empty()) {  // 0 axes: a contiguous scalar
-      source.read_unit(u, results);
-      writer.add(u, nullptr, results, 0);  // the checksum of what write_chunk() stores
+    if (slab.start.empty()) {  // 0 axes: not chunked over the grid
+      source.read_unit(u, records);
+      writer.add(u, nullptr, records, 0);  // the checksum of what write_chunk() stores
       continue;
     }
-    if (!source.read_stored(u, stored, results, sum)) {
-      source.read_unit(u, results);
-      sum = encode_stored(grid, slab, results, stored, buf);
+    if (!source.read_stored(u, stored, records, sum)) {
+      source.read_unit(u, records);
+      sum = encode_stored(grid, schema, slab, records, stored);
     }
-    writer.add(u, &stored, results, sum);
+    writer.add(u, &stored, records, sum);
   }
   if (times) times->copy += seconds_since(start);
   return writer.finish(times);
@@ -183,6 +185,7 @@ struct ResultFile::Impl {
   std::string path;
   std::string partial;
   Sweep sweep;                   ///< what the file is for (finish writes the canonical file)
+  RecordSchema schema;           ///< what it stores per cell
   h5::Grid grid;
   bool overwrite = false;        ///< the run was forced: finish() may replace an existing `path`
   ShardSpec shard;               ///< the chunks this file is for (count 0: all)
@@ -195,7 +198,7 @@ struct ResultFile::Impl {
   std::vector<unsigned char> buf;
   h5::StoredChunk stored;     ///< the unit being written
   h5::StoredChunk read_back;  ///< a unit of an earlier session, from the partial file
-  std::vector<RunResult> scratch;
+  Columns scratch;
   /// The canonical file "<path>.tmp", written while the sweep runs (not for shards or 0 axes):
   /// unit u goes in once units 0..u are done, so that finish() has only to complete it. Its
   /// calls are those of the copy at finish(), so it has the same bytes. nullptr once anything
@@ -206,7 +209,7 @@ struct ResultFile::Impl {
   std::size_t canon_next = 0;  ///< units below are in `canon` or absent
   struct Waiting {
     h5::StoredChunk stored;
-    std::vector<RunResult> results;
+    Columns records;
     std::uint64_t checksum = 0;
   };
   std::map<std::size_t, Waiting> waiting;  ///< done in this session, above canon_next
@@ -216,7 +219,7 @@ struct ResultFile::Impl {
     canon_tried = true;
     if (shard.sharded() || grid.shape.empty()) return;
     try {
-      canon = std::make_unique<h5::CanonicalWriter>(path + ".tmp", sweep, grid);
+      canon = std::make_unique<h5::CanonicalWriter>(path + ".tmp", sweep, grid, schema);
       advance_canon(false);
     } catch (...) {
       drop_canon();
@@ -234,11 +237,12 @@ struct ResultFile::Impl {
     while (canon && canon_next < units) {
       const std::size_t u = canon_next;
       if (auto w = waiting.find(u); w != waiting.end()) {
-        canon->add(u, &w->second.stored, w->second.results, w->second.checksum);
+        canon->add(u, &w->second.stored, w->second.records, w->second.checksum);
         waiting.erase(w);
       } else if (done[u]) {
-        h5::read_stored(objects, h5::unit_slab(grid, u), read_back);
-        const std::uint64_t sum = h5::decode_stored(grid, h5::unit_slab(grid, u), read_back, scratch, buf);
+        const h5::Slab slab = h5::unit_slab(grid, u);
+        h5::read_stored(objects, schema, slab, read_back);
+        const std::uint64_t sum = h5::decode_stored(grid, schema, slab, read_back, scratch);
         if (sum != checksum[u])
           throw RuntimeError("work unit " + std::to_string(u) + " no longer matches its checksum");
         canon->add(u, &read_back, scratch, sum);
@@ -249,7 +253,7 @@ struct ResultFile::Impl {
     }
   }
   /// Unit `unit` (just written to the partial file as `stored`) for `canon`.
-  void offer_canon(std::size_t unit, std::span<const RunResult> results, std::uint64_t sum) noexcept {
+  void offer_canon(std::size_t unit, const Columns& records, std::uint64_t sum) noexcept {
     if (!canon_tried) start_canon();
     if (!canon) return;
     try {
@@ -258,10 +262,10 @@ struct ResultFile::Impl {
         return;
       }
       if (unit == canon_next) {
-        canon->add(unit, &stored, results, sum);
+        canon->add(unit, &stored, records, sum);
         ++canon_next;
       } else {
-        waiting[unit] = Waiting{stored, std::vector<RunResult>(results.begin(), results.end()), sum};
+        waiting[unit] = Waiting{stored, records, sum};
       }
       advance_canon(false);
     } catch (...) {
@@ -311,6 +315,7 @@ ResultFile& ResultFile::operator=(ResultFile&&) noexcept = default;
 ResultFile::~ResultFile() = default;
 
 const ChunkLayout& ResultFile::layout() const { return impl_->grid.layout; }
+const RecordSchema& ResultFile::schema() const { return impl_->schema; }
 const ShardSpec& ResultFile::shard() const { return impl_->shard; }
 const std::vector<std::uint8_t>& ResultFile::done() const { return impl_->done; }
 std::size_t ResultFile::units_rejected() const { return impl_->rejected; }
@@ -321,14 +326,14 @@ std::uint64_t ResultFile::free_bytes() const {
 }
 
 ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool force, std::size_t chunk_target,
-                              const ShardSpec& shard) {
+                              const ShardSpec& shard, const RecordSchema& schema) {
   h5::quiet();
   const std::string partial = path + ".partial";
   std::error_code ec;
   if (!force && fs::exists(path, ec)) throw InputError(path + ": exists; use --force to overwrite");
   if (!force && fs::exists(partial, ec))
     throw InputError(partial + ": an interrupted run exists; use --resume to continue it or --force to start over");
-  h5::check_names(path, sweep);
+  h5::check_names(path, sweep, schema);
 
   const fs::path parent = fs::path(path).parent_path();
   if (!parent.empty() && !fs::is_directory(parent, ec)) {
@@ -341,6 +346,7 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
   impl->partial = partial;
   impl->overwrite = force;
   impl->sweep = sweep;
+  impl->schema = schema;
   impl->grid = h5::grid_of(sweep, chunk_target);
   impl->shard = shard;
   check_shard_count(shard, impl->grid.layout.units.size());
@@ -348,7 +354,7 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
   impl->checksum.assign(impl->grid.layout.units.size(), 0);
   try {
     h5::with_path(partial, [&] {
-      impl->objects = h5::create_result(partial, sweep, impl->grid);
+      impl->objects = h5::create_result(partial, sweep, impl->grid, schema);
       // Protocol state of the partial file only (the canonical copy does not have it).
       h5::Obj group = h5::open_group(impl->objects.file.get(), h5::kProgressGroup);
       h5::write_attr_u8(group.get(), h5::kOverwriteAttr, force ? 1 : 0);
@@ -363,17 +369,19 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
   return ResultFile(std::move(impl));
 }
 
-ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const ShardSpec& shard) {
+ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const ShardSpec& shard,
+                              const RecordSchema& schema) {
   h5::quiet();
   const std::string partial = path + ".partial";
   std::error_code ec;
   if (!fs::exists(partial, ec)) throw InputError(partial + ": nothing to resume (no interrupted run found)");
-  h5::check_names(path, sweep);
+  h5::check_names(path, sweep, schema);
 
   auto impl = std::make_unique<Impl>();
   impl->path = path;
   impl->partial = partial;
   impl->sweep = sweep;
+  impl->schema = schema;
   const std::vector<std::size_t> shape = sweep.shape();
   impl->grid.shape.assign(shape.begin(), shape.end());
 
@@ -395,7 +403,14 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
     if (!h5::has_attr(f, "sweep")) throw InputError(partial + ": not a slipsweep result file (no 'sweep' attribute)");
     const std::string diff = describe_difference(h5::read_attr_string(f, "sweep"), sweep.normalized_json);
     if (!diff.empty()) throw InputError(partial + ": the file was written for a different sweep: " + diff);
-    h5::open_fields(impl->objects, partial, sweep, impl->grid.shape);
+    // The same kind of records: a basin run does not continue an atlas, nor the reverse.
+    const std::string kind = h5::file_kind(f), want = schema.kind();
+    if (kind != want)
+      throw InputError(partial + ": holds " + (kind == kAtlasKind ? "a stability atlas" : "basin results") +
+                       ", not " + (want == kAtlasKind ? "a stability atlas" : "basin results") +
+                       "; resume it with slipsweep " + (kind == kAtlasKind ? "fixedpoints" : "run") +
+                       " SWEEP --resume");
+    h5::open_fields(impl->objects, partial, sweep, impl->grid.shape, schema);
     h5::Progress progress = h5::read_progress(f, partial, impl->grid.shape, &impl->objects);
     impl->grid.layout = std::move(progress.layout);
     impl->grid.chunk_target = static_cast<std::size_t>(progress.chunk_target);
@@ -421,7 +436,8 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
       if (!impl->done[u]) continue;
       bool ok = false;
       try {
-        ok = h5::stored_checksum(impl->objects, h5::unit_slab(impl->grid, u), impl->buf) == impl->checksum[u];
+        ok = h5::stored_checksum(impl->objects, impl->schema, h5::unit_slab(impl->grid, u), impl->buf) ==
+             impl->checksum[u];
       } catch (const RuntimeError&) {  // unreadable: as good as wrong
       }
       if (!ok) {
@@ -443,31 +459,37 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
 }
 
 void ResultFile::write_unit(std::size_t unit, std::span<const RunResult> results) {
+  if (!impl_->schema.kind().empty())
+    throw std::logic_error("write_unit: basin results for a file of another schema");
+  write_columns(unit, basin_columns(results));
+}
+
+void ResultFile::write_columns(std::size_t unit, const Columns& columns) {
   Impl& m = *impl_;
   m.open_check();
   const std::vector<WorkUnit>& units = m.grid.layout.units;
   if (unit >= units.size())
     throw std::out_of_range("write_unit: unit " + std::to_string(unit) + " of " + std::to_string(units.size()));
   const std::size_t n = units[unit].end - units[unit].begin;
-  if (results.size() != n)
+  if (columns.cells != n)
     throw std::invalid_argument("write_unit: unit " + std::to_string(unit) + " has " + std::to_string(n) +
-                                " cells, got " + std::to_string(results.size()) + " results");
+                                " cells, got " + std::to_string(columns.cells) + " records");
   // The chunk is encoded once, here, and its bytes go to the partial file and to the early
   // canonical copy.
   const h5::Slab slab = h5::unit_slab(m.grid, unit);
   h5::with_path(m.partial, [&] {
     try {
-      if (slab.start.empty()) {  // 0 axes: a contiguous scalar
-        m.checksum[unit] = h5::write_chunk(m.objects, slab, results, m.buf);
+      if (slab.start.empty()) {  // 0 axes: not chunked over the grid
+        m.checksum[unit] = h5::write_chunk(m.objects, m.schema, slab, columns);
       } else {
-        m.checksum[unit] = h5::encode_stored(m.grid, slab, results, m.stored, m.buf);
-        h5::write_stored(m.objects, slab, m.stored);
+        m.checksum[unit] = h5::encode_stored(m.grid, m.schema, slab, columns, m.stored);
+        h5::write_stored(m.objects, m.schema, slab, m.stored);
       }
     } catch (const RuntimeError& e) {
       throw RuntimeError(std::string(e.what()) + " (work unit " + std::to_string(unit) + ")");
     }
   });
-  m.offer_canon(unit, results, m.checksum[unit]);  // before its flag: not taken for an earlier session's
+  m.offer_canon(unit, columns, m.checksum[unit]);  // before its flag: not taken for an earlier session's
   // The flag and checksum go to disk at the next checkpoint, after the data.
   m.pending.push_back(unit);
   m.done[unit] = 1;
@@ -480,6 +502,12 @@ void ResultFile::flush() {
 }
 
 ResultSummary ResultFile::finish(FinishTimes* times) {
+  const std::unique_ptr<RecordSummary> totals = finish_records(times);
+  const auto* basin = dynamic_cast<const BasinSummary*>(totals.get());
+  return basin != nullptr ? basin->totals : ResultSummary{};
+}
+
+std::unique_ptr<RecordSummary> ResultFile::finish_records(FinishTimes* times) {
   Impl& m = *impl_;
   m.open_check();
   FinishTimes spent;
@@ -493,17 +521,16 @@ ResultSummary ResultFile::finish(FinishTimes* times) {
   if (m.canon && !m.shard.sharded()) {
     // Complete the copy made while the sweep ran and publish it. The partial file's last flags
     // matter only if that fails: they are committed then, before the error leaves.
-    ResultSummary summary;
-    bool copied = false;
+    std::unique_ptr<RecordSummary> summary;
     try {
       m.advance_canon(true);
       summary = m.canon->finish(&spent);
-      copied = true;
     } catch (...) {  // copy the partial file instead (below)
+      summary.reset();
     }
     m.drop_canon();
     t = h5::Clock::now();
-    if (copied) {
+    if (summary) {
       try {
         m.check_not_taken(true);
         h5::publish(tmp, m.path, m.overwrite);
@@ -543,7 +570,7 @@ ResultSummary ResultFile::finish(FinishTimes* times) {
     h5::publish(m.partial, m.path, m.overwrite);
     lap(spent.publish);
     if (times) *times = spent;
-    return {};
+    return nullptr;
   }
   // The copy is written while the partial file exists: room for it first.
   {
@@ -551,10 +578,10 @@ ResultSummary ResultFile::finish(FinishTimes* times) {
     const fs::space_info space = fs::space(fs::absolute(m.partial, ec).parent_path(), ec);
     if (!ec) h5::check_room_for_copy(m.path, m.partial, space.available);
   }
-  ResultSummary summary;
+  std::unique_ptr<RecordSummary> summary;
   h5::with_path(tmp, [&] {
-    h5::PartialFileSource source(m.objects, m.grid, m.done, m.checksum);
-    summary = h5::write_canonical(tmp, m.sweep, m.grid, source, &spent);
+    h5::PartialFileSource source(m.objects, m.schema, m.grid, m.done, m.checksum);
+    summary = h5::write_canonical(tmp, m.sweep, m.grid, m.schema, source, &spent);
   });
   t = h5::Clock::now();
   std::error_code ec;
@@ -608,7 +635,14 @@ FileStatus read_status(const std::string& file) {
       throw InputError(name + ": not a slipsweep result file (no 'sweep' attribute)");
     FileStatus st;
     st.sweep_name = h5::read_attr_string(f.get(), "title");
-    const std::string first(kFields[0].name);
+    // The grid's shape from the first field of the file's schema (one value per cell in both).
+    const bool atlas = h5::file_kind(f.get()) == kAtlasKind;
+    if (atlas) {
+      st.command = "fixedpoints";
+      const std::string suffix = kAtlasTitleSuffix;
+      if (st.sweep_name.ends_with(suffix)) st.sweep_name.resize(st.sweep_name.size() - suffix.size());
+    }
+    const std::string first = atlas ? std::string(kAtlasCountField) : basin_schema().fields[0].name;
     if (!h5::link_exists(f.get(), first.c_str()))
       throw InputError(name + ": not a complete slipsweep result file (no dataset '" + first + "')");
     std::vector<hsize_t> shape;

@@ -6,7 +6,7 @@
 /// subset of the chunks) can be merged by a source that asks each shard in turn.
 
 #include <cstddef>
-#include <span>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -16,20 +16,19 @@
 
 namespace slipsweep::h5 {
 
-/// Provider of the finished chunks (work units) of one grid.
+/// Provider of the finished chunks (work units) of one grid, as columns of the file's schema.
 class ChunkSource {
  public:
   virtual ~ChunkSource() = default;
   /// Whether chunk `unit` is available (done).
   virtual bool has_unit(std::size_t unit) const = 0;
-  /// The results of available chunk `unit`, C order within the chunk, into `out` (resized to its
+  /// The records of available chunk `unit`, C order within the chunk, into `out` (sized for its
   /// cells), verified; RuntimeError if it cannot be read or fails verification.
-  virtual void read_unit(std::size_t unit, std::vector<RunResult>& out) = 0;
+  virtual void read_unit(std::size_t unit, Columns& out) = 0;
   /// Like read_unit(), and also the chunk's bytes as stored (h5_schema.hpp) and their checksum,
   /// verified by decoding them. false: this source has no stored bytes (write_canonical encodes
   /// `out`).
-  virtual bool read_stored(std::size_t unit, StoredChunk& stored, std::vector<RunResult>& out,
-                           std::uint64_t& checksum) {
+  virtual bool read_stored(std::size_t unit, StoredChunk& stored, Columns& out, std::uint64_t& checksum) {
     (void)unit, (void)stored, (void)out, (void)checksum;
     return false;
   }
@@ -38,21 +37,20 @@ class ChunkSource {
 /// The chunks of an open partial file, each checked against its known checksum on reading.
 class PartialFileSource final : public ChunkSource {
  public:
-  /// `objects` with its fields open, on `grid`; `done` and `checksum` per unit.
-  PartialFileSource(const ResultObjects& objects, const Grid& grid, const std::vector<std::uint8_t>& done,
-                    const std::vector<std::uint64_t>& checksum)
-      : objects_(objects), grid_(grid), done_(done), checksum_(checksum) {}
+  /// `objects` with the fields of `schema` open, on `grid`; `done` and `checksum` per unit.
+  PartialFileSource(const ResultObjects& objects, const RecordSchema& schema, const Grid& grid,
+                    const std::vector<std::uint8_t>& done, const std::vector<std::uint64_t>& checksum)
+      : objects_(objects), schema_(schema), grid_(grid), done_(done), checksum_(checksum) {}
   bool has_unit(std::size_t unit) const override { return done_.at(unit) != 0; }
-  void read_unit(std::size_t unit, std::vector<RunResult>& out) override;
-  bool read_stored(std::size_t unit, StoredChunk& stored, std::vector<RunResult>& out,
-                   std::uint64_t& checksum) override;
+  void read_unit(std::size_t unit, Columns& out) override;
+  bool read_stored(std::size_t unit, StoredChunk& stored, Columns& out, std::uint64_t& checksum) override;
 
  private:
   const ResultObjects& objects_;
+  const RecordSchema& schema_;
   const Grid& grid_;
   const std::vector<std::uint8_t>& done_;
   const std::vector<std::uint64_t>& checksum_;
-  std::vector<unsigned char> buf_;
 };
 
 /// Writes a canonical result file unit by unit, in increasing unit order: the part of
@@ -60,41 +58,41 @@ class PartialFileSource final : public ChunkSource {
 /// that both give the same bytes.
 class CanonicalWriter {
  public:
-  /// Create `target` (truncating) for `sweep` on `grid`.
-  CanonicalWriter(const std::string& target, const Sweep& sweep, const Grid& grid);
+  /// Create `target` (truncating) of `schema` for `sweep` on `grid`.
+  CanonicalWriter(const std::string& target, const Sweep& sweep, const Grid& grid, const RecordSchema& schema);
   /// An unfinished writer closes and removes its file.
   ~CanonicalWriter();
   CanonicalWriter(const CanonicalWriter&) = delete;
   CanonicalWriter& operator=(const CanonicalWriter&) = delete;
   /// Write unit `unit` (above every unit written so far): `stored` as stored, with its
-  /// `checksum`, and `results` for the summary; for 0 axes `stored` is nullptr and `results`
-  /// is written through HDF5 (with the checksum of what it stores).
-  void add(std::size_t unit, const StoredChunk* stored, std::span<const RunResult> results, std::uint64_t checksum);
+  /// `checksum`, and `records` for the summary; for 0 axes `stored` is nullptr and `records`
+  /// are written through HDF5 (with the checksum of what it stores).
+  void add(std::size_t unit, const StoredChunk* stored, const Columns& records, std::uint64_t checksum);
   /// Write the flags, checksums, summary and complete = 1, sync and close the file. `times`,
-  /// if given, receives the time of the sync (in `sync`) and of the rest since the last add (in `copy`).
-  ResultSummary finish(FinishTimes* times = nullptr);
-  const std::string& path() const { return target_; }
+  /// if given, receives the time of the sync (in `sync`) and of the rest (in `copy`).
+  std::unique_ptr<RecordSummary> finish(FinishTimes* times = nullptr);
 
  private:
   std::string target_;
   const Grid& grid_;
+  const RecordSchema& schema_;
   ResultObjects out_;
   std::vector<std::uint8_t> done_;
   std::vector<std::uint64_t> sums_;
-  ResultSummary summary_;
-  std::vector<unsigned char> buf_;
+  std::unique_ptr<RecordSummary> summary_;
   bool finished_ = false;
 };
 
-/// Write the canonical result file `target` (created, truncating) for `sweep` on `grid`: every
-/// unit `source` has, in grid order (its stored bytes copied as they are, H5Dwrite_chunk, or
-/// encoded by encode_stored() to the same bytes), its done flag and checksum, the `summary` attribute and
-/// complete = 1; synced and closed. On failure `target` is removed if this call created it.
-/// The bytes depend only on the sweep, the grid and the chunks' contents.
-/// Returns the totals it stored in the `summary` attribute.
+/// Write the canonical result file `target` (created, truncating) of `schema` for `sweep` on
+/// `grid`: every unit `source` has, in grid order (its stored bytes copied as they are,
+/// H5Dwrite_chunk, or encoded by encode_stored() to the same bytes), its done flag and checksum, the `summary`
+/// attribute (the schema's RecordSummary) and complete = 1; synced and closed. On failure
+/// `target` is removed if this call created it. The bytes depend only on the sweep, the schema,
+/// the grid and the chunks' contents. Returns the totals it stored in the `summary` attribute.
 /// `times`, if given, receives the time of the copy and of the file's sync.
-ResultSummary write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid, ChunkSource& source,
-                              FinishTimes* times = nullptr);
+std::unique_ptr<RecordSummary> write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid,
+                                               const RecordSchema& schema, ChunkSource& source,
+                                               FinishTimes* times = nullptr);
 
 /// Bytes to have free before the canonical copy of the partial file: its size (the copy holds
 /// the same chunks and objects, without the space the partial lost to rewritten metadata) plus

@@ -1,6 +1,6 @@
 /// @file h5_schema.cpp
-/// The result schema of h5_schema.hpp: objects, attributes and the chunk codec, all driven by
-/// the field table (fields.hpp).
+/// The objects of a result file (h5_schema.hpp): attributes, coordinates, fields and the chunk
+/// transfer, all driven by a record schema (records.hpp).
 
 #include "h5_schema.hpp"
 
@@ -13,6 +13,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "slipsweep/atlas.hpp"
 #include "slipsweep/model.hpp"
 #include "slipsweep/output.hpp"
 
@@ -31,10 +32,6 @@ std::string coordinate_name(const Axis& axis) {
 namespace h5 {
 namespace {
 
-constexpr const char* kModelConventions =
-    "SLIP point mass on a massless spring leg (docs/model.md of slipsweep " SLIPSWEEP_VERSION
-    "): gamma_td from vertical with the foot ahead (+x); stance state relative to the foot; apex = vertex of "
-    "the flight parabola; energy = m v^2/2 + m g y + k (l-l0)^2/2; outcome/reason as CF flags";
 constexpr int kDeflateLevel = 4;
 constexpr unsigned kCreationOrder = H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED;
 
@@ -63,6 +60,22 @@ constexpr T missing_value() {
   else return std::numeric_limits<T>::max();
 }
 
+/// The missing value of a stored type, in native byte order (8 bytes, the first field_bytes used).
+struct Missing {
+  unsigned char bytes[8];
+};
+Missing missing_of(FieldType t) {
+  Missing m{};
+  const auto put = [&](auto v) { std::memcpy(m.bytes, &v, sizeof v); };
+  switch (t) {
+    case FieldType::u8: put(missing_value<std::uint8_t>()); break;
+    case FieldType::u32: put(missing_value<std::uint32_t>()); break;
+    case FieldType::u64: put(missing_value<std::uint64_t>()); break;
+    case FieldType::f64: put(missing_value<double>()); break;
+  }
+  return m;
+}
+
 /// Continue FNV-1a hash `h` over `n` values of `size` bytes held in native order, taking each
 /// value's bytes as stored in the file (little-endian).
 std::uint64_t fnv1a_stored(std::uint64_t h, const unsigned char* p, std::size_t n, std::size_t size) {
@@ -75,9 +88,9 @@ std::uint64_t fnv1a_stored(std::uint64_t h, const unsigned char* p, std::size_t 
   return h;
 }
 
-std::string join(std::span<const std::string_view> words) {
+std::string join(const std::vector<std::string>& words) {
   std::string s;
-  for (std::string_view w : words) {
+  for (const std::string& w : words) {
     if (!s.empty()) s += ' ';
     s += w;
   }
@@ -90,13 +103,13 @@ Obj creation_plist(hid_t cls, const std::string& what) {
   return p;
 }
 
-/// One field dataset with its CF attributes; `Stored` is the C++ type of its values.
-template <class Stored>
-Obj create_field(hid_t f, const FieldInfo& info, const std::vector<hsize_t>& shape, const std::vector<hsize_t>& chunk) {
-  const std::string name(info.name);
+/// One field dataset with its CF attributes.
+Obj create_field(hid_t f, const RecordField& info, const std::vector<hsize_t>& shape,
+                 const std::vector<hsize_t>& chunk) {
+  const std::string& name = info.name;
   const std::string what = "creating dataset '" + name + "'";
   const TypeSpec spec = type_spec(info.type);
-  const Stored fill = missing_value<Stored>();
+  const Missing fill = missing_of(info.type);
   Obj dcpl = plist(H5P_DATASET_CREATE, "creating a dataset creation property list");
   check(H5Pset_attr_creation_order(dcpl.get(), kCreationOrder), what);
   check(H5Pset_obj_track_times(dcpl.get(), false), what);
@@ -105,14 +118,14 @@ Obj create_field(hid_t f, const FieldInfo& info, const std::vector<hsize_t>& sha
     check(H5Pset_shuffle(dcpl.get()), what);
     check(H5Pset_deflate(dcpl.get(), kDeflateLevel), what);
   }
-  check(H5Pset_fill_value(dcpl.get(), spec.mem_type, &fill), what);
+  check(H5Pset_fill_value(dcpl.get(), spec.mem_type, fill.bytes), what);
   Obj space = simple_space(shape);
   Obj ds{check_id(H5Dcreate2(f, name.c_str(), spec.file_type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
                   what),
          H5Dclose};
   write_attr_string(ds.get(), "units", info.units);
   write_attr_string(ds.get(), "long_name", info.long_name);
-  write_attr(ds.get(), "_FillValue", spec.file_type, spec.mem_type, &fill);
+  write_attr(ds.get(), "_FillValue", spec.file_type, spec.mem_type, fill.bytes);
   if (!info.flags.empty()) {
     std::vector<std::uint8_t> values(info.flags.size());
     for (std::size_t k = 0; k < values.size(); ++k) values[k] = static_cast<std::uint8_t>(k);
@@ -135,15 +148,36 @@ Obj create_zeroed_1d(hid_t group, const char* name, hid_t file_type, hid_t mem_t
   return ds;
 }
 
+/// The grid's shape plus the trailing dimensions of field `f`.
+std::vector<hsize_t> field_shape(const std::vector<hsize_t>& grid_shape, const RecordSchema& schema, std::size_t f) {
+  std::vector<hsize_t> shape = grid_shape;
+  for (std::size_t d : schema.fields[f].dims) shape.push_back(schema.dimensions[d].size);
+  return shape;
+}
+
+/// `slab` of the grid extended over the whole trailing dimensions of field `f` (for 0 axes
+/// and no trailing dimension: the whole scalar dataset).
+Slab field_slab(const Slab& slab, const RecordSchema& schema, std::size_t f) {
+  Slab s = slab;
+  if (schema.fields[f].dims.empty()) return s;
+  for (std::size_t d : schema.fields[f].dims) {
+    s.start.push_back(0);
+    s.count.push_back(schema.dimensions[d].size);
+    s.cells *= schema.dimensions[d].size;
+  }
+  return s;
+}
+
 }  // namespace
 
-void check_names(const std::string& path, const Sweep& sweep) {
+void check_names(const std::string& path, const Sweep& sweep, const RecordSchema& schema) {
   for (std::size_t a = 0; a < sweep.axes.size(); ++a) {
     const std::string& name = sweep.axes[a].name;
     for (std::size_t b = 0; b < a; ++b)
       if (sweep.axes[b].name == name) throw InputError(path + ": axis '" + name + "' appears twice");
     const std::string coord = coordinate_name(sweep.axes[a]);
-    bool taken = is_field_name(coord) || coord == kProgressGroup;
+    bool taken = is_field_name(coord) || schema.has_field(coord) || coord == kProgressGroup;
+    for (const IndexDimension& d : schema.dimensions) taken = taken || d.name == coord;
     for (std::size_t b = 0; b < a; ++b) taken = taken || coordinate_name(sweep.axes[b]) == coord;
     if (taken || name.empty() || name.find('/') != std::string::npos)
       throw InputError(path + ": axis '" + name +
@@ -167,7 +201,20 @@ Grid grid_of(const Sweep& sweep, std::size_t chunk_target) {
   return g;
 }
 
-ResultObjects create_result(const std::string& name, const Sweep& sweep, const Grid& grid) {
+RecordSchema schema_of_kind(const std::string& kind, const Sweep& stored, Sweep& grid) {
+  if (kind == kAtlasKind) {
+    AtlasSetup setup = atlas_setup(stored);
+    grid = std::move(setup.grid);
+    return std::move(setup.schema);
+  }
+  grid = stored;
+  return basin_schema();
+}
+
+std::string file_kind(hid_t f) { return has_attr(f, "kind") ? read_attr_string(f, "kind") : std::string(); }
+
+ResultObjects create_result(const std::string& name, const Sweep& sweep, const Grid& grid,
+                            const RecordSchema& schema) {
   if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) <= 0 || H5Zfilter_avail(H5Z_FILTER_SHUFFLE) <= 0)
     throw RuntimeError("the HDF5 library has no deflate/shuffle filter");
   Obj fcpl = creation_plist(H5P_FILE_CREATE, "creating a file creation property list");
@@ -181,11 +228,12 @@ ResultObjects create_result(const std::string& name, const Sweep& sweep, const G
   const hid_t f = fid;
 
   // Root attributes.
-  write_attr_string(f, "title", sweep.name);
+  write_attr_string(f, "title", sweep.name + schema.title_suffix);
   write_attr_string(f, "sweep", sweep.normalized_json);
   write_attr_string(f, "slipsweep_version", SLIPSWEEP_VERSION);
-  write_attr_string(f, "model_conventions", kModelConventions);
+  write_attr_string(f, "model_conventions", schema.model_conventions);
   write_attr_string(f, "Conventions", "CF-1.8");
+  for (const auto& [attr, value] : schema.attributes) write_attr_string(f, attr.c_str(), value);
   write_attr_u8(f, "complete", 0);
 
   // Coordinates: one float64 dimension scale per axis.
@@ -208,17 +256,41 @@ ResultObjects create_result(const std::string& name, const Sweep& sweep, const G
     coords.push_back(std::move(ds));
   }
 
+  // Index dimensions: int32 0 .. n-1, dimension scales.
+  std::vector<Obj> indices;
+  for (const IndexDimension& dim : schema.dimensions) {
+    Obj space = simple_space({static_cast<hsize_t>(dim.size)});
+    const std::string what = "creating index dimension '" + dim.name + "'";
+    Obj ds{check_id(H5Dcreate2(f, dim.name.c_str(), H5T_STD_I32LE, space.get(), H5P_DEFAULT, coord_dcpl.get(),
+                               H5P_DEFAULT),
+                    what),
+           H5Dclose};
+    std::vector<std::int32_t> index(dim.size);
+    for (std::size_t k = 0; k < dim.size; ++k) index[k] = static_cast<std::int32_t>(k);
+    write_all(ds.get(), H5T_NATIVE_INT32, index.data(), what);
+    check(H5DSset_scale(ds.get(), dim.name.c_str()), "making '" + dim.name + "' a dimension scale");
+    write_attr_string(ds.get(), "units", dim.units);
+    write_attr_string(ds.get(), "long_name", dim.long_name);
+    indices.push_back(std::move(ds));
+  }
+
   // Fields, each with the scales attached.
-  const std::vector<hsize_t> chunk(grid.layout.chunk_dims.begin(), grid.layout.chunk_dims.end());
-  std::size_t i = 0;
-  for_each_field([&](const FieldInfo& info, auto access) {
-    using Stored = typename decltype(access)::Stored;
-    Obj ds = create_field<Stored>(f, info, grid.shape, chunk);
+  const std::vector<hsize_t> grid_chunk(grid.layout.chunk_dims.begin(), grid.layout.chunk_dims.end());
+  out.fields.clear();
+  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+    const RecordField& info = schema.fields[i];
+    std::vector<hsize_t> chunk = grid_chunk;
+    for (std::size_t d : info.dims) chunk.push_back(schema.dimensions[d].size);
+    Obj ds = create_field(f, info, field_shape(grid.shape, schema, i), chunk);
     for (std::size_t a = 0; a < coords.size(); ++a)
       check(H5DSattach_scale(ds.get(), coords[a].get(), static_cast<unsigned>(a)),
-            "attaching scale '" + coordinate_name(sweep.axes[a]) + "' to '" + std::string(info.name) + "'");
-    out.fields[i++] = std::move(ds);
-  });
+            "attaching scale '" + coordinate_name(sweep.axes[a]) + "' to '" + info.name + "'");
+    for (std::size_t e = 0; e < info.dims.size(); ++e)
+      check(H5DSattach_scale(ds.get(), indices[info.dims[e]].get(), static_cast<unsigned>(coords.size() + e)),
+            "attaching scale '" + schema.dimensions[info.dims[e]].name + "' to '" + info.name + "'");
+    out.fields.push_back(std::move(ds));
+  }
+  indices.clear();
   coords.clear();
 
   // Progress.
@@ -241,18 +313,22 @@ ResultObjects create_result(const std::string& name, const Sweep& sweep, const G
 }
 
 void open_fields(ResultObjects& objects, const std::string& file, const Sweep& sweep,
-                 const std::vector<hsize_t>& shape) {
+                 const std::vector<hsize_t>& shape, const RecordSchema& schema) {
   const hid_t f = objects.file.get();
-  for (std::size_t i = 0; i < kFields.size(); ++i) {
-    const FieldInfo& info = kFields[i];
-    const std::string name(info.name);
+  objects.fields.clear();
+  objects.fields.resize(schema.fields.size());
+  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+    const RecordField& info = schema.fields[i];
+    const std::string& name = info.name;
     if (!link_exists(f, name.c_str()))
       throw InputError(file + ": not a complete slipsweep result file (no dataset '" + name + "')");
     Obj ds = open_dataset(f, name);
     const std::vector<hsize_t> dims = dataset_dims(ds.get(), name);
-    if (dims != shape)
-      throw InputError(file + ": dataset '" + name + "' has shape " + shape_text(dims) + ", the sweep's grid is " +
-                       shape_text(shape));
+    const std::vector<hsize_t> want = field_shape(shape, schema, i);
+    if (dims != want)
+      throw InputError(file + ": dataset '" + name + "' has shape " + shape_text(dims) + ", the sweep's grid" +
+                       (info.dims.empty() ? std::string(" is ") : std::string(" and its dimensions make ")) +
+                       shape_text(want));
     const TypeSpec spec = type_spec(info.type);
     Obj type{check_id(H5Dget_type(ds.get()), "reading the type of '" + name + "'"), H5Tclose};
     if (H5Tget_class(type.get()) != spec.cls || H5Tget_size(type.get()) != field_bytes(info.type) ||
@@ -359,63 +435,52 @@ Slab unit_slab(const Grid& grid, std::size_t unit) {
   return slab;
 }
 
-// --- chunk codec -------------------------------------------------------------------------------
+// --- chunk transfer ----------------------------------------------------------------------------
 
-std::uint64_t write_chunk(const ResultObjects& objects, const Slab& slab, std::span<const RunResult> results,
-                          std::vector<unsigned char>& buf) {
-  const std::size_t n = slab.cells;
-  if (results.size() != n) throw std::logic_error("write_chunk: result count differs from the chunk's cells");
+std::uint64_t write_chunk(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab,
+                          const Columns& columns) {
+  if (columns.cells != slab.cells || columns.data.size() != schema.fields.size())
+    throw std::logic_error("write_chunk: the columns do not match the chunk's cells or the schema's fields");
   std::uint64_t h = kFnvOffset;
-  std::size_t i = 0;
-  for_each_field([&](const FieldInfo& info, auto access) {
-    using Access = decltype(access);
-    using Stored = typename Access::Stored;
-    buf.resize(n * sizeof(Stored));
-    for (std::size_t j = 0; j < n; ++j) {
-      const Stored v = Access::get(results[j]);
-      std::memcpy(&buf[j * sizeof(Stored)], &v, sizeof v);
-    }
-    const std::string name(info.name);
-    transfer_slab(true, objects.fields[i++].get(), name, type_spec(info.type).mem_type, slab, buf.data(),
-                  "writing '" + name + "'");
-    h = fnv1a_stored(h, buf.data(), n, sizeof(Stored));
-  });
+  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+    const RecordField& info = schema.fields[i];
+    const std::size_t size = field_bytes(info.type), n = slab.cells * schema.values_per_cell(i);
+    if (columns.data[i].size() != n * size) throw std::logic_error("write_chunk: column '" + info.name + "' size");
+    // HDF5 takes a non-const buffer for both directions; writing does not modify it.
+    void* data = const_cast<unsigned char*>(columns.data[i].data());
+    transfer_slab(true, objects.fields[i].get(), info.name, type_spec(info.type).mem_type,
+                  field_slab(slab, schema, i), data, "writing '" + info.name + "'");
+    h = fnv1a_stored(h, columns.data[i].data(), n, size);
+  }
   return h;
 }
 
-std::uint64_t read_chunk(const ResultObjects& objects, const Slab& slab, std::vector<RunResult>& results,
-                         std::vector<unsigned char>& buf) {
-  const std::size_t n = slab.cells;
-  results.assign(n, RunResult{});
+std::uint64_t read_chunk(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab,
+                         Columns& columns) {
+  columns.cells = slab.cells;
+  columns.data.resize(schema.fields.size());
   std::uint64_t h = kFnvOffset;
-  std::size_t i = 0;
-  for_each_field([&](const FieldInfo& info, auto access) {
-    using Access = decltype(access);
-    using Stored = typename Access::Stored;
-    buf.resize(n * sizeof(Stored));
-    const std::string name(info.name);
-    transfer_slab(false, objects.fields[i++].get(), name, type_spec(info.type).mem_type, slab, buf.data(),
-                  "reading '" + name + "'");
-    h = fnv1a_stored(h, buf.data(), n, sizeof(Stored));
-    for (std::size_t j = 0; j < n; ++j) {
-      Stored v;
-      std::memcpy(&v, &buf[j * sizeof(Stored)], sizeof v);
-      Access::set(results[j], v);
-    }
-  });
+  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+    const RecordField& info = schema.fields[i];
+    const std::size_t size = field_bytes(info.type), n = slab.cells * schema.values_per_cell(i);
+    columns.data[i].resize(n * size);
+    transfer_slab(false, objects.fields[i].get(), info.name, type_spec(info.type).mem_type,
+                  field_slab(slab, schema, i), columns.data[i].data(), "reading '" + info.name + "'");
+    h = fnv1a_stored(h, columns.data[i].data(), n, size);
+  }
   return h;
 }
 
-std::uint64_t stored_checksum(const ResultObjects& objects, const Slab& slab, std::vector<unsigned char>& buf) {
+std::uint64_t stored_checksum(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab,
+                              std::vector<unsigned char>& buf) {
   std::uint64_t h = kFnvOffset;
-  for (std::size_t i = 0; i < kFields.size(); ++i) {
-    const FieldInfo& info = kFields[i];
-    const std::size_t size = field_bytes(info.type);
-    buf.resize(slab.cells * size);
-    const std::string name(info.name);
-    transfer_slab(false, objects.fields[i].get(), name, type_spec(info.type).mem_type, slab, buf.data(),
-                  "reading back '" + name + "'");
-    h = fnv1a_stored(h, buf.data(), slab.cells, size);
+  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+    const RecordField& info = schema.fields[i];
+    const std::size_t size = field_bytes(info.type), n = slab.cells * schema.values_per_cell(i);
+    buf.resize(n * size);
+    transfer_slab(false, objects.fields[i].get(), info.name, type_spec(info.type).mem_type,
+                  field_slab(slab, schema, i), buf.data(), "reading back '" + info.name + "'");
+    h = fnv1a_stored(h, buf.data(), n, size);
   }
   return h;
 }
@@ -428,8 +493,9 @@ namespace {
 /// is the shuffle, bit 1 the deflate.
 constexpr std::uint32_t kShuffleSkipped = 1u << 0, kDeflateSkipped = 1u << 1;
 
-/// Cells of the full chunk holding `slab`, and the position in that chunk (C order) of each cell
-/// of the slab (C order over slab.count) in `at`.
+/// Cells of the grid chunk holding `slab`, and the position in that chunk (C order) of each
+/// cell of the slab (C order over slab.count) in `at`. A field with trailing dimensions stores
+/// value j of the cell at position p at p * values_per_cell + j.
 std::size_t chunk_positions(const Grid& grid, const Slab& slab, std::vector<std::size_t>& at) {
   const std::size_t rank = slab.count.size();
   std::size_t full = 1;
@@ -448,11 +514,16 @@ std::size_t chunk_positions(const Grid& grid, const Slab& slab, std::vector<std:
   return full;
 }
 
+std::vector<hsize_t> chunk_offset(const Slab& slab, const RecordSchema& schema, std::size_t f) {
+  if (slab.start.empty()) throw std::logic_error("stored chunks need a chunked dataset (at least one axis)");
+  return field_slab(slab, schema, f).start;
+}
+
 /// deflate of `n` bytes into `dst` (room for compressBound(n)): the stream compress2() makes at
 /// the datasets' level (HDF5's deflate filter calls compress2), from one z_stream per thread
 /// that is reset, not set up again, per chunk (deflateInit allocates and clears ~256 KiB).
 std::size_t deflate_chunk(const unsigned char* src, std::size_t n, unsigned char* dst, std::size_t room,
-                          std::string_view field) {
+                          const std::string& field) {
   struct Stream {
     z_stream z{};
     bool ready = false;
@@ -461,7 +532,7 @@ std::size_t deflate_chunk(const unsigned char* src, std::size_t n, unsigned char
     }
   };
   thread_local Stream s;
-  const auto failed = [&] { return RuntimeError("compressing a chunk of '" + std::string(field) + "' failed"); };
+  const auto failed = [&] { return RuntimeError("compressing a chunk of '" + field + "' failed"); };
   if (!s.ready) {
     if (deflateInit(&s.z, kDeflateLevel) != Z_OK) throw failed();
     s.ready = true;
@@ -476,17 +547,14 @@ std::size_t deflate_chunk(const unsigned char* src, std::size_t n, unsigned char
   return room - s.z.avail_out;
 }
 
-std::vector<hsize_t> chunk_offset(const Slab& slab) {
-  if (slab.start.empty()) throw std::logic_error("stored chunks need a chunked dataset (at least one axis)");
-  return slab.start;
-}
-
 }  // namespace
 
-void read_stored(const ResultObjects& objects, const Slab& slab, StoredChunk& out) {
-  const std::vector<hsize_t> offset = chunk_offset(slab);
-  for (std::size_t i = 0; i < kFields.size(); ++i) {
-    const std::string what = "reading a chunk of '" + std::string(kFields[i].name) + "'";
+void read_stored(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab, StoredChunk& out) {
+  out.bytes.resize(schema.fields.size());
+  out.filter_mask.assign(schema.fields.size(), 0);
+  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+    const std::vector<hsize_t> offset = chunk_offset(slab, schema, i);
+    const std::string what = "reading a chunk of '" + schema.fields[i].name + "'";
     hsize_t nbytes = 0;
     check(H5Dget_chunk_storage_size(objects.fields[i].get(), offset.data(), &nbytes), what);
     out.bytes[i].resize(static_cast<std::size_t>(nbytes));
@@ -496,90 +564,97 @@ void read_stored(const ResultObjects& objects, const Slab& slab, StoredChunk& ou
   }
 }
 
-void write_stored(const ResultObjects& objects, const Slab& slab, const StoredChunk& chunk) {
-  const std::vector<hsize_t> offset = chunk_offset(slab);
-  for (std::size_t i = 0; i < kFields.size(); ++i)
+void write_stored(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab,
+                  const StoredChunk& chunk) {
+  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+    const std::vector<hsize_t> offset = chunk_offset(slab, schema, i);
     check(H5Dwrite_chunk(objects.fields[i].get(), H5P_DEFAULT, chunk.filter_mask[i], offset.data(),
                          chunk.bytes[i].size(), chunk.bytes[i].data()),
-          "writing a chunk of '" + std::string(kFields[i].name) + "'");
+          "writing a chunk of '" + schema.fields[i].name + "'");
+  }
 }
 
-std::uint64_t decode_stored(const Grid& grid, const Slab& slab, const StoredChunk& chunk,
-                            std::vector<RunResult>& results, std::vector<unsigned char>& buf) {
+std::uint64_t decode_stored(const Grid& grid, const RecordSchema& schema, const Slab& slab, const StoredChunk& chunk,
+                            Columns& columns) {
   std::vector<std::size_t> at;
   const std::size_t full = chunk_positions(grid, slab, at);
-  std::vector<unsigned char> plain;
-  results.assign(slab.cells, RunResult{});
+  if (chunk.bytes.size() != schema.fields.size()) throw std::logic_error("decode_stored: not a chunk of the schema");
+  std::vector<unsigned char> plain, inflated;
+  columns.cells = slab.cells;
+  columns.data.resize(schema.fields.size());
   std::uint64_t h = kFnvOffset;
-  std::size_t i = 0;
-  for_each_field([&](const FieldInfo& info, auto access) {
-    using Stored = typename decltype(access)::Stored;
-    const std::size_t size = sizeof(Stored), bytes = full * size;
+  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+    const RecordField& info = schema.fields[i];
+    const std::size_t size = field_bytes(info.type), per = schema.values_per_cell(i);
+    const std::size_t values = full * per, bytes = values * size;
     const std::vector<unsigned char>& in = chunk.bytes[i];
-    const std::uint32_t mask = chunk.filter_mask[i++];
+    const std::uint32_t mask = chunk.filter_mask[i];
     const auto bad = [&](const char* why) {
-      return RuntimeError("a chunk of '" + std::string(info.name) + "' does not decode (" + why + ")");
+      return RuntimeError("a chunk of '" + info.name + "' does not decode (" + why + ")");
     };
     // Inflate (unless the deflate was skipped), then undo the shuffle: byte b of value k is at
-    // b * full + k.
+    // b * values + k.
     const unsigned char* shuffled = in.data();
     if (!(mask & kDeflateSkipped)) {
-      buf.resize(bytes);
+      inflated.resize(bytes);
       uLongf out_bytes = static_cast<uLongf>(bytes);
-      if (uncompress(buf.data(), &out_bytes, in.data(), static_cast<uLong>(in.size())) != Z_OK) throw bad("inflate");
+      if (uncompress(inflated.data(), &out_bytes, in.data(), static_cast<uLong>(in.size())) != Z_OK)
+        throw bad("inflate");
       if (out_bytes != bytes) throw bad("wrong size");
-      shuffled = buf.data();
+      shuffled = inflated.data();
     } else if (in.size() != bytes) {
       throw bad("wrong size");
     }
     plain.resize(bytes);
     if (size > 1 && !(mask & kShuffleSkipped)) {
       for (std::size_t b = 0; b < size; ++b)
-        for (std::size_t k = 0; k < full; ++k) plain[k * size + b] = shuffled[b * full + k];
+        for (std::size_t k = 0; k < values; ++k) plain[k * size + b] = shuffled[b * values + k];
     } else {
       std::memcpy(plain.data(), shuffled, bytes);
     }
-    for (std::size_t c = 0; c < slab.cells; ++c) {
-      Stored v;
-      std::memcpy(&v, &plain[at[c] * size], size);
-      decltype(access)::set(results[c], v);
-      h = fnv1a_stored(h, reinterpret_cast<const unsigned char*>(&v), 1, size);
-    }
-  });
+    std::vector<unsigned char>& col = columns.data[i];
+    col.resize(slab.cells * per * size);
+    for (std::size_t c = 0; c < slab.cells; ++c)
+      std::memcpy(&col[c * per * size], &plain[at[c] * per * size], per * size);
+    h = fnv1a_stored(h, col.data(), slab.cells * per, size);
+  }
   return h;
 }
 
-std::uint64_t encode_stored(const Grid& grid, const Slab& slab, std::span<const RunResult> results, StoredChunk& out,
-                            std::vector<unsigned char>& buf) {
-  if (results.size() != slab.cells) throw std::logic_error("encode_stored: result count differs from the chunk's cells");
+std::uint64_t encode_stored(const Grid& grid, const RecordSchema& schema, const Slab& slab, const Columns& columns,
+                            StoredChunk& out) {
+  if (columns.cells != slab.cells || columns.data.size() != schema.fields.size())
+    throw std::logic_error("encode_stored: the columns do not match the chunk's cells or the schema's fields");
   std::vector<std::size_t> at;
   const std::size_t full = chunk_positions(grid, slab, at);
+  out.bytes.resize(schema.fields.size());
+  out.filter_mask.assign(schema.fields.size(), 0);
+  std::vector<unsigned char> plain, shuffled;
   std::uint64_t h = kFnvOffset;
-  std::size_t i = 0;
-  for_each_field([&](const FieldInfo& info, auto access) {
-    using Stored = typename decltype(access)::Stored;
-    const std::size_t size = sizeof(Stored), bytes = full * size;
+  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+    const RecordField& info = schema.fields[i];
+    const std::size_t size = field_bytes(info.type), per = schema.values_per_cell(i);
+    const std::size_t values = full * per, bytes = values * size;
+    const std::vector<unsigned char>& col = columns.data[i];
+    if (col.size() != slab.cells * per * size) throw std::logic_error("encode_stored: column '" + info.name + "' size");
     // The chunk's values (the fill value outside the grid), shuffled.
-    const Stored fill = missing_value<Stored>();
-    buf.resize(bytes);
-    for (std::size_t k = 0; k < full; ++k) std::memcpy(&buf[k * size], &fill, size);
-    for (std::size_t c = 0; c < slab.cells; ++c) {
-      const Stored v = decltype(access)::get(results[c]);
-      std::memcpy(&buf[at[c] * size], &v, size);
-      h = fnv1a_stored(h, reinterpret_cast<const unsigned char*>(&v), 1, size);
-    }
-    std::vector<unsigned char> shuffled(bytes);
+    const Missing fill = missing_of(info.type);
+    plain.resize(bytes);
+    for (std::size_t k = 0; k < values; ++k) std::memcpy(&plain[k * size], fill.bytes, size);
+    for (std::size_t c = 0; c < slab.cells; ++c)
+      std::memcpy(&plain[at[c] * per * size], &col[c * per * size], per * size);
+    h = fnv1a_stored(h, col.data(), slab.cells * per, size);
+    const unsigned char* src = plain.data();
     if (size > 1) {
+      shuffled.resize(bytes);
       for (std::size_t b = 0; b < size; ++b)
-        for (std::size_t k = 0; k < full; ++k) shuffled[b * full + k] = buf[k * size + b];
-    } else {
-      shuffled = buf;
+        for (std::size_t k = 0; k < values; ++k) shuffled[b * values + k] = plain[k * size + b];
+      src = shuffled.data();
     }
     std::vector<unsigned char>& dst = out.bytes[i];
     dst.resize(compressBound(static_cast<uLong>(bytes)));
-    dst.resize(deflate_chunk(shuffled.data(), bytes, dst.data(), dst.size(), info.name));
-    out.filter_mask[i++] = 0;
-  });
+    dst.resize(deflate_chunk(src, bytes, dst.data(), dst.size(), info.name));
+  }
   return h;
 }
 
