@@ -619,13 +619,16 @@ std::uint64_t estimated_output_bytes(const Sweep& sweep) {
   return static_cast<std::uint64_t>(sweep.cell_count()) * output_bytes_per_cell();
 }
 
-void check_output_fits(const Sweep& sweep, const std::string& output_path) {
+void check_output_fits(const Sweep& sweep, const std::string& output_path, std::uint64_t bytes_per_cell) {
   namespace fs = std::filesystem;
   std::vector<std::uint64_t> counts;
   for (const Axis& a : sweep.axes) counts.push_back(a.values.size());
   std::uint64_t cells = 0;
   if (const auto too_large = grid_too_large(counts, cells)) throw InputError(output_path + ": " + *too_large);
-  const std::uint64_t need = cells * output_bytes_per_cell();
+  const std::uint64_t per_cell = bytes_per_cell > 0 ? bytes_per_cell : output_bytes_per_cell();
+  const std::uint64_t need = cells > 0 && per_cell > std::numeric_limits<std::uint64_t>::max() / cells
+                                    ? std::numeric_limits<std::uint64_t>::max()
+                                    : cells * per_cell;
 
   // nearest existing parent directory of the output
   std::error_code ec;

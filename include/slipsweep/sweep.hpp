@@ -108,7 +108,9 @@ std::uint64_t output_bytes_per_cell();
 std::uint64_t estimated_output_bytes(const Sweep& sweep);
 /// Throws InputError when the grid is too large to index or its output would not fit twice (the
 /// partial file and the final copy) in the free space of the file system holding `output_path`.
-void check_output_fits(const Sweep& sweep, const std::string& output_path);
+/// `bytes_per_cell`: of the file's record schema before compression (0: basin results,
+/// output_bytes_per_cell()).
+void check_output_fits(const Sweep& sweep, const std::string& output_path, std::uint64_t bytes_per_cell = 0);
 /// "" when two normalized sweep JSON texts describe the same sweep (the "output" key is
 /// ignored); otherwise the first difference, e.g. "model.k: 20000 in the file, 25000 in the sweep".
 std::string describe_difference(const std::string& file_json, const std::string& sweep_json);
