@@ -34,6 +34,7 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(HDF5 REQUIRED COMPONENTS C HL)
+find_package(ZLIB REQUIRED)  # the canonical copy decodes stored chunks (h5_schema.cpp)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 
@@ -59,8 +60,22 @@ add_library(slipsweep_core
   src/atlas_json.cpp
 )
 target_include_directories(slipsweep_core PUBLIC include PRIVATE ${HDF5_INCLUDE_DIRS})
+# HDF5 linked statically where its -dev package ships the static libraries: the shared
+# libhdf5 loads about 35 more libraries (curl, gnutls, krb5, ...) at every start, about 20 ms
+# of CPU per process before main (docs/performance.md).
+option(SLIPSWEEP_STATIC_HDF5 "Link HDF5 statically when its static libraries are installed" ON)
+set(SLIPSWEEP_HDF5_LINK ${HDF5_LIBRARIES} ${HDF5_HL_LIBRARIES})
+if(SLIPSWEEP_STATIC_HDF5 AND HDF5_C_LIBRARY_hdf5 AND HDF5_C_LIBRARY_hdf5_hl)
+  string(REGEX REPLACE "\\.so$" ".a" hdf5_static "${HDF5_C_LIBRARY_hdf5}")
+  string(REGEX REPLACE "\\.so$" ".a" hdf5_hl_static "${HDF5_C_LIBRARY_hdf5_hl}")
+  find_library(SLIPSWEEP_SZ_LIBRARY sz)
+  if(EXISTS "${hdf5_static}" AND EXISTS "${hdf5_hl_static}" AND SLIPSWEEP_SZ_LIBRARY)
+    set(SLIPSWEEP_HDF5_LINK "${hdf5_hl_static}" "${hdf5_static}" ZLIB::ZLIB ${SLIPSWEEP_SZ_LIBRARY} m dl)
+    message(STATUS "slipsweep: HDF5 linked statically (${hdf5_static})")
+  endif()
+endif()
 target_link_libraries(slipsweep_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
-  PRIVATE ${HDF5_LIBRARIES} ${HDF5_HL_LIBRARIES})
+  PRIVATE ${SLIPSWEEP_HDF5_LINK} ZLIB::ZLIB)
 # EIGEN_FAST_MATH=0: Eigen's AVX-512 psqrt otherwise uses rsqrt14 plus Newton steps, which is
 # not correctly rounded and made SIMD lanes differ from the scalar engine in the last bit.
 target_compile_definitions(slipsweep_core PUBLIC SLIPSWEEP_VERSION="${PROJECT_VERSION}" EIGEN_FAST_MATH=0
@@ -83,4 +98,21 @@ target_link_libraries(slipsweep PRIVATE slipsweep_cli CLI11::CLI11)
 if(SLIPSWEEP_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+# Optional: a second implementation of a plane sweep in the style of Boost.Odeint (fixed-step
+# runge_kutta4 on a std::array state), for the comparison of docs/performance.md. Built only
+# where the Boost headers are installed; slipsweep itself does not use Boost.
+find_package(Boost 1.70 QUIET)
+if(Boost_FOUND)
+  add_executable(odeint_sweep tests/reference/odeint_sweep.cpp)
+  target_include_directories(odeint_sweep PRIVATE ${HDF5_INCLUDE_DIRS})
+  target_link_libraries(odeint_sweep PRIVATE Boost::headers OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
+    ${SLIPSWEEP_HDF5_LINK})
+  if(SLIPSWEEP_TESTS)
+    # The second implementation classifies the quick-start plane like slipsweep (all 4096 cells
+    # agree today; the test allows 0.5% for round-off-level differences on basin boundaries).
+    add_test(NAME odeint_reference COMMAND sh -c
+      "$<TARGET_FILE:slipsweep> run ${PROJECT_SOURCE_DIR}/sweeps/quickstart.json -o odeint_reference.h5 --force --quiet && $<TARGET_FILE:odeint_sweep> ${PROJECT_SOURCE_DIR}/sweeps/quickstart.json --compare odeint_reference.h5 --min-agreement 0.995")
+  endif()
 endif()

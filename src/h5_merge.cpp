@@ -6,8 +6,9 @@
 /// stability atlas: the root attribute `kind`, which selects the record schema), slipsweep
 /// version and chunk layout; together exactly shards 0 .. N-1 of one N, each complete (all of
 /// its chunks done, none of another shard's, not a .partial). Then write_canonical() (h5_result.hpp) writes
-/// "<out>.tmp" taking chunk u from shard u mod N, verifying its checksum as it decodes it; the
-/// same call that finishes a single run, so the bytes are the same. The temporary file is
+/// "<out>.tmp" taking chunk u from shard u mod N as stored (H5Dread_chunk / H5Dwrite_chunk),
+/// verifying its checksum as it decodes it in memory; the same call that finishes a single run,
+/// so the bytes are the same. The temporary file is
 /// renamed to `out` in one step (publish). The shards' raw-data chunk caches are off: every
 /// chunk is read exactly once, so the merge holds about one chunk of each field in memory
 /// whatever N is.
@@ -114,12 +115,31 @@ class ShardSource final : public h5::ChunkSource {
                        " does not match its checksum: the shard is damaged; compute it again with: " +
                        run_command(options_, s, "--force"));
   }
+  // The chunk as stored in its shard, copied without encoding it again (verified by decoding it).
+  bool read_stored(std::size_t unit, h5::StoredChunk& stored, Columns& out, std::uint64_t& checksum) override {
+    const h5::Slab slab = h5::unit_slab(grid_, unit);
+    if (slab.start.empty()) return false;  // 0 axes: scalar fields through read_unit
+    Shard& s = *by_index_[unit % by_index_.size()];
+    try {
+      h5::read_stored(s.objects, schema_, slab, stored);
+      checksum = h5::decode_stored(schema_, grid_, slab, stored, out, buf_);
+    } catch (const RuntimeError& e) {
+      throw InputError(s.name + ": chunk " + std::to_string(unit) + " cannot be read (" + e.what() +
+                       "): the shard is damaged; compute it again with: " + run_command(options_, s, "--force"));
+    }
+    if (checksum != s.progress.checksum.at(unit))
+      throw InputError(s.name + ": chunk " + std::to_string(unit) +
+                       " does not match its checksum: the shard is damaged; compute it again with: " +
+                       run_command(options_, s, "--force"));
+    return true;
+  }
 
  private:
   std::vector<Shard*> by_index_;
   const RecordSchema& schema_;
   const h5::Grid& grid_;
   const MergeOptions& options_;
+  std::vector<unsigned char> buf_;
 };
 
 }  // namespace

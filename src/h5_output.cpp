@@ -7,8 +7,13 @@
 /// then writes the flags and checksums of those chunks and syncs again, so a flag on disk always
 /// follows its data. resume() re-reads every done chunk and recomputes those whose bytes do not
 /// match their checksum (after a kill -9, metadata that HDF5 wrote out of order can leave a chunk
-/// index pointing at the wrong bytes). finish() writes the canonical file "<path>.tmp" from the
-/// partial file as a ChunkSource, renames it to `path` and removes the partial file. A shard
+/// index pointing at the wrong bytes). Each chunk is encoded once, by write_columns() on the
+/// writing thread (encode_stored: the datasets' shuffle + deflate, one z_stream per thread), and
+/// its stored bytes go to the partial file and, once every earlier unit is done, to the canonical
+/// file "<path>.tmp" written while the sweep runs (CanonicalWriter; not for shards or 0 axes).
+/// finish() completes that copy, or else writes "<path>.tmp" from the partial file as a
+/// ChunkSource (its chunks copied as stored and verified by decoding them in memory); either
+/// way it renames it to `path` and removes the partial file. A shard
 /// file (/progress shard attributes) computes only its own chunks and is not copied: finish()
 /// syncs it and renames the partial file to `path`; h5_merge.cpp copies the shards.
 /// The partial file remembers whether the run was forced (/progress attribute `overwrite`): only
@@ -21,9 +26,12 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <map>
+#include <memory>
 #include <stdexcept>
 #include <system_error>
 #include <utility>
@@ -43,6 +51,9 @@ constexpr const char* kOverwriteAttr = "overwrite";
 
 namespace {
 
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
 std::string megabytes(std::uint64_t bytes) { return std::to_string((bytes + (1u << 20) - 1) >> 20) + " MiB"; }
 
 }  // namespace
@@ -55,36 +66,83 @@ void PartialFileSource::read_unit(std::size_t unit, Columns& out) {
     throw RuntimeError("work unit " + std::to_string(unit) + " no longer matches its checksum");
 }
 
-std::unique_ptr<RecordSummary> write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid,
-                                               const RecordSchema& schema, ChunkSource& source) {
-  bool created = false;
-  try {
-    ResultObjects out = create_result(target, sweep, grid, schema);
-    created = true;
-    const std::size_t units = grid.layout.units.size();
-    std::vector<std::uint8_t> done(units, 0);
-    std::vector<std::uint64_t> sums(units, 0);
-    std::unique_ptr<RecordSummary> summary = schema.new_summary();
-    Columns records;
-    for (std::size_t u = 0; u < units; ++u) {
-      if (!source.has_unit(u)) continue;
-      source.read_unit(u, records);
-      sums[u] = write_chunk(out, schema, unit_slab(grid, u), records);
-      done[u] = 1;
-      summary->add(records);
-    }
-    write_progress(out, done, sums);
-    write_attr_string(out.file.get(), "summary", summary->json());
-    write_attr_u8(out.file.get(), "complete", 1);
-    out.close_objects();
-    sync_file(out.file.get(), target);
-    if (out.file.close() < 0) fail("closing the file");
-    return summary;
-  } catch (...) {
-    std::error_code ec;
-    if (created) fs::remove(target, ec);
-    throw;
+bool PartialFileSource::read_stored(std::size_t unit, StoredChunk& stored, Columns& out, std::uint64_t& checksum) {
+  const Slab slab = unit_slab(grid_, unit);
+  if (slab.start.empty()) return false;  // 0 axes: scalar (contiguous) fields, no chunk to copy
+  h5::read_stored(objects_, schema_, slab, stored);
+  checksum = decode_stored(schema_, grid_, slab, stored, out, buf_);
+  if (checksum != checksum_.at(unit))
+    throw RuntimeError("work unit " + std::to_string(unit) + " no longer matches its checksum");
+  return true;
+}
+
+CanonicalWriter::CanonicalWriter(const std::string& target, const Sweep& sweep, const Grid& grid,
+                                 const RecordSchema& schema)
+    : target_(target), grid_(grid), schema_(schema), out_(create_result(target, sweep, grid, schema)),
+      done_(grid.layout.units.size(), 0), sums_(grid.layout.units.size(), 0), summary_(schema.new_summary()) {}
+
+CanonicalWriter::~CanonicalWriter() {
+  if (finished_) return;
+  out_.close_objects();
+  out_.file.close();
+  std::error_code ec;
+  fs::remove(target_, ec);
+}
+
+void CanonicalWriter::add(std::size_t unit, const StoredChunk* stored, const Columns& columns,
+                          std::uint64_t checksum) {
+  const Slab slab = unit_slab(grid_, unit);
+  if (stored) write_stored(out_, schema_, slab, *stored);
+  else checksum = write_chunk(out_, schema_, slab, columns);
+  done_[unit] = 1;
+  sums_[unit] = checksum;
+  summary_->add(columns);
+}
+
+std::unique_ptr<RecordSummary> CanonicalWriter::finish(FinishTimes* times) {
+  const auto start = Clock::now();
+  write_progress(out_, done_, sums_);
+  write_attr_string(out_.file.get(), "summary", summary_->json());
+  write_attr_u8(out_.file.get(), "complete", 1);
+  out_.close_objects();
+  const auto synced = Clock::now();
+  sync_file(out_.file.get(), target_);
+  if (times) {
+    times->copy += std::chrono::duration<double>(synced - start).count();
+    times->sync += seconds_since(synced);
   }
+  if (out_.file.close() < 0) fail("closing the file");
+  finished_ = true;
+  return std::move(summary_);
+}
+
+std::unique_ptr<RecordSummary> write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid,
+                                               const RecordSchema& schema, ChunkSource& source,
+                                               FinishTimes* times) {
+  const auto start = Clock::now();
+  CanonicalWriter writer(target, sweep, grid, schema);
+  Columns records;
+  std::vector<unsigned char> buf;
+  StoredChunk stored;
+  // Each chunk is copied as stored: decoded once (to verify it and for the summary), never
+  // encoded again. A source without stored bytes is encoded here the way HDF5's filters do.
+  for (std::size_t u = 0; u < grid.layout.units.size(); ++u) {
+    if (!source.has_unit(u)) continue;
+    const Slab slab = unit_slab(grid, u);
+    std::uint64_t sum = 0;
+    if (slab.start.empty()) {  // 0 axes: scalar fields through HDF5
+      source.read_unit(u, records);
+      writer.add(u, nullptr, records, 0);  // the checksum of what write_chunk() stores
+      continue;
+    }
+    if (!source.read_stored(u, stored, records, sum)) {
+      source.read_unit(u, records);
+      sum = encode_stored(schema, grid, slab, records, stored, buf);
+    }
+    writer.add(u, &stored, records, sum);
+  }
+  if (times) times->copy += seconds_since(start);
+  return writer.finish(times);
 }
 
 void check_room_for_copy(const std::string& path, const std::string& partial, std::uint64_t available) {
@@ -145,6 +203,82 @@ struct ResultFile::Impl {
   bool finished = false;
   h5::ResultObjects objects;
   std::vector<unsigned char> buf;
+  h5::StoredChunk stored;     ///< the unit being written
+  h5::StoredChunk read_back;  ///< a unit of an earlier session, from the partial file
+  Columns scratch;            ///< the records of `read_back`
+  /// The canonical file "<path>.tmp", written while the sweep runs (not for shards or 0 axes):
+  /// unit u goes in once units 0..u are done, so that finish() has only to complete it. Its
+  /// calls are those of the copy at finish(), so it has the same bytes. nullptr once anything
+  /// failed with it (a unit written again after its copy, an I/O error): finish() then copies
+  /// the partial file as before.
+  std::unique_ptr<h5::CanonicalWriter> canon;
+  bool canon_tried = false;    ///< started on the first written unit, by the writing thread
+  std::size_t canon_next = 0;  ///< units below are in `canon` or absent
+  struct Waiting {
+    h5::StoredChunk stored;
+    Columns columns;  ///< for the summary
+    std::uint64_t checksum = 0;
+  };
+  std::map<std::size_t, Waiting> waiting;  ///< done in this session, above canon_next
+
+  /// Start `canon` (at the first unit written): an error only means no early copy.
+  void start_canon() {
+    canon_tried = true;
+    if (shard.sharded() || grid.shape.empty()) return;
+    try {
+      canon = std::make_unique<h5::CanonicalWriter>(path + ".tmp", sweep, grid, schema);
+      advance_canon(false);
+    } catch (...) {
+      drop_canon();
+    }
+  }
+  void drop_canon() noexcept {
+    canon.reset();
+    waiting.clear();
+  }
+  /// Add to `canon` every unit from canon_next on that is done: waiting ones from memory, those
+  /// of earlier sessions from the partial file (verified); stop at the first unit not done, or
+  /// skip it when finishing.
+  void advance_canon(bool finishing) {
+    const std::size_t units = grid.layout.units.size();
+    while (canon && canon_next < units) {
+      const std::size_t u = canon_next;
+      if (auto w = waiting.find(u); w != waiting.end()) {
+        canon->add(u, &w->second.stored, w->second.columns, w->second.checksum);
+        waiting.erase(w);
+      } else if (done[u]) {
+        const h5::Slab slab = h5::unit_slab(grid, u);
+        h5::read_stored(objects, schema, slab, read_back);
+        const std::uint64_t sum = h5::decode_stored(schema, grid, slab, read_back, scratch, buf);
+        if (sum != checksum[u])
+          throw RuntimeError("work unit " + std::to_string(u) + " no longer matches its checksum");
+        canon->add(u, &read_back, scratch, sum);
+      } else if (!finishing) {
+        return;
+      }
+      ++canon_next;
+    }
+  }
+  /// Unit `unit` (just written to the partial file as `stored`, its records `columns`) for `canon`.
+  void offer_canon(std::size_t unit, const Columns& columns, std::uint64_t sum) noexcept {
+    if (!canon_tried) start_canon();
+    if (!canon) return;
+    try {
+      if (unit < canon_next) {  // written again after its copy: the copy at finish() takes over
+        drop_canon();
+        return;
+      }
+      if (unit == canon_next) {
+        canon->add(unit, &stored, columns, sum);
+        ++canon_next;
+      } else {
+        waiting[unit] = Waiting{stored, columns, sum};
+      }
+      advance_canon(false);
+    } catch (...) {
+      drop_canon();
+    }
+  }
 
   /// An unfinished file keeps the units written since the last checkpoint.
   ~Impl() {
@@ -347,13 +481,22 @@ void ResultFile::write_columns(std::size_t unit, const Columns& columns) {
   if (columns.cells != n)
     throw std::invalid_argument("write_unit: unit " + std::to_string(unit) + " has " + std::to_string(n) +
                                 " cells, got " + std::to_string(columns.cells) + " records");
+  // The chunk is encoded once, here (on the writing thread, with its own z_stream), and its
+  // bytes go to the partial file and to the early canonical copy.
+  const h5::Slab slab = h5::unit_slab(m.grid, unit);
   h5::with_path(m.partial, [&] {
     try {
-      m.checksum[unit] = h5::write_chunk(m.objects, m.schema, h5::unit_slab(m.grid, unit), columns);
+      if (slab.start.empty()) {  // 0 axes: scalar fields through HDF5
+        m.checksum[unit] = h5::write_chunk(m.objects, m.schema, slab, columns);
+      } else {
+        m.checksum[unit] = h5::encode_stored(m.schema, m.grid, slab, columns, m.stored, m.buf);
+        h5::write_stored(m.objects, m.schema, slab, m.stored);
+      }
     } catch (const RuntimeError& e) {
       throw RuntimeError(std::string(e.what()) + " (work unit " + std::to_string(unit) + ")");
     }
   });
+  m.offer_canon(unit, columns, m.checksum[unit]);  // before its flag: not taken for an earlier session's
   // The flag and checksum go to disk at the next checkpoint, after the data.
   m.pending.push_back(unit);
   m.done[unit] = 1;
@@ -365,18 +508,61 @@ void ResultFile::flush() {
   h5::with_path(m.partial, [&] { m.commit(); });
 }
 
-ResultSummary ResultFile::finish() {
-  const std::unique_ptr<RecordSummary> totals = finish_records();
+ResultSummary ResultFile::finish(FinishTimes* times) {
+  const std::unique_ptr<RecordSummary> totals = finish_records(times);
   const auto* basin = dynamic_cast<const BasinSummary*>(totals.get());
   return basin != nullptr ? basin->totals : ResultSummary{};
 }
 
-std::unique_ptr<RecordSummary> ResultFile::finish_records() {
+std::unique_ptr<RecordSummary> ResultFile::finish_records(FinishTimes* times) {
   Impl& m = *impl_;
   m.open_check();
+  FinishTimes spent;
+  auto t = h5::Clock::now();
+  const auto lap = [&](double& phase) {
+    const auto now = h5::Clock::now();
+    phase += std::chrono::duration<double>(now - t).count();
+    t = now;
+  };
   const std::string tmp = m.path + ".tmp";
+  if (m.canon && !m.shard.sharded()) {
+    // Complete the copy made while the sweep ran and publish it. The partial file's last flags
+    // matter only if that fails: they are committed then, before the error leaves.
+    std::unique_ptr<RecordSummary> summary;
+    bool copied = false;
+    try {
+      m.advance_canon(true);
+      summary = m.canon->finish(&spent);
+      copied = true;
+    } catch (...) {  // copy the partial file instead (below)
+    }
+    m.drop_canon();
+    t = h5::Clock::now();
+    if (copied) {
+      try {
+        m.check_not_taken(true);
+        h5::publish(tmp, m.path, m.overwrite);
+      } catch (...) {
+        std::error_code ec;
+        fs::remove(tmp, ec);
+        h5::with_path(m.partial, [&] { m.commit(); });
+        throw;
+      }
+      // Published: the partial file has served its purpose.
+      m.pending.clear();
+      m.objects.close_objects();
+      m.objects.file.close();
+      m.finished = true;
+      std::error_code ec;
+      fs::remove(m.partial, ec);
+      lap(spent.publish);
+      if (times) *times = spent;
+      return summary;
+    }
+  }
   h5::with_path(m.partial, [&] { m.commit(); });
   m.check_not_taken(true);
+  lap(spent.commit);
   if (m.shard.sharded()) {  // a shard is renamed, not copied: the merge makes the canonical file
     std::size_t missing = 0;
     for (std::size_t u = 0; u < m.done.size(); ++u) missing += m.shard.owns(u) && !m.done[u];
@@ -384,11 +570,14 @@ std::unique_ptr<RecordSummary> ResultFile::finish_records() {
       throw RuntimeError(m.partial + ": cannot finish shard " + m.shard.text() + ": " + std::to_string(missing) +
                          " of its chunks are not done");
     h5::with_path(m.partial, [&] { h5::sync_file(m.objects.file.get(), m.partial); });
+    lap(spent.sync);
     m.objects.close_objects();
     const herr_t closed = m.objects.file.close();
     m.finished = true;
     if (closed < 0) h5::fail(m.partial + ": closing the file");
     h5::publish(m.partial, m.path, m.overwrite);
+    lap(spent.publish);
+    if (times) *times = spent;
     return nullptr;
   }
   // The copy is written while the partial file exists: room for it first.
@@ -400,8 +589,9 @@ std::unique_ptr<RecordSummary> ResultFile::finish_records() {
   std::unique_ptr<RecordSummary> summary;
   h5::with_path(tmp, [&] {
     h5::PartialFileSource source(m.objects, m.schema, m.grid, m.done, m.checksum);
-    summary = h5::write_canonical(tmp, m.sweep, m.grid, m.schema, source);
+    summary = h5::write_canonical(tmp, m.sweep, m.grid, m.schema, source, &spent);
   });
+  t = h5::Clock::now();
   std::error_code ec;
   m.objects.close_objects();
   const herr_t closed = m.objects.file.close();
@@ -417,6 +607,8 @@ std::unique_ptr<RecordSummary> ResultFile::finish_records() {
     throw;
   }
   fs::remove(m.partial, ec);
+  lap(spent.publish);
+  if (times) *times = spent;
   return summary;
 }
 

@@ -59,6 +59,14 @@ class BasinSummary final : public RecordSummary {
 /// Free space below which a sweep stops at its next checkpoint, resumable [bytes].
 inline constexpr std::uint64_t kLowDiskReserveBytes = 16ull << 20;
 
+/// Wall time of the steps of ResultFile::finish() [s] (`slipsweep run --verbose`).
+struct FinishTimes {
+  double commit = 0.0;   ///< the last checkpoint of the partial file (data synced, then flags)
+  double copy = 0.0;     ///< the canonical copy: chunks read, verified and written (shards: 0)
+  double sync = 0.0;     ///< fsync of the finished file
+  double publish = 0.0;  ///< closing, renaming to the output and removing the partial file
+};
+
 /// A result file being written: its records follow `schema` (default: basin results). Every
 /// file of every schema goes through the same protocol.
 class ResultFile {
@@ -112,7 +120,9 @@ class ResultFile {
   /// units written since the last flush and flush again, so a flag on disk always follows its data.
   void flush();
   /// Write the canonical result: a fresh file "<path>.tmp" with the same layout, filled chunk
-  /// by chunk in grid order from "<path>.partial" (each chunk checked against its checksum),
+  /// by chunk in grid order from "<path>.partial" (each chunk checked against its checksum; the
+  /// chunks written in this session go in while the sweep runs, as soon as every earlier one is
+  /// done, so that a sweep run in order leaves finish() only the flags and the summary),
   /// with the `summary` attribute (the schema's RecordSummary) computed from the data and no
   /// object times;
   /// then rename it to `path` (atomically replacing an existing result only if the run was
@@ -125,9 +135,10 @@ class ResultFile {
   /// /progress flags and checksums, which the merge checks) is synced and renamed to `path`;
   /// RuntimeError if some of its chunks are not done.
   /// Returns the totals of the whole file (those of its `summary`; nullptr for a shard).
-  std::unique_ptr<RecordSummary> finish_records();
+  /// `times`, if given, receives where the call spent its time.
+  std::unique_ptr<RecordSummary> finish_records(FinishTimes* times = nullptr);
   /// finish_records() of a basin file: its totals (empty for a shard or another schema).
-  ResultSummary finish();
+  ResultSummary finish(FinishTimes* times = nullptr);
 
  private:
   struct Impl;
