@@ -280,7 +280,9 @@ void run_cells_parallel(const Sweep& sweep, EngineKind engine, int threads, RunR
 
 SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions& options) {
   using Clock = std::chrono::steady_clock;
-  const auto seconds = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); };
+  const auto seconds = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double>(b - a).count();
+  };
   const auto t0 = Clock::now();
   const ChunkLayout& layout = file.layout();
   std::vector<std::size_t> todo;
