@@ -125,4 +125,34 @@ std::uint64_t read_chunk(const ResultObjects& objects, const RecordSchema& schem
 std::uint64_t stored_checksum(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab,
                               std::vector<unsigned char>& buf);
 
+// --- stored chunks: the filtered bytes, copied without decoding and encoding them again ---------
+// A field's chunk is the grid's chunk (grid.layout.chunk_dims) times the field's whole trailing
+// dimensions; an edge chunk holds the fill value outside the grid. Stored bytes exist only for
+// chunked datasets: not for a sweep of 0 axes (whose fields without trailing dimensions are
+// scalar and contiguous), which goes through write_chunk / read_chunk.
+
+/// One chunk of every field of a schema as it is stored in the file (after the shuffle and
+/// deflate filters).
+struct StoredChunk {
+  std::vector<std::vector<unsigned char>> bytes;  ///< per field, in schema order
+  std::vector<std::uint32_t> filter_mask;         ///< per field; bit i set: filter i was skipped
+};
+/// Read the chunk holding `slab` of every field of `schema` as stored (H5Dread_chunk). Not for 0 axes.
+void read_stored(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab, StoredChunk& out);
+/// Write `chunk` as stored into the chunk holding `slab` of every field (H5Dwrite_chunk).
+void write_stored(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab,
+                  const StoredChunk& chunk);
+/// Undo the filters of `chunk` (the chunk of which `slab` is the part inside the grid) into
+/// `columns` (sized for slab.cells); returns the checksum of the values inside the grid, as
+/// write_chunk() does. RuntimeError if a field does not decode to its chunk's size.
+std::uint64_t decode_stored(const RecordSchema& schema, const Grid& grid, const Slab& slab, const StoredChunk& chunk,
+                            Columns& columns, std::vector<unsigned char>& buf);
+/// Encode `columns` (the records of the cells of `slab`) the way the datasets' filters do:
+/// values outside the grid hold the fill value, then shuffle, then deflate at the datasets'
+/// level (one z_stream per thread, reset per chunk). The bytes equal those that H5Dwrite stores
+/// for the same chunk (tests/test_h5_output.cpp compares them, for basin and atlas schemas).
+/// Returns the chunk's checksum, as write_chunk() does. Little-endian hosts (the stored types).
+std::uint64_t encode_stored(const RecordSchema& schema, const Grid& grid, const Slab& slab, const Columns& columns,
+                            StoredChunk& out, std::vector<unsigned char>& buf);
+
 }  // namespace slipsweep::h5

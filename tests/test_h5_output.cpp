@@ -16,6 +16,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <string>
@@ -1072,6 +1073,134 @@ TEST_CASE("h5: write_canonical takes the chunks a source has, in grid order", "[
   CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 1);  // only `f`
 }
 
+namespace {
+/// The stored-chunk round trip over `schema` for `sweep` in chunks of `target` cells: every unit
+/// written through HDF5 (write_chunk, with the checksum `expected(unit)`), then read as stored:
+/// encode_stored of the same columns gives HDF5's bytes, decode_stored gives the columns back, a
+/// flipped bit in field `flip` is caught; a unit that no longer matches its checksum stops the
+/// canonical copy, which leaves no file.
+void check_stored_chunks(const TempDir& tmp, const Sweep& sweep, const RecordSchema& schema, std::size_t target,
+                         const std::function<Columns(const WorkUnit&)>& columns_of,
+                         const std::function<std::uint64_t(const WorkUnit&)>& expected, std::size_t flip) {
+  const h5::Grid grid = h5::grid_of(sweep, target);
+  const std::size_t units = grid.layout.units.size();
+  const std::string path = tmp.file("stored.h5");
+  h5::ResultObjects objects = h5::create_result(path, sweep, grid, schema);
+  std::vector<unsigned char> buf;
+  std::vector<std::uint64_t> sums(units);
+  for (std::size_t u = 0; u < units; ++u) {
+    sums[u] = h5::write_chunk(objects, schema, h5::unit_slab(grid, u), columns_of(grid.layout.units[u]));
+    REQUIRE(sums[u] == expected(grid.layout.units[u]));
+  }
+  REQUIRE(H5Fflush(objects.file.get(), H5F_SCOPE_GLOBAL) >= 0);
+  for (std::size_t u = 0; u < units; ++u) {
+    INFO("unit " << u);
+    const h5::Slab slab = h5::unit_slab(grid, u);
+    const Columns cells = columns_of(grid.layout.units[u]);
+    h5::StoredChunk written, encoded;
+    h5::read_stored(objects, schema, slab, written);
+    CHECK(h5::encode_stored(schema, grid, slab, cells, encoded, buf) == sums[u]);
+    REQUIRE(written.bytes.size() == schema.fields.size());
+    for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+      INFO("field " << schema.fields[i].name);
+      CHECK(written.filter_mask[i] == 0);
+      CHECK(encoded.bytes[i] == written.bytes[i]);  // the same bytes as HDF5's shuffle + deflate
+    }
+    Columns back;
+    CHECK(h5::decode_stored(schema, grid, slab, written, back, buf) == sums[u]);
+    CHECK(back.cells == cells.cells);
+    CHECK(back.data == cells.data);
+    // One flipped bit: either the stream no longer inflates or the checksum differs.
+    h5::StoredChunk flipped = written;
+    flipped.bytes[flip][flipped.bytes[flip].size() / 2] ^= 0x10;
+    bool caught = false;
+    try {
+      caught = h5::decode_stored(schema, grid, slab, flipped, back, buf) != sums[u];
+    } catch (const RuntimeError& e) {
+      caught = std::string(e.what()).find("'" + schema.fields[flip].name + "' does not decode") != std::string::npos;
+    }
+    CHECK(caught);
+  }
+  // A chunk that no longer matches its checkpointed checksum stops the copy; no target is left.
+  std::vector<std::uint8_t> done(units, 1);
+  std::vector<std::uint64_t> wrong = sums;
+  wrong[2] ^= 1;
+  h5::PartialFileSource source(objects, schema, grid, done, wrong);
+  const std::string copy = tmp.file("target.h5");
+  CHECK(message_of<RuntimeError>([&] { h5::write_canonical(copy, sweep, grid, schema, source); }) ==
+        "work unit 2 no longer matches its checksum");
+  CHECK_FALSE(fs::exists(copy));
+}
+
+Columns basin_unit_columns(const WorkUnit& u) {
+  std::vector<RunResult> cells;
+  for (std::size_t c = u.begin; c < u.end; ++c) cells.push_back(synthetic(c));
+  return basin_columns(cells);
+}
+}  // namespace
+
+TEST_CASE("h5: stored chunks: encode_stored gives HDF5's bytes, decode_stored inverts them", "[h5]") {
+  TempDir tmp;
+  const Sweep sweep = cube_sweep(kCubeJson);
+  // Shape (2, 3, 5), target 10: chunk dims (1, 2, 5); unit 1 = [10, 15) is an edge chunk (1 of 2 rows).
+  REQUIRE(h5::grid_of(sweep, 10).layout.chunk_dims == std::vector<std::size_t>{1, 2, 5});
+  check_stored_chunks(tmp, sweep, basin_schema(), 10, basin_unit_columns,
+                      [](const WorkUnit& u) { return expected_checksum(u.begin, u.end); },
+                      4 /* apex_height */);
+}
+
+TEST_CASE("h5: the canonical file written while the sweep runs has the bytes of the copy at finish", "[h5]") {
+  TempDir tmp;
+  const Sweep sweep = cube_sweep(kCubeJson);  // 4 units of target 10, unit 1 an edge chunk
+  const auto bytes = [](const std::string& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  // In order in one session: each unit goes to "<path>.tmp" as soon as it is written.
+  const std::string early = tmp.file("early.h5");
+  {
+    ResultFile file = ResultFile::create(early, sweep, false, 10);
+    write_unit(file, 0);
+    CHECK(fs::exists(early + ".tmp"));
+    for (std::size_t u = 1; u < 4; ++u) write_unit(file, u);
+    FinishTimes times;
+    CHECK(file.finish(&times).cells == 30);
+    CHECK(times.commit == 0.0);  // the early copy is published without a last checkpoint
+  }
+  CHECK_FALSE(fs::exists(early + ".tmp"));
+  CHECK_FALSE(fs::exists(early + ".partial"));
+  {
+    Id f = open_ro(early);
+    check_values(f, std::vector<bool>(30, true));
+  }
+  // A unit written again after it went to the early copy: finish() copies the partial file.
+  const std::string again = tmp.file("again.h5");
+  {
+    ResultFile file = ResultFile::create(again, sweep, false, 10);
+    for (std::size_t u = 0; u < 4; ++u) write_unit(file, u);
+    write_unit(file, 1);
+    file.finish();
+  }
+  CHECK(bytes(again) == bytes(early));
+  // Out of order, interrupted (no temporary file stays), then resumed: the units of the first
+  // session come from the partial file.
+  const std::string resumed = tmp.file("resumed.h5");
+  {
+    ResultFile file = ResultFile::create(resumed, sweep, false, 10);
+    write_unit(file, 2);
+    write_unit(file, 0);
+    file.flush();
+  }
+  CHECK_FALSE(fs::exists(resumed + ".tmp"));
+  {
+    ResultFile file = ResultFile::resume(resumed, sweep);
+    write_unit(file, 3);
+    write_unit(file, 1);
+    file.finish();
+  }
+  CHECK(bytes(resumed) == bytes(early));
+}
+
 // --- the protocol: finish and existing outputs --------------------------------------------------
 
 TEST_CASE("h5: an output that appears while an unforced sweep runs is never replaced", "[h5]") {
@@ -1445,4 +1574,70 @@ TEST_CASE("h5: an atlas file: trailing dimensions, index scales, values, checksu
     file.finish_records();
   }
   CHECK(file_bytes(damaged) == file_bytes(path));
+}
+
+TEST_CASE("h5: atlas stored chunks: encode_stored gives HDF5's bytes over the trailing dimensions", "[h5]") {
+  TempDir tmp;
+  Sweep sweep = plane_sweep();  // 3 x 5 in chunks of 4: units 1, 3 and 5 are edge chunks
+  sweep.fixed_points.max_fixed_points = 3;
+  const RecordSchema schema = atlas_schema(sweep, false);
+  const auto columns_of = [](const WorkUnit& u) {
+    std::vector<FixedPointResult> rs;
+    for (std::size_t c = u.begin; c < u.end; ++c) rs.push_back(synthetic_fixed_points(c));
+    return atlas_columns(rs, 3);
+  };
+  check_stored_chunks(tmp, sweep, schema, 4, columns_of,
+                      [](const WorkUnit& u) { return expected_atlas_checksum(u.begin, u.end); },
+                      3 /* fixed_point_multiplier_real, over both trailing dimensions */);
+}
+
+TEST_CASE("h5: the atlas's canonical file written while it runs has the bytes of the copy at finish", "[h5]") {
+  TempDir tmp;
+  Sweep sweep = plane_sweep();
+  sweep.fixed_points.max_fixed_points = 3;
+  const RecordSchema schema = atlas_schema(sweep, false);
+  // In order in one session: the early copy, published by finish_records().
+  const std::string early = tmp.file("early.h5");
+  {
+    ResultFile file = ResultFile::create(early, sweep, false, 4, {}, schema);
+    write_atlas_unit(file, 0, 3);
+    CHECK(fs::exists(early + ".tmp"));
+    for (std::size_t u = 1; u < 6; ++u) write_atlas_unit(file, u, 3);
+    FinishTimes times;
+    const auto totals = file.finish_records(&times);
+    const auto* atlas = dynamic_cast<const AtlasTotals*>(totals.get());
+    REQUIRE(atlas != nullptr);
+    CHECK(atlas->totals.cells == 15);
+    CHECK(times.commit == 0.0);  // published without a last checkpoint of the partial file
+  }
+  CHECK_FALSE(fs::exists(early + ".tmp"));
+  CHECK_FALSE(fs::exists(early + ".partial"));
+  {
+    Id f = open_ro(early);
+    CHECK(done_flags(f) == std::vector<std::uint8_t>(6, 1));
+    CHECK(checksums(f)[1] == expected_atlas_checksum(4, 5));
+  }
+  // A unit written again after its early copy: the copy of the partial file at finish.
+  const std::string again = tmp.file("again.h5");
+  {
+    ResultFile file = ResultFile::create(again, sweep, false, 4, {}, schema);
+    for (std::size_t u = 0; u < 6; ++u) write_atlas_unit(file, u, 3);
+    write_atlas_unit(file, 2, 3);
+    file.finish_records();
+  }
+  CHECK(file_bytes(again) == file_bytes(early));
+  // Out of order, interrupted, resumed: the first session's units come from the partial file.
+  const std::string resumed = tmp.file("resumed.h5");
+  {
+    ResultFile file = ResultFile::create(resumed, sweep, false, 4, {}, schema);
+    for (std::size_t u : {4, 0, 2}) write_atlas_unit(file, u, 3);
+    file.flush();
+  }
+  CHECK_FALSE(fs::exists(resumed + ".tmp"));
+  {
+    ResultFile file = ResultFile::resume(resumed, sweep, {}, schema);
+    for (std::size_t u : {5, 1, 3}) write_atlas_unit(file, u, 3);
+    file.finish_records();
+  }
+  CHECK(file_bytes(resumed) == file_bytes(early));
 }
