@@ -591,6 +591,7 @@ int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads,
   // The -o (and --shard) arguments that continue this run; `out` becomes the file it writes.
   const std::string again = "-o " + out + (shard.sharded() ? " --shard " + shard.text() : std::string());
   if (shard.sharded()) out = shard_path(out, shard);
+  if (!resume) check_output_fits(grid, out, atlas.schema.bytes_per_cell());
   install_signal_handlers(sweep_path, out, again, grace_seconds, "fixedpoints");
   ResultFile file = resume ? ResultFile::resume(out, grid, shard, atlas.schema)
                            : ResultFile::create(out, grid, force, 0, shard, atlas.schema);
