@@ -550,6 +550,14 @@ TEST_CASE("sweep json: output size estimate and free space check", "[sweep_json]
   CHECK(estimated_output_bytes(huge) == 34084860461056u);
   CHECK_THROWS_WITH(check_output_fits(huge, deep), StartsWith(deep + ": the output needs about 34085 GB but only ") &&
                                                         Contains("GB are free"));
+  // The atlas's 181 B per cell (3 fixed points kept): 2^40 x 181 B, about 199012 GB; a grid of
+  // 2^20 cells x 2^44 B per cell saturates instead of wrapping round.
+  CHECK_THROWS_WITH(check_output_fits(huge, deep, 181), StartsWith(deep + ": the output needs about 199012 GB"));
+  Sweep wide;
+  wide.axes = {values_axis("k", Param::k, std::vector<double>(std::size_t{1} << 20, 1.0))};
+  CHECK_NOTHROW(check_output_fits(wide, deep, 1));
+  CHECK_THROWS_WITH(check_output_fits(wide, deep, std::uint64_t{1} << 44), Contains("GB are free"));
+  CHECK_THROWS_WITH(check_output_fits(wide, deep, ~std::uint64_t{0} >> 2), Contains("GB are free"));
   huge.axes[1].values.push_back(1.0);  // 2^20 x (2^20 + 1) cells: over the limit
   CHECK_THROWS_WITH(check_output_fits(huge, deep), Contains("2^40"));
 }
