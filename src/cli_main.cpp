@@ -570,9 +570,11 @@ AtlasRun run_atlas(const Sweep& grid, ResultFile& file, int threads, bool quiet,
       if (file.free_bytes() < kLowDiskReserveBytes) low_disk = true;
     }
   });
-  file.flush();
-  progress.finish();
   run.interrupted = run.session.cells + run.cells_before < run.cells_total;
+  // A stopped atlas checkpoints here; a complete one at finish_records() (which publishes the
+  // canonical copy written while the units came in without it, or else commits first).
+  if (run.interrupted) file.flush();
+  progress.finish();
   run.low_disk = low_disk && run.interrupted;
   run.wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return run;
@@ -589,6 +591,7 @@ int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads,
   // The -o (and --shard) arguments that continue this run; `out` becomes the file it writes.
   const std::string again = "-o " + out + (shard.sharded() ? " --shard " + shard.text() : std::string());
   if (shard.sharded()) out = shard_path(out, shard);
+  if (!resume) check_output_fits(grid, out, atlas.schema.bytes_per_cell());
   install_signal_handlers(sweep_path, out, again, grace_seconds, "fixedpoints");
   ResultFile file = resume ? ResultFile::resume(out, grid, shard, atlas.schema)
                            : ResultFile::create(out, grid, force, 0, shard, atlas.schema);

@@ -7,8 +7,13 @@
 /// then writes the flags and checksums of those chunks and syncs again, so a flag on disk always
 /// follows its data. resume() re-reads every done chunk and recomputes those whose bytes do not
 /// match their checksum (after a kill -9, metadata that HDF5 wrote out of order can leave a chunk
-/// index pointing at the wrong bytes). finish() writes the canonical file "<path>.tmp" from the
-/// partial file as a ChunkSource, renames it to `path` and removes the partial file. A shard
+/// index pointing at the wrong bytes). Each chunk is encoded once, by write_columns() on the
+/// writing thread (encode_stored: the datasets' shuffle + deflate, one z_stream per thread), and
+/// its stored bytes go to the partial file and, once every earlier unit is done, to the canonical
+/// file "<path>.tmp" written while the sweep runs (CanonicalWriter; not for shards or 0 axes).
+/// finish() completes that copy, or else writes "<path>.tmp" from the partial file as a
+/// ChunkSource (its chunks copied as stored and verified by decoding them in memory); either
+/// way it renames it to `path` and removes the partial file. A shard
 /// file (/progress shard attributes) computes only its own chunks and is not copied: finish()
 /// syncs it and renames the partial file to `path`; h5_merge.cpp copies the shards.
 /// The partial file remembers whether the run was forced (/progress attribute `overwrite`): only
@@ -46,21 +51,6 @@ constexpr const char* kOverwriteAttr = "overwrite";
 
 namespace {
 
-/// Keep every piece of metadata of the partial file in memory until a checkpoint flushes it:
-/// chunks are written to disk as soon as they are done, and an index node evicted between
-/// checkpoints could otherwise reach the disk before the end-of-file address that covers its
-/// chunk, leaving (after a kill -9) an index pointing beyond the file that no rewrite can fix.
-void hold_metadata_until_flush(hid_t file) {
-  H5AC_cache_config_t config{};
-  config.version = H5AC__CURR_CACHE_CONFIG_VERSION;
-  check(H5Fget_mdc_config(file, &config), "reading the metadata cache configuration");
-  config.incr_mode = H5C_incr__off;
-  config.flash_incr_mode = H5C_flash_incr__off;
-  config.decr_mode = H5C_decr__off;
-  config.evictions_enabled = false;
-  check(H5Fset_mdc_config(file, &config), "setting the metadata cache configuration");
-}
-
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
@@ -78,9 +68,9 @@ void PartialFileSource::read_unit(std::size_t unit, Columns& out) {
 
 bool PartialFileSource::read_stored(std::size_t unit, StoredChunk& stored, Columns& out, std::uint64_t& checksum) {
   const Slab slab = unit_slab(grid_, unit);
-  if (slab.start.empty()) return false;  // 0 axes: not chunked over the grid
+  if (slab.start.empty()) return false;  // 0 axes: scalar (contiguous) fields, no chunk to copy
   h5::read_stored(objects_, schema_, slab, stored);
-  checksum = decode_stored(grid_, schema_, slab, stored, out);
+  checksum = decode_stored(schema_, grid_, slab, stored, out, buf_);
   if (checksum != checksum_.at(unit))
     throw RuntimeError("work unit " + std::to_string(unit) + " no longer matches its checksum");
   return true;
@@ -99,14 +89,14 @@ CanonicalWriter::~CanonicalWriter() {
   fs::remove(target_, ec);
 }
 
-void CanonicalWriter::add(std::size_t unit, const StoredChunk* stored, const Columns& records,
+void CanonicalWriter::add(std::size_t unit, const StoredChunk* stored, const Columns& columns,
                           std::uint64_t checksum) {
   const Slab slab = unit_slab(grid_, unit);
   if (stored) write_stored(out_, schema_, slab, *stored);
-  else checksum = write_chunk(out_, schema_, slab, records);
+  else checksum = write_chunk(out_, schema_, slab, columns);
   done_[unit] = 1;
   sums_[unit] = checksum;
-  summary_->add(records);
+  summary_->add(columns);
 }
 
 std::unique_ptr<RecordSummary> CanonicalWriter::finish(FinishTimes* times) {
@@ -127,10 +117,12 @@ std::unique_ptr<RecordSummary> CanonicalWriter::finish(FinishTimes* times) {
 }
 
 std::unique_ptr<RecordSummary> write_canonical(const std::string& target, const Sweep& sweep, const Grid& grid,
-                                               const RecordSchema& schema, ChunkSource& source, FinishTimes* times) {
+                                               const RecordSchema& schema, ChunkSource& source,
+                                               FinishTimes* times) {
   const auto start = Clock::now();
   CanonicalWriter writer(target, sweep, grid, schema);
   Columns records;
+  std::vector<unsigned char> buf;
   StoredChunk stored;
   // Each chunk is copied as stored: decoded once (to verify it and for the summary), never
   // encoded again. A source without stored bytes is encoded here the way HDF5's filters do.
@@ -138,14 +130,14 @@ std::unique_ptr<RecordSummary> write_canonical(const std::string& target, const 
     if (!source.has_unit(u)) continue;
     const Slab slab = unit_slab(grid, u);
     std::uint64_t sum = 0;
-    if (slab.start.empty()) {  // 0 axes: not chunked over the grid
+    if (slab.start.empty()) {  // 0 axes: scalar fields through HDF5
       source.read_unit(u, records);
       writer.add(u, nullptr, records, 0);  // the checksum of what write_chunk() stores
       continue;
     }
     if (!source.read_stored(u, stored, records, sum)) {
       source.read_unit(u, records);
-      sum = encode_stored(grid, schema, slab, records, stored);
+      sum = encode_stored(schema, grid, slab, records, stored, buf);
     }
     writer.add(u, &stored, records, sum);
   }
@@ -213,7 +205,7 @@ struct ResultFile::Impl {
   std::vector<unsigned char> buf;
   h5::StoredChunk stored;     ///< the unit being written
   h5::StoredChunk read_back;  ///< a unit of an earlier session, from the partial file
-  Columns scratch;
+  Columns scratch;            ///< the records of `read_back`
   /// The canonical file "<path>.tmp", written while the sweep runs (not for shards or 0 axes):
   /// unit u goes in once units 0..u are done, so that finish() has only to complete it. Its
   /// calls are those of the copy at finish(), so it has the same bytes. nullptr once anything
@@ -224,7 +216,7 @@ struct ResultFile::Impl {
   std::size_t canon_next = 0;  ///< units below are in `canon` or absent
   struct Waiting {
     h5::StoredChunk stored;
-    Columns records;
+    Columns columns;  ///< for the summary
     std::uint64_t checksum = 0;
   };
   std::map<std::size_t, Waiting> waiting;  ///< done in this session, above canon_next
@@ -252,12 +244,12 @@ struct ResultFile::Impl {
     while (canon && canon_next < units) {
       const std::size_t u = canon_next;
       if (auto w = waiting.find(u); w != waiting.end()) {
-        canon->add(u, &w->second.stored, w->second.records, w->second.checksum);
+        canon->add(u, &w->second.stored, w->second.columns, w->second.checksum);
         waiting.erase(w);
       } else if (done[u]) {
         const h5::Slab slab = h5::unit_slab(grid, u);
         h5::read_stored(objects, schema, slab, read_back);
-        const std::uint64_t sum = h5::decode_stored(grid, schema, slab, read_back, scratch);
+        const std::uint64_t sum = h5::decode_stored(schema, grid, slab, read_back, scratch, buf);
         if (sum != checksum[u])
           throw RuntimeError("work unit " + std::to_string(u) + " no longer matches its checksum");
         canon->add(u, &read_back, scratch, sum);
@@ -267,8 +259,8 @@ struct ResultFile::Impl {
       ++canon_next;
     }
   }
-  /// Unit `unit` (just written to the partial file as `stored`) for `canon`.
-  void offer_canon(std::size_t unit, const Columns& records, std::uint64_t sum) noexcept {
+  /// Unit `unit` (just written to the partial file as `stored`, its records `columns`) for `canon`.
+  void offer_canon(std::size_t unit, const Columns& columns, std::uint64_t sum) noexcept {
     if (!canon_tried) start_canon();
     if (!canon) return;
     try {
@@ -277,10 +269,10 @@ struct ResultFile::Impl {
         return;
       }
       if (unit == canon_next) {
-        canon->add(unit, &stored, records, sum);
+        canon->add(unit, &stored, columns, sum);
         ++canon_next;
       } else {
-        waiting[unit] = Waiting{stored, records, sum};
+        waiting[unit] = Waiting{stored, columns, sum};
       }
       advance_canon(false);
     } catch (...) {
@@ -375,7 +367,6 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
       h5::write_attr_u8(group.get(), h5::kOverwriteAttr, force ? 1 : 0);
       if (shard.sharded()) h5::write_shard(impl->objects.file.get(), shard);
       h5::check(H5Fflush(impl->objects.file.get(), H5F_SCOPE_GLOBAL), "flushing the new file");
-      h5::hold_metadata_until_flush(impl->objects.file.get());
     });
   } catch (...) {
     impl.reset();  // close every handle first
@@ -415,7 +406,6 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
       throw damaged(why.reason);
     }
     impl->objects.file = h5::Obj(fid, H5Fclose);
-    h5::hold_metadata_until_flush(fid);
     const hid_t f = fid;
     if (!h5::has_attr(f, "sweep")) throw InputError(partial + ": not a slipsweep result file (no 'sweep' attribute)");
     const std::string diff = describe_difference(h5::read_attr_string(f, "sweep"), sweep.normalized_json);
@@ -491,15 +481,15 @@ void ResultFile::write_columns(std::size_t unit, const Columns& columns) {
   if (columns.cells != n)
     throw std::invalid_argument("write_unit: unit " + std::to_string(unit) + " has " + std::to_string(n) +
                                 " cells, got " + std::to_string(columns.cells) + " records");
-  // The chunk is encoded once, here, and its bytes go to the partial file and to the early
-  // canonical copy.
+  // The chunk is encoded once, here (on the writing thread, with its own z_stream), and its
+  // bytes go to the partial file and to the early canonical copy.
   const h5::Slab slab = h5::unit_slab(m.grid, unit);
   h5::with_path(m.partial, [&] {
     try {
-      if (slab.start.empty()) {  // 0 axes: not chunked over the grid
+      if (slab.start.empty()) {  // 0 axes: scalar fields through HDF5
         m.checksum[unit] = h5::write_chunk(m.objects, m.schema, slab, columns);
       } else {
-        m.checksum[unit] = h5::encode_stored(m.grid, m.schema, slab, columns, m.stored);
+        m.checksum[unit] = h5::encode_stored(m.schema, m.grid, slab, columns, m.stored, m.buf);
         h5::write_stored(m.objects, m.schema, slab, m.stored);
       }
     } catch (const RuntimeError& e) {
@@ -539,15 +529,16 @@ std::unique_ptr<RecordSummary> ResultFile::finish_records(FinishTimes* times) {
     // Complete the copy made while the sweep ran and publish it. The partial file's last flags
     // matter only if that fails: they are committed then, before the error leaves.
     std::unique_ptr<RecordSummary> summary;
+    bool copied = false;
     try {
       m.advance_canon(true);
       summary = m.canon->finish(&spent);
+      copied = true;
     } catch (...) {  // copy the partial file instead (below)
-      summary.reset();
     }
     m.drop_canon();
     t = h5::Clock::now();
-    if (summary) {
+    if (copied) {
       try {
         m.check_not_taken(true);
         h5::publish(tmp, m.path, m.overwrite);
@@ -557,15 +548,13 @@ std::unique_ptr<RecordSummary> ResultFile::finish_records(FinishTimes* times) {
         h5::with_path(m.partial, [&] { m.commit(); });
         throw;
       }
-      // Published: the partial file has served its purpose. It is removed before it is closed,
-      // so that the metadata its closing writes never lands in a file that a later --resume
-      // could find (a kill -9 before the removal leaves it as at its last checkpoint).
-      std::error_code ec;
-      fs::remove(m.partial, ec);
+      // Published: the partial file has served its purpose.
       m.pending.clear();
       m.objects.close_objects();
       m.objects.file.close();
       m.finished = true;
+      std::error_code ec;
+      fs::remove(m.partial, ec);
       lap(spent.publish);
       if (times) *times = spent;
       return summary;

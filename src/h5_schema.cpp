@@ -493,9 +493,8 @@ namespace {
 /// is the shuffle, bit 1 the deflate.
 constexpr std::uint32_t kShuffleSkipped = 1u << 0, kDeflateSkipped = 1u << 1;
 
-/// Cells of the grid chunk holding `slab`, and the position in that chunk (C order) of each
-/// cell of the slab (C order over slab.count) in `at`. A field with trailing dimensions stores
-/// value j of the cell at position p at p * values_per_cell + j.
+/// Cells of the full grid chunk holding `slab`, and the position in that chunk (C order) of each
+/// cell of the slab (C order over slab.count) in `at`.
 std::size_t chunk_positions(const Grid& grid, const Slab& slab, std::vector<std::size_t>& at) {
   const std::size_t rank = slab.count.size();
   std::size_t full = 1;
@@ -514,16 +513,11 @@ std::size_t chunk_positions(const Grid& grid, const Slab& slab, std::vector<std:
   return full;
 }
 
-std::vector<hsize_t> chunk_offset(const Slab& slab, const RecordSchema& schema, std::size_t f) {
-  if (slab.start.empty()) throw std::logic_error("stored chunks need a chunked dataset (at least one axis)");
-  return field_slab(slab, schema, f).start;
-}
-
 /// deflate of `n` bytes into `dst` (room for compressBound(n)): the stream compress2() makes at
 /// the datasets' level (HDF5's deflate filter calls compress2), from one z_stream per thread
 /// that is reset, not set up again, per chunk (deflateInit allocates and clears ~256 KiB).
 std::size_t deflate_chunk(const unsigned char* src, std::size_t n, unsigned char* dst, std::size_t room,
-                          const std::string& field) {
+                          std::string_view field) {
   struct Stream {
     z_stream z{};
     bool ready = false;
@@ -532,7 +526,7 @@ std::size_t deflate_chunk(const unsigned char* src, std::size_t n, unsigned char
     }
   };
   thread_local Stream s;
-  const auto failed = [&] { return RuntimeError("compressing a chunk of '" + field + "' failed"); };
+  const auto failed = [&] { return RuntimeError("compressing a chunk of '" + std::string(field) + "' failed"); };
   if (!s.ready) {
     if (deflateInit(&s.z, kDeflateLevel) != Z_OK) throw failed();
     s.ready = true;
@@ -547,12 +541,21 @@ std::size_t deflate_chunk(const unsigned char* src, std::size_t n, unsigned char
   return room - s.z.avail_out;
 }
 
+/// The chunk offset of `slab` in field `f`: the grid's, then 0 in each trailing dimension.
+std::vector<hsize_t> chunk_offset(const Slab& slab, const RecordSchema& schema, std::size_t f) {
+  if (slab.start.empty()) throw std::logic_error("stored chunks need a chunked dataset (at least one axis)");
+  std::vector<hsize_t> offset = slab.start;
+  offset.resize(offset.size() + schema.fields[f].dims.size(), 0);
+  return offset;
+}
+
 }  // namespace
 
 void read_stored(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab, StoredChunk& out) {
-  out.bytes.resize(schema.fields.size());
-  out.filter_mask.assign(schema.fields.size(), 0);
-  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+  const std::size_t fields = schema.fields.size();
+  out.bytes.resize(fields);
+  out.filter_mask.assign(fields, 0);
+  for (std::size_t i = 0; i < fields; ++i) {
     const std::vector<hsize_t> offset = chunk_offset(slab, schema, i);
     const std::string what = "reading a chunk of '" + schema.fields[i].name + "'";
     hsize_t nbytes = 0;
@@ -566,6 +569,8 @@ void read_stored(const ResultObjects& objects, const RecordSchema& schema, const
 
 void write_stored(const ResultObjects& objects, const RecordSchema& schema, const Slab& slab,
                   const StoredChunk& chunk) {
+  if (chunk.bytes.size() != schema.fields.size() || chunk.filter_mask.size() != schema.fields.size())
+    throw std::logic_error("write_stored: the chunk does not match the schema's fields");
   for (std::size_t i = 0; i < schema.fields.size(); ++i) {
     const std::vector<hsize_t> offset = chunk_offset(slab, schema, i);
     check(H5Dwrite_chunk(objects.fields[i].get(), H5P_DEFAULT, chunk.filter_mask[i], offset.data(),
@@ -574,19 +579,23 @@ void write_stored(const ResultObjects& objects, const RecordSchema& schema, cons
   }
 }
 
-std::uint64_t decode_stored(const Grid& grid, const RecordSchema& schema, const Slab& slab, const StoredChunk& chunk,
-                            Columns& columns) {
+std::uint64_t decode_stored(const RecordSchema& schema, const Grid& grid, const Slab& slab, const StoredChunk& chunk,
+                            Columns& columns, std::vector<unsigned char>& buf) {
+  const std::size_t fields = schema.fields.size();
+  if (chunk.bytes.size() != fields || chunk.filter_mask.size() != fields)
+    throw std::logic_error("decode_stored: the chunk does not match the schema's fields");
   std::vector<std::size_t> at;
   const std::size_t full = chunk_positions(grid, slab, at);
-  if (chunk.bytes.size() != schema.fields.size()) throw std::logic_error("decode_stored: not a chunk of the schema");
-  std::vector<unsigned char> plain, inflated;
+  std::vector<unsigned char> plain;
   columns.cells = slab.cells;
-  columns.data.resize(schema.fields.size());
+  columns.data.resize(fields);
   std::uint64_t h = kFnvOffset;
-  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+  for (std::size_t i = 0; i < fields; ++i) {
     const RecordField& info = schema.fields[i];
-    const std::size_t size = field_bytes(info.type), per = schema.values_per_cell(i);
-    const std::size_t values = full * per, bytes = values * size;
+    // A cell's values (its trailing dimensions, C order) are contiguous in the chunk: `record`
+    // bytes at cell position * record.
+    const std::size_t size = field_bytes(info.type), per_cell = schema.values_per_cell(i);
+    const std::size_t values = full * per_cell, bytes = values * size, record = per_cell * size;
     const std::vector<unsigned char>& in = chunk.bytes[i];
     const std::uint32_t mask = chunk.filter_mask[i];
     const auto bad = [&](const char* why) {
@@ -596,12 +605,11 @@ std::uint64_t decode_stored(const Grid& grid, const RecordSchema& schema, const 
     // b * values + k.
     const unsigned char* shuffled = in.data();
     if (!(mask & kDeflateSkipped)) {
-      inflated.resize(bytes);
+      buf.resize(bytes);
       uLongf out_bytes = static_cast<uLongf>(bytes);
-      if (uncompress(inflated.data(), &out_bytes, in.data(), static_cast<uLong>(in.size())) != Z_OK)
-        throw bad("inflate");
+      if (uncompress(buf.data(), &out_bytes, in.data(), static_cast<uLong>(in.size())) != Z_OK) throw bad("inflate");
       if (out_bytes != bytes) throw bad("wrong size");
-      shuffled = inflated.data();
+      shuffled = buf.data();
     } else if (in.size() != bytes) {
       throw bad("wrong size");
     }
@@ -613,42 +621,43 @@ std::uint64_t decode_stored(const Grid& grid, const RecordSchema& schema, const 
       std::memcpy(plain.data(), shuffled, bytes);
     }
     std::vector<unsigned char>& col = columns.data[i];
-    col.resize(slab.cells * per * size);
-    for (std::size_t c = 0; c < slab.cells; ++c)
-      std::memcpy(&col[c * per * size], &plain[at[c] * per * size], per * size);
-    h = fnv1a_stored(h, col.data(), slab.cells * per, size);
+    col.resize(slab.cells * record);
+    for (std::size_t c = 0; c < slab.cells; ++c) std::memcpy(&col[c * record], &plain[at[c] * record], record);
+    h = fnv1a_stored(h, col.data(), slab.cells * per_cell, size);
   }
   return h;
 }
 
-std::uint64_t encode_stored(const Grid& grid, const RecordSchema& schema, const Slab& slab, const Columns& columns,
-                            StoredChunk& out) {
-  if (columns.cells != slab.cells || columns.data.size() != schema.fields.size())
+std::uint64_t encode_stored(const RecordSchema& schema, const Grid& grid, const Slab& slab, const Columns& columns,
+                            StoredChunk& out, std::vector<unsigned char>& buf) {
+  const std::size_t fields = schema.fields.size();
+  if (columns.cells != slab.cells || columns.data.size() != fields)
     throw std::logic_error("encode_stored: the columns do not match the chunk's cells or the schema's fields");
   std::vector<std::size_t> at;
   const std::size_t full = chunk_positions(grid, slab, at);
-  out.bytes.resize(schema.fields.size());
-  out.filter_mask.assign(schema.fields.size(), 0);
-  std::vector<unsigned char> plain, shuffled;
+  out.bytes.resize(fields);
+  out.filter_mask.assign(fields, 0);
+  std::vector<unsigned char> shuffled;
   std::uint64_t h = kFnvOffset;
-  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
+  for (std::size_t i = 0; i < fields; ++i) {
     const RecordField& info = schema.fields[i];
-    const std::size_t size = field_bytes(info.type), per = schema.values_per_cell(i);
-    const std::size_t values = full * per, bytes = values * size;
+    const std::size_t size = field_bytes(info.type), per_cell = schema.values_per_cell(i);
+    const std::size_t values = full * per_cell, bytes = values * size, record = per_cell * size;
     const std::vector<unsigned char>& col = columns.data[i];
-    if (col.size() != slab.cells * per * size) throw std::logic_error("encode_stored: column '" + info.name + "' size");
-    // The chunk's values (the fill value outside the grid), shuffled.
-    const Missing fill = missing_of(info.type);
-    plain.resize(bytes);
-    for (std::size_t k = 0; k < values; ++k) std::memcpy(&plain[k * size], fill.bytes, size);
-    for (std::size_t c = 0; c < slab.cells; ++c)
-      std::memcpy(&plain[at[c] * per * size], &col[c * per * size], per * size);
-    h = fnv1a_stored(h, col.data(), slab.cells * per, size);
-    const unsigned char* src = plain.data();
+    if (col.size() != slab.cells * record) throw std::logic_error("encode_stored: column '" + info.name + "' size");
+    // The chunk's values (the fill value outside the grid), then shuffled.
+    buf.resize(bytes);
+    if (slab.cells < full) {
+      const Missing fill = missing_of(info.type);
+      for (std::size_t k = 0; k < values; ++k) std::memcpy(&buf[k * size], fill.bytes, size);
+    }
+    for (std::size_t c = 0; c < slab.cells; ++c) std::memcpy(&buf[at[c] * record], &col[c * record], record);
+    h = fnv1a_stored(h, col.data(), slab.cells * per_cell, size);
+    const unsigned char* src = buf.data();
     if (size > 1) {
       shuffled.resize(bytes);
       for (std::size_t b = 0; b < size; ++b)
-        for (std::size_t k = 0; k < values; ++k) shuffled[b * values + k] = plain[k * size + b];
+        for (std::size_t k = 0; k < values; ++k) shuffled[b * values + k] = buf[k * size + b];
       src = shuffled.data();
     }
     std::vector<unsigned char>& dst = out.bytes[i];
