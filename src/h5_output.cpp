@@ -51,6 +51,21 @@ constexpr const char* kOverwriteAttr = "overwrite";
 
 namespace {
 
+/// Keep every piece of metadata of the partial file in memory until a checkpoint flushes it:
+/// chunks are written to disk as soon as they are done, and an index node evicted between
+/// checkpoints could otherwise reach the disk before the end-of-file address that covers its
+/// chunk, leaving (after a kill -9) an index pointing beyond the file that no rewrite can fix.
+void hold_metadata_until_flush(hid_t file) {
+  H5AC_cache_config_t config{};
+  config.version = H5AC__CURR_CACHE_CONFIG_VERSION;
+  check(H5Fget_mdc_config(file, &config), "reading the metadata cache configuration");
+  config.incr_mode = H5C_incr__off;
+  config.flash_incr_mode = H5C_flash_incr__off;
+  config.decr_mode = H5C_decr__off;
+  config.evictions_enabled = false;
+  check(H5Fset_mdc_config(file, &config), "setting the metadata cache configuration");
+}
+
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
@@ -367,6 +382,7 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
       h5::write_attr_u8(group.get(), h5::kOverwriteAttr, force ? 1 : 0);
       if (shard.sharded()) h5::write_shard(impl->objects.file.get(), shard);
       h5::check(H5Fflush(impl->objects.file.get(), H5F_SCOPE_GLOBAL), "flushing the new file");
+      h5::hold_metadata_until_flush(impl->objects.file.get());
     });
   } catch (...) {
     impl.reset();  // close every handle first
@@ -406,6 +422,7 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
       throw damaged(why.reason);
     }
     impl->objects.file = h5::Obj(fid, H5Fclose);
+    h5::hold_metadata_until_flush(fid);
     const hid_t f = fid;
     if (!h5::has_attr(f, "sweep")) throw InputError(partial + ": not a slipsweep result file (no 'sweep' attribute)");
     const std::string diff = describe_difference(h5::read_attr_string(f, "sweep"), sweep.normalized_json);
@@ -548,13 +565,15 @@ std::unique_ptr<RecordSummary> ResultFile::finish_records(FinishTimes* times) {
         h5::with_path(m.partial, [&] { m.commit(); });
         throw;
       }
-      // Published: the partial file has served its purpose.
+      // Published: the partial file has served its purpose. It is removed before it is closed,
+      // so that the metadata its closing writes never lands in a file that a later --resume
+      // could find (a kill -9 before the removal leaves it as at its last checkpoint).
+      std::error_code ec;
+      fs::remove(m.partial, ec);
       m.pending.clear();
       m.objects.close_objects();
       m.objects.file.close();
       m.finished = true;
-      std::error_code ec;
-      fs::remove(m.partial, ec);
       lap(spent.publish);
       if (times) *times = spent;
       return summary;

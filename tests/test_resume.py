@@ -140,6 +140,10 @@ class Resume(testlib.TempDirCase):
                 self.assert_same_as_reference(out)
                 continue
             self.assertEqual(rc, -signal.SIGKILL)
+            if os.path.exists(out) and not os.path.exists(out + ".partial"):
+                # Killed after the result was published (while reporting or exiting): complete.
+                self.assert_same_as_reference(out)
+                continue
             r = run("run", self.sweep, "-o", out, "--quiet", "--resume")
             if r.returncode == 0:
                 self.assert_same_as_reference(out)
