@@ -26,6 +26,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -220,8 +221,8 @@ std::vector<std::uint8_t> read_flags(hid_t f, const char* name, std::vector<std:
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  if (argc < 2) {
+int run(int argc, char** argv) {
+  if (argc < 2 || std::string(argv[1]).rfind("-", 0) == 0) {
     std::fprintf(stderr, "usage: odeint_sweep SWEEP.json [--threads N] [--compare RESULT.h5 [--min-agreement F]]\n");
     return 2;
   }
@@ -234,6 +235,7 @@ int main(int argc, char** argv) {
     else if (std::string(argv[i]) == "--min-agreement") min_agreement = std::stod(argv[i + 1]);
   }
   std::ifstream file(argv[1]);
+  if (!file) throw std::runtime_error(std::string(argv[1]) + ": cannot read");
   const nlohmann::json sweep = nlohmann::json::parse(file);
   const nlohmann::json& model = sweep.at("model");
   Params base{model.at("m"), model.at("l0"), model.at("g"), 0, model.value("c", 0.0), model.value("tau", 0.0), 0};
@@ -314,4 +316,13 @@ int main(int argc, char** argv) {
     if (double(same_outcome) < min_agreement * double(cells)) return 1;
   }
   return 0;
+}
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {  // bad JSON, a missing key, an unreadable file
+    std::fprintf(stderr, "odeint_sweep: %s\n", e.what());
+    return 2;
+  }
 }
