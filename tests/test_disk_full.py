@@ -6,7 +6,7 @@ freed) completes the file with the datasets of an uninterrupted run.
 Needs a small tmpfs (mount, as root); exits 77 (reported as skipped by ctest) where it
 cannot mount one. Usage: test_disk_full.py SLIPSWEEP_BINARY SWEEP.json"""
 import os
-import time
+import test_resume
 
 import testlib
 
@@ -23,20 +23,12 @@ class DiskFull(testlib.TempDirCase):
         sweep = testlib.ARGS["SWEEP"]
         ref = self.path("ref.h5")
         self.assert_ok(testlib.slipsweep("run", sweep, "-o", ref, "--quiet"))
-        fs = self.path("fs")
-        os.mkdir(fs)
-        mount = testlib.run(["mount", "-t", "tmpfs", "-o", "size=64m", "tmpfs", fs], timeout=60)
-        if mount.returncode:
-            self.skipTest(f"cannot mount a tmpfs here (needs root): {mount.stderr.strip()}")
-        try:
+        with self.small_disk() as fs:
             out = os.path.join(fs, "out.h5")
-            with open(os.path.join(fs, "filler"), "wb") as f:
-                f.write(os.urandom(30 << 20))  # leaves ~34 MiB: above the 16 MiB reserve
             p = testlib.slipsweep_popen("run", sweep, "-o", out, "--quiet",
                                         "--checkpoint-seconds", "0.02")
-            time.sleep(0.5)
-            with open(os.path.join(fs, "filler2"), "wb") as f:  # the disk fills up
-                f.write(os.urandom(20 << 20))
+            test_resume.Resume.wait_until_open(p, out + ".partial")
+            self.fill_disk(fs)
             _, err = p.communicate(timeout=300)
             if p.returncode == 0:
                 self.skipTest("the sweep finished before the disk filled; nothing was checked")
@@ -57,13 +49,11 @@ class DiskFull(testlib.TempDirCase):
             st = testlib.slipsweep("status", out)
             self.assert_ok(st)
             self.assertIn("incomplete", st.stdout)
-            os.remove(os.path.join(fs, "filler2"))
+            self.free_disk(fs)
             self.assert_ok(testlib.slipsweep("run", sweep, "-o", out, "--quiet", "--resume"))
             with open(ref, "rb") as a, open(out, "rb") as b:
                 self.assertTrue(a.read() == b.read(),
                                 "the resumed file differs from the uninterrupted run")
-        finally:
-            testlib.run(["umount", fs], timeout=60)
 
 
 if __name__ == "__main__":

@@ -270,20 +270,12 @@ class AtlasProtocol(testlib.TempDirCase):
         """A disk that fills up (a 64 MiB tmpfs, as root; skipped where it cannot be mounted)
         stops the atlas at a checkpoint with exit 1 and one line; --resume once space is free
         gives the uninterrupted atlas byte for byte."""
-        fs = self.path("fs")
-        os.mkdir(fs)
-        mount = testlib.run(["mount", "-t", "tmpfs", "-o", "size=64m", "tmpfs", fs], timeout=60)
-        if mount.returncode:
-            self.skipTest(f"cannot mount a tmpfs here (needs root): {mount.stderr.strip()}")
-        try:
+        with self.small_disk() as fs:
             out = os.path.join(fs, "atlas.h5")
-            with open(os.path.join(fs, "filler"), "wb") as f:
-                f.write(os.urandom(30 << 20))  # leaves ~34 MiB: above the 16 MiB reserve
             p = testlib.slipsweep_popen("fixedpoints", self.sweep, "-o", out, "--quiet", "--threads", 1,
                                         "--checkpoint-seconds", "0.02")
             test_resume.Resume.wait_until_open(p, out + ".partial")
-            with open(os.path.join(fs, "filler2"), "wb") as f:  # the disk fills up: ~14 MiB left
-                f.write(os.urandom(20 << 20))
+            self.fill_disk(fs)
             _, err = p.communicate(timeout=300)
             self.assertEqual(p.returncode, 1, err)
             self.assertEqual(len(err.strip().splitlines()), 1, err)
@@ -292,11 +284,9 @@ class AtlasProtocol(testlib.TempDirCase):
             self.assertFalse(os.path.exists(out))
             st = testlib.slipsweep("status", out)
             self.assertIn("incomplete", st.stdout)
-            os.remove(os.path.join(fs, "filler2"))
+            self.free_disk(fs)
             self.assert_ok(testlib.slipsweep("fixedpoints", self.sweep, "-o", out, "--quiet", "--resume"))
             self.assertTrue(same_bytes(out, self.single), "the resumed atlas differs from the uninterrupted one")
-        finally:
-            testlib.run(["umount", fs], timeout=60)
 
     def shards(self, out, n, threads=1):
         paths = []

@@ -21,6 +21,7 @@ binary is then `testlib.slipsweep`). The rules:
   every test was skipped (a run that checked nothing is not a pass). Skipped tests are listed.
 """
 
+import contextlib
 import os
 import shutil
 import subprocess
@@ -144,6 +145,33 @@ class TempDirCase(unittest.TestCase):
 
     def assert_input_error(self, r, *needles):
         return self.assert_one_line_error(r, 2, *needles)
+
+    @contextlib.contextmanager
+    def small_disk(self, name="fs"):
+        """A 64 MiB tmpfs under the class directory with 30 MiB taken (about 34 MiB free,
+        above the 16 MiB reserve of a run), unmounted whatever happens. Yields its path;
+        `fill_disk(fs)` then takes 20 MiB more (about 14 MiB left: below the reserve) and
+        `free_disk(fs)` gives them back. Skips the test where no tmpfs can be mounted (not root)."""
+        fs = self.path(name)
+        os.mkdir(fs)
+        mount = run(["mount", "-t", "tmpfs", "-o", "size=64m", "tmpfs", fs], timeout=60)
+        if mount.returncode:
+            self.skipTest(f"cannot mount a tmpfs here (needs root): {mount.stderr.strip()}")
+        try:
+            with open(os.path.join(fs, "filler"), "wb") as f:
+                f.write(os.urandom(30 << 20))
+            yield fs
+        finally:
+            run(["umount", fs], timeout=60)
+
+    @staticmethod
+    def fill_disk(fs):
+        with open(os.path.join(fs, "filler2"), "wb") as f:
+            f.write(os.urandom(20 << 20))
+
+    @staticmethod
+    def free_disk(fs):
+        os.remove(os.path.join(fs, "filler2"))
 
 
 def main(*names, verbosity=1, argv=None):
