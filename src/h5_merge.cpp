@@ -107,13 +107,9 @@ class ShardSource final : public h5::ChunkSource {
     try {
       sum = h5::read_chunk(s.objects, schema_, h5::unit_slab(grid_, unit), out);
     } catch (const RuntimeError& e) {
-      throw InputError(s.name + ": chunk " + std::to_string(unit) + " cannot be read (" + e.what() +
-                       "): the shard is damaged; compute it again with: " + run_command(options_, s, "--force"));
+      damaged(s, unit, std::string(" cannot be read (") + e.what() + ")");
     }
-    if (sum != s.progress.checksum.at(unit))
-      throw InputError(s.name + ": chunk " + std::to_string(unit) +
-                       " does not match its checksum: the shard is damaged; compute it again with: " +
-                       run_command(options_, s, "--force"));
+    if (sum != s.progress.checksum.at(unit)) damaged(s, unit, " does not match its checksum");
   }
   // The chunk as stored in its shard, copied without encoding it again (verified by decoding it).
   bool read_stored(std::size_t unit, h5::StoredChunk& stored, Columns& out, std::uint64_t& checksum) override {
@@ -124,17 +120,20 @@ class ShardSource final : public h5::ChunkSource {
       h5::read_stored(s.objects, schema_, slab, stored);
       checksum = h5::decode_stored(schema_, grid_, slab, stored, out, buf_);
     } catch (const RuntimeError& e) {
-      throw InputError(s.name + ": chunk " + std::to_string(unit) + " cannot be read (" + e.what() +
-                       "): the shard is damaged; compute it again with: " + run_command(options_, s, "--force"));
+      damaged(s, unit, std::string(" cannot be read (") + e.what() + ")");
     }
-    if (checksum != s.progress.checksum.at(unit))
-      throw InputError(s.name + ": chunk " + std::to_string(unit) +
-                       " does not match its checksum: the shard is damaged; compute it again with: " +
-                       run_command(options_, s, "--force"));
+    if (checksum != s.progress.checksum.at(unit)) damaged(s, unit, " does not match its checksum");
     return true;
   }
 
  private:
+  /// A chunk of shard `s` that cannot be used: one line naming it and the command that computes
+  /// the shard again.
+  [[noreturn]] void damaged(const Shard& s, std::size_t unit, const std::string& what) const {
+    throw InputError(s.name + ": chunk " + std::to_string(unit) + what +
+                     ": the shard is damaged; compute it again with: " + run_command(options_, s, "--force"));
+  }
+
   std::vector<Shard*> by_index_;
   const RecordSchema& schema_;
   const h5::Grid& grid_;
