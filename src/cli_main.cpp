@@ -689,24 +689,28 @@ int main(int argc, char** argv) {
   run->add_option("sweep", sweep_path, "Sweep JSON file")->required();
   run->add_option("-o,--output", out,
                   "Output HDF5 file (default: the sweep's \"output\"); missing directories are created");
-  run->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 4096));
-  run->add_flag("--quiet", quiet, "No progress line");
+  // The options of the commands that stream a result file (run, fixedpoints).
+  const auto add_streaming_options = [&](CLI::App* cmd, const std::string& merge_command) {
+    cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 4096));
+    cmd->add_flag("--quiet", quiet, "No progress line");
+    cmd->add_flag("--force", force, "Overwrite an existing output (or an interrupted .partial)");
+    cmd->add_flag("--resume", resume, "Continue an interrupted run from OUT.partial");
+    cmd->add_option("--checkpoint-seconds", checkpoint_seconds,
+                    "Flush finished chunks to disk at least this often (default 5)")
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("--grace-seconds", grace_seconds,
+                    "After a first SIGINT/SIGTERM, wait at most this long for the chunks in flight, then stop at "
+                    "once (default 20; 0: no limit). A second signal always stops at once")
+        ->check(CLI::Range(0u, 86400u));
+    cmd->get_option("--force")->excludes("--resume");
+    cmd->add_option("--shard", shard_text,
+                    "Compute only shard I of N (I/N, 0 <= I < N) into OUT.shard-I-of-N.h5, or 'slurm': I and N "
+                    "from the Slurm job array; then " + merge_command);
+  };
+  add_streaming_options(run, "slipsweep merge");
   run->add_flag("--verbose", verbose, "After the run, the wall time of each of its phases");
-  run->add_flag("--force", force, "Overwrite an existing output (or an interrupted .partial)");
-  run->add_flag("--resume", resume, "Continue an interrupted run from OUT.partial");
   run->add_option("--engine", engine, "batch (SIMD, default) or scalar (the reference)")
       ->check(CLI::IsMember({"batch", "scalar"}));
-  run->add_option("--checkpoint-seconds", checkpoint_seconds,
-                  "Flush finished chunks to disk at least this often (default 5)")
-      ->check(CLI::PositiveNumber);
-  run->add_option("--grace-seconds", grace_seconds,
-                  "After a first SIGINT/SIGTERM, wait at most this long for the chunks in flight, then stop at "
-                  "once (default 20; 0: no limit). A second signal always stops at once")
-      ->check(CLI::Range(0u, 86400u));
-  run->get_option("--force")->excludes("--resume");
-  run->add_option("--shard", shard_text,
-                  "Compute only shard I of N (I/N, 0 <= I < N) into OUT.shard-I-of-N.h5, or 'slurm': I and N from "
-                  "the Slurm job array; then slipsweep merge");
 
   auto* merge = app.add_subcommand("merge", "Join the shards of a sweep (run --shard I/N) into its result file");
   merge->add_option("files", merge_files, "OUT.h5 SHARD...: the merged file, then every shard file");
@@ -753,21 +757,7 @@ int main(int argc, char** argv) {
       "fixedpoints", "Find every fixed point of the apex map and its multipliers over a sweep's grid (stability atlas)");
   fixedpoints->add_option("sweep", sweep_path, "Sweep JSON file")->required();
   fixedpoints->add_option("-o,--output", out, "Output HDF5 file (default: the sweep's output with _fixedpoints before .h5)");
-  fixedpoints->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 4096));
-  fixedpoints->add_flag("--quiet", quiet, "No progress line");
-  fixedpoints->add_flag("--force", force, "Overwrite an existing output (or an interrupted .partial)");
-  fixedpoints->add_flag("--resume", resume, "Continue an interrupted atlas from OUT.partial");
-  fixedpoints->add_option("--checkpoint-seconds", checkpoint_seconds,
-                          "Flush finished chunks to disk at least this often (default 5)")
-      ->check(CLI::PositiveNumber);
-  fixedpoints->add_option("--grace-seconds", grace_seconds,
-                          "After a first SIGINT/SIGTERM, wait at most this long for the chunks in flight, then stop "
-                          "at once (default 20; 0: no limit). A second signal always stops at once")
-      ->check(CLI::Range(0u, 86400u));
-  fixedpoints->get_option("--force")->excludes("--resume");
-  fixedpoints->add_option("--shard", shard_text,
-                          "Compute only shard I of N (I/N, 0 <= I < N) into OUT.shard-I-of-N.h5, or 'slurm': I and "
-                          "N from the Slurm job array; then slipsweep merge --fixedpoints");
+  add_streaming_options(fixedpoints, "slipsweep merge --fixedpoints");
 
   auto* benchcmd = app.add_subcommand("bench", "Throughput benchmark: kernel ceiling, scalar vs batch, threads");
   benchcmd->add_option("--sweep", bench.sweep_path,
