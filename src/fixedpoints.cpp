@@ -1,5 +1,5 @@
 // Fixed points of the apex return map (fixedpoints.hpp): 1-D bracketing for conservative
-// cells, 2-D Newton for the others, both on ApexMap::stride.
+// cells, 2-D Newton for the others, both as coroutines over batched strides.
 #include "slipsweep/fixedpoints.hpp"
 #include "slipsweep/atlas.hpp"
 
@@ -49,8 +49,7 @@ void validate(const FixedPointOptions& f) {
 
 ApexMap::ApexMap(const ModelParams& p, const RunOptions& o) : p_(p), o_(o) {
   y_td_ = touchdown_height(p);
-  max_apex_ = o.classify.max_apex_height * p.l0;
-  y_hi_ = std::min(p.energy / (p.m * p.g), max_apex_);
+  y_hi_ = std::min(p.energy / (p.m * p.g), o.classify.max_apex_height * p.l0);
 }
 
 ModelParams ApexMap::start(double y, double vx) const {
@@ -64,14 +63,6 @@ ModelParams ApexMap::start_at_energy(double y) const {
   ModelParams q = p_;
   q.apex_height = y;
   return q;
-}
-
-bool ApexMap::stride(double y, double vx, Apex& next, std::uint64_t& steps) const {
-  if (!(vx > 0.0)) return false;
-  const StrideOutcome out = slipsweep::stride(start(y, vx), o_);
-  steps += out.steps;
-  next = out.next;
-  return out.feasible;
 }
 
 bool ApexMap::stride_at_energy(double y, Apex& next, std::uint64_t& steps) const {

@@ -20,9 +20,6 @@
 
 namespace slipsweep {
 
-/// Free space below which a sweep stops at its next checkpoint [bytes].
-constexpr std::uint64_t kDiskReserveBytes = 16ull << 20;
-
 namespace {
 
 /// The cells of the work units `todo`, with results of type Result (RunResult: basin runs;
@@ -197,53 +194,6 @@ void run_on_threads(int n, const std::function<void(int)>& body) {
 
 int default_threads() { return omp_get_max_threads(); }
 
-void parallel_indices(int threads, std::size_t count, const std::function<bool()>& stop,
-                      const std::function<void(std::size_t)>& work, const std::function<void(std::size_t)>& sink) {
-  std::atomic<std::size_t> next{0};
-  std::atomic<bool> failed{false};
-  std::exception_ptr failure;
-  const auto record_failure = [&] {
-#pragma omp critical(slipsweep_failure)
-    {
-      if (!failure) failure = std::current_exception();
-    }
-    failed.store(true);
-  };
-#pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
-  {
-    for (;;) {
-      if (failed.load(std::memory_order_relaxed)) break;
-      bool halt = false;
-      try {
-        halt = stop();
-      } catch (...) {
-        record_failure();
-        break;
-      }
-      if (halt) break;
-      const std::size_t i = next.fetch_add(1, std::memory_order_relaxed);
-      if (i >= count) break;
-      try {
-        work(i);
-      } catch (...) {
-        record_failure();
-        break;
-      }
-#pragma omp critical(slipsweep_writer)
-      {
-        if (!failed.load()) {
-          try {
-            sink(i);
-          } catch (...) {
-            record_failure();
-          }
-        }
-      }
-    }
-  }
-  if (failure) std::rethrow_exception(failure);
-}
-
 std::vector<double> run_batch_threads(const RunOptions& options, const std::vector<RunQueue*>& queues) {
   std::vector<double> cpu(queues.size(), 0.0);
   std::exception_ptr failure;
@@ -305,7 +255,7 @@ SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions
   auto last_flush = Clock::now();
   // A disk about to fill up stops the sweep at a checkpoint, like a signal, so that the file
   // stays consistent (HDF5 cannot recover from a failed metadata write).
-  std::atomic<bool> low_disk{file.free_bytes() < kDiskReserveBytes};
+  std::atomic<bool> low_disk{file.free_bytes() < kLowDiskReserveBytes};
   // stop() is polled once before each unit opens (runner.hpp): the last poll that lets a unit
   // open starts the tail.
   std::size_t polls = 0;
@@ -331,7 +281,7 @@ SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions
               if (seconds(last_flush, now) >= options.checkpoint_seconds) {
                 file.flush();
                 last_flush = now;
-                if (file.free_bytes() < kDiskReserveBytes) low_disk = true;
+                if (file.free_bytes() < kLowDiskReserveBytes) low_disk = true;
                 summary.checkpoint_seconds += seconds(now, Clock::now());
               }
             });

@@ -30,17 +30,15 @@
 
 namespace slipsweep {
 
-/// One stride of the apex map, built on the engine's pieces (RunTracker's start checks and
-/// touchdown, integrate_stance, apex_after_liftoff). Constant per cell.
+/// The apex map of one cell: its start apexes and search interval, and one scalar stride
+/// (engine.hpp's stride()). Constant per cell.
 class ApexMap {
  public:
   ApexMap(const ModelParams& p, const RunOptions& o);
-  /// The next apex after one stride from the apex (y [m], vx [m/s]); false when the stride is
-  /// not feasible: the start is not valid, the stance does not lift off, or the next apex is
-  /// not a valid start (at most l0 cos gamma_td, vx <= 0, above max_apex_height l0, not finite).
-  /// The start speed is set through the energy m g y + m vx^2/2, so it equals vx to rounding.
-  bool stride(double y, double vx, Apex& next, std::uint64_t& steps) const;
-  /// P_E: one stride from height y with the speed the cell's energy gives there.
+  /// P_E: one stride from height y with the speed the cell's energy gives there; false when
+  /// the stride is not feasible: the start is not valid, the stance does not lift off, or the
+  /// next apex is not a valid start (at most l0 cos gamma_td, vx <= 0, above
+  /// max_apex_height l0, not finite).
   bool stride_at_energy(double y, Apex& next, std::uint64_t& steps) const;
   /// The cell with the start apex (y [m], vx [m/s]): energy m g y + m vx^2/2.
   ModelParams start(double y, double vx) const;
@@ -55,7 +53,7 @@ class ApexMap {
  private:
   ModelParams p_;
   RunOptions o_;
-  double y_td_ = 0, y_hi_ = 0, max_apex_ = 0;
+  double y_td_ = 0, y_hi_ = 0;
 };
 
 /// One fixed point of the apex map.

@@ -92,15 +92,6 @@ void run_cells_parallel(const Sweep& sweep, EngineKind engine, int threads, RunR
 /// The first exception of any thread is rethrown once all have finished.
 std::vector<double> run_batch_threads(const RunOptions& options, const std::vector<RunQueue*>& queues);
 
-/// Call `work(i)` for every i in [0, count) on `threads` OpenMP threads (0: all), each thread
-/// taking the next index when it is free (dynamic schedule), then `sink(i)` for that index, by
-/// one thread at a time. `stop()` is polled before each index: once it is true no new index
-/// starts. The first exception of `work` or `sink` stops every thread at its next index and is
-/// rethrown once all have stopped. For per-cell computations other than basin runs (the
-/// stability atlas); results must not depend on which thread computes an index.
-void parallel_indices(int threads, std::size_t count, const std::function<bool()>& stop,
-                      const std::function<void(std::size_t)>& work, const std::function<void(std::size_t)>& sink);
-
 /// Run body(t) on OpenMP threads t = 0 .. n-1 at once (for the benchmark's kernels). The
 /// first exception of any thread is rethrown once all have finished.
 void run_on_threads(int n, const std::function<void(int)>& body);
