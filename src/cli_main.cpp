@@ -526,58 +526,28 @@ int cmd_returnmap(const std::string& sweep_path, const std::string& at, const st
   return 0;
 }
 
-/// The atlas of the file's units not yet done (of its shard), written unit by unit with
-/// checkpoints, stopping at a unit boundary on a signal or a nearly full disk (as run_sweep).
-struct AtlasRun {
-  AtlasSummary session;            ///< totals of the cells computed in this run
-  std::uint64_t cells_before = 0;  ///< cells already in the file (--resume)
-  std::uint64_t cells_total = 0;   ///< cells of the run: the grid, or its shard
-  double wall_seconds = 0;
-  bool interrupted = false, low_disk = false;
-};
-
-AtlasRun run_atlas(const Sweep& grid, ResultFile& file, int threads, bool quiet, double checkpoint_seconds) {
-  using Clock = std::chrono::steady_clock;
-  const auto t0 = Clock::now();
-  const ChunkLayout& layout = file.layout();
-  AtlasRun run;
-  std::vector<std::size_t> todo;
-  for (std::size_t u = 0; u < layout.units.size(); ++u) {
-    if (!file.shard().owns(u)) continue;
-    const std::size_t n = layout.units[u].end - layout.units[u].begin;
-    run.cells_total += n;
-    if (file.done()[u]) run.cells_before += n;
-    else todo.push_back(u);
-  }
+/// The atlas of the file's units not yet done (of its shard), streamed like a basin run
+/// (stream_units); `session` gets the totals of the cells computed in this run.
+SweepSummary run_atlas(const Sweep& grid, ResultFile& file, int threads, bool quiet, double checkpoint_seconds,
+                       AtlasSummary& session) {
+  RunnerOptions options;
+  options.threads = threads;
+  options.quiet = quiet;
+  options.checkpoint_seconds = checkpoint_seconds;
+  options.stop = &g_signal;
   const std::size_t kept = grid.fixed_points.max_fixed_points;
-  Progress progress(run.cells_total, run.cells_before, quiet, -1.0);
-  auto last_flush = Clock::now();
-  std::atomic<bool> low_disk{file.free_bytes() < kLowDiskReserveBytes};
-  const auto stop = [&] {
-    return low_disk.load(std::memory_order_relaxed) || g_signal.load(std::memory_order_relaxed) != 0;
-  };
-  run_atlas_units(grid, threads, layout, todo, stop, [&](std::size_t unit, std::span<const FixedPointResult> results) {
-    const Columns columns = atlas_columns(results, kept);
-    file.write_columns(unit, columns);
-    AtlasTotals totals(kept);
-    totals.add(columns);
-    run.session.add(totals.totals);
-    progress.advance(results.size());
-    const auto now = Clock::now();
-    if (std::chrono::duration<double>(now - last_flush).count() >= checkpoint_seconds) {
-      file.flush();
-      last_flush = now;
-      if (file.free_bytes() < kLowDiskReserveBytes) low_disk = true;
-    }
+  return stream_units(file, options, grid.cell_count(), [&](const auto& todo, const auto& stop, const auto& written) {
+    run_atlas_units(grid, threads, file.layout(), todo, stop,
+                    [&](std::size_t unit, std::span<const FixedPointResult> results) {
+                      const auto t_write = std::chrono::steady_clock::now();
+                      const Columns columns = atlas_columns(results, kept);
+                      file.write_columns(unit, columns);
+                      AtlasTotals totals(kept);
+                      totals.add(columns);
+                      session.add(totals.totals);
+                      written(results.size(), t_write);
+                    });
   });
-  run.interrupted = run.session.cells + run.cells_before < run.cells_total;
-  // A stopped atlas checkpoints here; a complete one at finish_records() (which publishes the
-  // canonical copy written while the units came in without it, or else commits first).
-  if (run.interrupted) file.flush();
-  progress.finish();
-  run.low_disk = low_disk && run.interrupted;
-  run.wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  return run;
 }
 
 int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force, bool resume,
@@ -604,9 +574,10 @@ int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads,
   const std::string keep = "; the chunks of earlier checkpoints stay in " + out +
                            ".partial unless the failed write damaged it: resume with slipsweep fixedpoints " +
                            sweep_path + " " + again + " --resume";
-  AtlasRun run;
+  SweepSummary run;
+  AtlasSummary session;
   try {
-    run = run_atlas(grid, file, threads, quiet, checkpoint_seconds);
+    run = run_atlas(grid, file, threads, quiet, checkpoint_seconds, session);
   } catch (const InputError&) {
     throw;
   } catch (const std::bad_alloc&) {
@@ -633,7 +604,7 @@ int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads,
   }
   const std::unique_ptr<RecordSummary> totals = file.finish_records();
   const double wall = run.wall_seconds > 0 ? run.wall_seconds : 1e-9;
-  const AtlasSummary& now = run.session;
+  const AtlasSummary& now = session;
   std::printf("%s: wrote %s\n%llu cells computed in %.3g s: %.4g cells/s, %.4g RK4 steps/s\n", sweep.name.c_str(),
               out.c_str(), (unsigned long long)now.cells, run.wall_seconds, double(now.cells) / wall,
               double(now.rk4_steps) / wall);

@@ -228,7 +228,8 @@ void run_cells_parallel(const Sweep& sweep, EngineKind engine, int threads, RunR
             });
 }
 
-SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions& options) {
+SweepSummary stream_units(ResultFile& file, const RunnerOptions& options, std::size_t sweep_cells,
+                          const UnitStreamCompute& compute) {
   using Clock = std::chrono::steady_clock;
   const auto seconds = [](Clock::time_point a, Clock::time_point b) {
     return std::chrono::duration<double>(b - a).count();
@@ -247,10 +248,10 @@ SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions
   SweepSummary summary;
   summary.cells_total = own_cells;
   summary.cells_before = done_cells;
-  const double eta = options.estimated_seconds < 0 || summary.cells_total == 0
+  const double eta = options.estimated_seconds < 0 || summary.cells_total == 0 || sweep_cells == 0
                          ? -1.0
                          : options.estimated_seconds * double(summary.cells_total - done_cells) /
-                               double(sweep.cell_count());  // the estimate is of the whole sweep
+                               double(sweep_cells);  // the estimate is of the whole sweep
   Progress progress(summary.cells_total, done_cells, options.quiet, eta);
   auto last_flush = Clock::now();
   // A disk about to fill up stops the sweep at a checkpoint, like a signal, so that the file
@@ -260,41 +261,55 @@ SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions
   // open starts the tail.
   std::size_t polls = 0;
   Clock::time_point last_open{};
-  const auto stop = [&] {
+  const std::function<bool()> stop = [&] {
     if (polls++ < todo.size()) last_open = Clock::now();
     return low_disk.load(std::memory_order_relaxed) ||
            (options.stop != nullptr && options.stop->load(std::memory_order_relaxed) != 0);
   };
   const auto t_compute = Clock::now();
-  run_units(sweep, options.engine, options.threads, layout, todo, stop,
-            [&](std::size_t unit, std::span<const RunResult> results) {
-              const auto t_write = Clock::now();
-              file.write_unit(unit, results);
-              for (const RunResult& r : results) {
-                ++summary.outcome_counts[static_cast<std::size_t>(r.outcome)];
-                summary.rk4_steps += r.steps;
-              }
-              summary.cells += results.size();
-              progress.advance(results.size());
-              const auto now = Clock::now();
-              summary.write_seconds += seconds(t_write, now);
-              if (seconds(last_flush, now) >= options.checkpoint_seconds) {
-                file.flush();
-                last_flush = now;
-                if (file.free_bytes() < kLowDiskReserveBytes) low_disk = true;
-                summary.checkpoint_seconds += seconds(now, Clock::now());
-              }
-            });
+  compute(todo, stop, [&](std::size_t cells, Clock::time_point write_start) {
+    summary.cells += cells;
+    progress.advance(cells);
+    const auto now = Clock::now();
+    summary.write_seconds += seconds(write_start, now);
+    if (seconds(last_flush, now) >= options.checkpoint_seconds) {
+      file.flush();
+      last_flush = now;
+      if (file.free_bytes() < kLowDiskReserveBytes) low_disk = true;
+      summary.checkpoint_seconds += seconds(now, Clock::now());
+    }
+  });
   const auto t_end = Clock::now();
   summary.compute_seconds = seconds(t_compute, t_end);
   summary.tail_seconds = polls > 0 ? seconds(last_open, t_end) : 0.0;
   summary.interrupted = summary.cells + done_cells < summary.cells_total;
-  // A stopped sweep checkpoints here; a complete one at finish() (or when the file closes).
+  // A stopped run checkpoints here; a complete one at finish() (or when the file closes).
   if (summary.interrupted) file.flush();
   progress.finish();
   summary.last_checkpoint_seconds = seconds(t_end, Clock::now());
   summary.low_disk = low_disk && summary.interrupted;
   summary.wall_seconds = seconds(t0, Clock::now());
+  return summary;
+}
+
+SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions& options) {
+  std::array<std::uint64_t, kOutcomeCount> outcome_counts{};
+  std::uint64_t rk4_steps = 0;
+  SweepSummary summary = stream_units(
+      file, options, sweep.cell_count(), [&](const auto& todo, const auto& stop, const auto& written) {
+        run_units(sweep, options.engine, options.threads, file.layout(), todo, stop,
+                  [&](std::size_t unit, std::span<const RunResult> results) {
+                    const auto t_write = std::chrono::steady_clock::now();
+                    file.write_unit(unit, results);
+                    for (const RunResult& r : results) {
+                      ++outcome_counts[static_cast<std::size_t>(r.outcome)];
+                      rk4_steps += r.steps;
+                    }
+                    written(results.size(), t_write);
+                  });
+      });
+  summary.outcome_counts = outcome_counts;
+  summary.rk4_steps = rk4_steps;
   return summary;
 }
 

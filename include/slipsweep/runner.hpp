@@ -7,6 +7,7 @@
 
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <span>
@@ -52,6 +53,22 @@ struct SweepSummary {
   /// Human-readable multi-line report.
   std::string report() const;
 };
+
+/// Computes the units `todo` of a result file for stream_units: polls `stop` before each unit
+/// opens (as run_units does) and, once it wrote a unit of `cells` cells (begun at
+/// `write_start`), calls `written` from the writing thread.
+using UnitStreamCompute = std::function<void(
+    const std::vector<std::size_t>& todo, const std::function<bool()>& stop,
+    const std::function<void(std::size_t cells, std::chrono::steady_clock::time_point write_start)>& written)>;
+
+/// The streaming driver of any result file (basin runs: run_sweep; the atlas: its command):
+/// the units of the file (of its shard) not done yet go to `compute`, with a progress line
+/// (ETA from options.estimated_seconds, an estimate for all `sweep_cells`), checkpoints at
+/// least every options.checkpoint_seconds, a stop at a unit boundary on options.stop or a
+/// nearly full disk, and a last checkpoint when stopped early. Fills the cell counts, flags
+/// and times of the summary (outcome_counts and rk4_steps are the caller's).
+SweepSummary stream_units(ResultFile& file, const RunnerOptions& options, std::size_t sweep_cells,
+                          const UnitStreamCompute& compute);
 
 /// Compute every work unit of `file` not yet done and write it. Thread count never changes a
 /// cell's result. A sweep that stops early (signal, low disk) ends with a checkpoint; a
