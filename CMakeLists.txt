@@ -57,6 +57,7 @@ add_library(slipsweep_core
   src/runner_parallel.cpp
   src/fixedpoints.cpp
   src/records.cpp
+  src/files.cpp
   src/atlas_json.cpp
 )
 target_include_directories(slipsweep_core PUBLIC include PRIVATE ${HDF5_INCLUDE_DIRS})

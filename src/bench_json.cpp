@@ -1,10 +1,11 @@
 // The JSON form of the benchmark report (`slipsweep bench --json`).
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
+#include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include "bench.hpp"
+#include "slipsweep/files.hpp"
 #include "slipsweep/output.hpp"
 
 namespace slipsweep {
@@ -43,19 +44,25 @@ void write_bench_json(const std::string& path, const BenchReport& r) {
                     {"atlas_fraction_of_batch_1_thread", r.atlas_fraction_of_batch_1},
                     {"atlas_fraction_of_batch", r.atlas_fraction_of_batch},
                     {"identical", r.identical}};
+  // Under the output's lock; the temporary created new (never through a link), then renamed
+  // over `path` (a report: replaced without --force).
+  const OutputLock lock = OutputLock::acquire(path);
   const std::string tmp = path + ".partial";
-  {
-    std::ofstream out(tmp);
-    // Invalid UTF-8 (e.g. in a CPU name) is replaced, never a throw.
-    out << doc.dump(2, ' ', false, json::error_handler_t::replace) << "\n";
-    out.close();
-    if (!out) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      throw RuntimeError(path + ": cannot write the benchmark JSON");
-    }
+  remove_stale(tmp);
+  // Invalid UTF-8 (e.g. in a CPU name) is replaced, never a throw.
+  const std::string text = doc.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
+  const int fd = create_new(tmp);
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t w = ::write(fd, text.data() + done, text.size() - done);
+    if (w <= 0) break;
+    done += static_cast<std::size_t>(w);
   }
   std::error_code ec;
+  if (::close(fd) != 0 || done != text.size()) {
+    std::filesystem::remove(tmp, ec);
+    throw RuntimeError(path + ": cannot write the benchmark JSON");
+  }
   std::filesystem::rename(tmp, path, ec);
   if (ec) {
     const std::string why = ec.message();

@@ -19,11 +19,13 @@
 #include <filesystem>
 #include <iostream>
 #include <sstream>
+#include <thread>
 
 #include "bench.hpp"
 #include "progress.hpp"
 #include "slipsweep/atlas.hpp"
 #include "slipsweep/batch.hpp"
+#include "slipsweep/files.hpp"
 #include "slipsweep/fixedpoints.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/runner.hpp"
@@ -119,6 +121,39 @@ std::vector<std::pair<std::string, double>> parse_at(const std::string& text) {
   return at;
 }
 
+/// Bounds of a numeric option, checked on its text before CLI11 converts it (so "-1" cannot wrap
+/// around an unsigned, "nan" cannot pass a comparison): a finite number in [lo, hi], a whole
+/// number when `whole`. The message is one short line: "--samples: -1 is not in 2 .. 1e+06".
+CLI::Validator bounded(double lo, double hi, bool whole = false) {
+  char range[96];
+  std::snprintf(range, sizeof range, "%s%.6g .. %.6g", whole ? "a whole number in " : "a number in ", lo, hi);
+  const std::string expected = range;
+  return CLI::Validator(
+      [=](std::string& text) -> std::string {
+        const std::string shown = text.size() > 40 ? text.substr(0, 40) + "..." : text;
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v))
+          return "'" + shown + "' is not " + expected;
+        if ((whole && v != std::floor(v)) || v < lo || v > hi) return shown + " is not " + expected;
+        return {};
+      },
+      "", "bounded");
+}
+
+/// The most threads an option may ask for: 64 per hardware thread (more only wastes memory and
+/// can exhaust the process limit).
+double max_threads() {
+  const unsigned hw = std::thread::hardware_concurrency();
+  return 64.0 * double(hw > 0 ? hw : 1);
+}
+
+/// InputError when `out` (or one of the names slipsweep makes beside it) is the input file.
+void refuse_overwriting_input(const std::string& out, const std::string& input) {
+  for (const char* suffix : {"", ".partial", ".tmp", ".lock"})
+    refuse_output_is_input(out + suffix, {input}, suffix[0] ? "-o " + out + " (its " + suffix + " file)" : "-o");
+}
+
 std::vector<Attribute> param_attributes(const ModelParams& p) {
   std::vector<Attribute> attrs;
   for (const ParamInfo& info : kParams) attrs.push_back({std::string(info.name), param_value(p, info.param), ""});
@@ -192,6 +227,7 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
   // The -o (and --shard) arguments that continue this run; `out` becomes the file it writes.
   const std::string again = "-o " + out + (shard.sharded() ? " --shard " + shard.text() : std::string());
   if (shard.sharded()) out = shard_path(out, shard);
+  refuse_overwriting_input(out, sweep_path);
   // Before opening: a signal while resume() verifies the file stops the run cleanly.
   install_signal_handlers(sweep_path, out, again, grace_seconds);
   ResultFile file = resume ? ResultFile::resume(out, sweep, shard) : ResultFile::create(out, sweep, force, 0, shard);
@@ -416,9 +452,12 @@ int cmd_merge(const std::vector<std::string>& files, const std::string& sweep_pa
   return 0;
 }
 
-int cmd_trace(const std::string& sweep_path, const std::string& at, const std::string& out, const TraceOptions& options) {
+int cmd_trace(const std::string& sweep_path, const std::string& at, const std::string& out, const TraceOptions& options,
+              bool force) {
   const Sweep sweep = load(sweep_path);
+  refuse_overwriting_input(out, sweep_path);
   const std::size_t cell = resolve_at(sweep, at);
+  if (!force && entry_exists(out)) throw InputError(out + ": exists; use --force to overwrite");
   const Trace trace = trace_run(sweep.cell_params(cell), sweep.options, options);
   std::vector<Column> cols;
   if (options.samples) {
@@ -459,7 +498,7 @@ int cmd_trace(const std::string& sweep_path, const std::string& at, const std::s
   attrs.push_back({"reason", 0, std::string(reason)});
   attrs.push_back({"strides", double(trace.result.strides), ""});
   attrs.push_back({"strides_recorded", double(trace.strides_recorded), ""});
-  write_series(out, cols, attrs);
+  write_series(out, cols, attrs, force);
   const std::size_t rows = options.samples ? trace.samples.size() : trace.apexes.size();
   std::string recorded;
   if (trace.strides_recorded < trace.result.strides)
@@ -470,10 +509,13 @@ int cmd_trace(const std::string& sweep_path, const std::string& at, const std::s
   return 0;
 }
 
-int cmd_returnmap(const std::string& sweep_path, const std::string& at, const std::string& out, std::size_t samples) {
+int cmd_returnmap(const std::string& sweep_path, const std::string& at, const std::string& out, std::size_t samples,
+                  bool force) {
   const Sweep sweep = load(sweep_path);
   if (samples < 2) throw InputError("--samples " + std::to_string(samples) + ": must be >= 2");
+  refuse_overwriting_input(out, sweep_path);
   const std::size_t cell = resolve_at(sweep, at);
+  if (!force && entry_exists(out)) throw InputError(out + ": exists; use --force to overwrite");
   const ModelParams p = sweep.cell_params(cell);
   // The curve: the height map at the cell's energy, feasible samples only (NaN where the stride
   // does not lift off or its next apex is no valid start); the fixed points and multipliers
@@ -522,7 +564,7 @@ int cmd_returnmap(const std::string& sweep_path, const std::string& at, const st
     std::printf(" (spectral radius %.6g: %s)\n", fp.spectral_radius, fp.stable ? "stable" : "unstable");
   }
   if (fps.points.empty()) std::printf("  no fixed point\n");
-  write_series(out, cols, attrs);
+  write_series(out, cols, attrs, force);
   return 0;
 }
 
@@ -561,6 +603,7 @@ int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads,
   // The -o (and --shard) arguments that continue this run; `out` becomes the file it writes.
   const std::string again = "-o " + out + (shard.sharded() ? " --shard " + shard.text() : std::string());
   if (shard.sharded()) out = shard_path(out, shard);
+  refuse_overwriting_input(out, sweep_path);
   if (!resume) check_output_fits(grid, out, atlas.schema.bytes_per_cell());
   install_signal_handlers(sweep_path, out, again, grace_seconds, "fixedpoints");
   ResultFile file = resume ? ResultFile::resume(out, grid, shard, atlas.schema)
@@ -662,17 +705,17 @@ int main(int argc, char** argv) {
                   "Output HDF5 file (default: the sweep's \"output\"); missing directories are created");
   // The options of the commands that stream a result file (run, fixedpoints).
   const auto add_streaming_options = [&](CLI::App* cmd, const std::string& merge_command) {
-    cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 4096));
+    cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(bounded(1, max_threads(), true));
     cmd->add_flag("--quiet", quiet, "No progress line");
     cmd->add_flag("--force", force, "Overwrite an existing output (or an interrupted .partial)");
     cmd->add_flag("--resume", resume, "Continue an interrupted run from OUT.partial");
     cmd->add_option("--checkpoint-seconds", checkpoint_seconds,
-                    "Flush finished chunks to disk at least this often (default 5)")
-        ->check(CLI::PositiveNumber);
+                    "Flush finished chunks to disk at least this often (default 5; 1e-9 .. 86400)")
+        ->check(bounded(1e-9, 86400));
     cmd->add_option("--grace-seconds", grace_seconds,
                     "After a first SIGINT/SIGTERM, wait at most this long for the chunks in flight, then stop at "
                     "once (default 20; 0: no limit). A second signal always stops at once")
-        ->check(CLI::Range(0u, 86400u));
+        ->check(bounded(0, 86400, true));
     cmd->get_option("--force")->excludes("--resume");
     cmd->add_option("--shard", shard_text,
                     "Compute only shard I of N (I/N, 0 <= I < N) into OUT.shard-I-of-N.h5, or 'slurm': I and N "
@@ -686,7 +729,8 @@ int main(int argc, char** argv) {
   auto* merge = app.add_subcommand("merge", "Join the shards of a sweep (run --shard I/N) into its result file");
   merge->add_option("files", merge_files, "OUT.h5 SHARD...: the merged file, then every shard file");
   merge->add_option("--sweep", sweep_path, "The sweep: merge OUT.shard-I-of-N.h5 for I = 0 .. N-1");
-  merge->add_option("--shards", merge_shard_count, "N, the shard count (with --sweep)")->check(CLI::PositiveNumber);
+  merge->add_option("--shards", merge_shard_count, "N, the shard count (with --sweep)")
+      ->check(bounded(1, double(kMaxShards), true));
   merge->add_option("-o,--output", out, "Merged file (with --sweep; default: the sweep's \"output\")");
   merge->add_flag("--force", force, "Overwrite an existing merged file");
   merge->add_flag("--fixedpoints", merge_atlas,
@@ -697,7 +741,7 @@ int main(int argc, char** argv) {
   auto* validate = app.add_subcommand("validate", "Check a sweep file; print grid size, output size, run time");
   validate->add_option("sweep", sweep_path, "Sweep JSON file")->required();
   validate->add_option("--threads", threads, "Threads the run-time estimate is for (default: all cores)")
-      ->check(CLI::Range(1, 4096));
+      ->check(bounded(1, max_threads(), true));
 
   auto* status = app.add_subcommand("status", "Print the progress of a result file (complete or .partial)");
   status->add_option("file", file, "Result HDF5 file")->required();
@@ -708,10 +752,13 @@ int main(int argc, char** argv) {
                   "than half a grid step outside an axis is an error; axes with one value may be left out");
   trace->add_option("-o,--output", out, "Output .h5 or .csv")->required();
   trace->add_option("--flight-dt", trace_options.flight_dt,
-                    "Flight sampling interval [s] (default 2e-3; at most 1e6 samples per flight)");
+                    "Flight sampling interval [s] (default 2e-3; at most 1e6 samples per flight)")
+      ->check(bounded(1e-9, 1e3));
   trace->add_option("--strides", trace_options.strides,
                     "Record only the first N strides; the run still goes to its end, so outcome, reason and strides "
-                    "are the cell's own (default: record all)");
+                    "are the cell's own (default: record all)")
+      ->check(bounded(0, 1e9, true));
+  trace->add_flag("--force", force, "Overwrite an existing output");
   trace->add_flag("--apexes", apexes,
                   "Write one row per apex (stride, t, x, apex_height, apex_speed, energy) instead of the time "
                   "series (cheap for long runs; full traces stop at 5e6 samples)");
@@ -722,7 +769,9 @@ int main(int argc, char** argv) {
   returnmap->add_option("--at", at, "Grid point, e.g. k=20000,gamma_td_deg=22: the nearest cell, printed when it differs; a value more "
                   "than half a grid step outside an axis is an error; axes with one value may be left out");
   returnmap->add_option("-o,--output", out, "Output .h5 or .csv")->required();
-  returnmap->add_option("--samples", samples, "Apex heights sampled (default 400)");
+  returnmap->add_flag("--force", force, "Overwrite an existing output");
+  returnmap->add_option("--samples", samples, "Apex heights sampled (default 400; 2 .. 1e6)")
+      ->check(bounded(2, 1e6, true));
 
   auto* fixedpoints = app.add_subcommand(
       "fixedpoints", "Find every fixed point of the apex map and its multipliers over a sweep's grid (stability atlas)");
@@ -735,7 +784,7 @@ int main(int argc, char** argv) {
                        "Workload (default: sweeps/bench.json of the source tree the binary was built from)");
   benchcmd->add_option("--json", bench.json_path, "Also write the results as JSON here");
   benchcmd->add_option("--threads", bench.threads, "Threads for the parallel runs (default: all cores)")
-      ->check(CLI::Range(1, 4096));
+      ->check(bounded(1, max_threads(), true));
 
   try {
     app.parse(argc, argv);
@@ -759,9 +808,9 @@ int main(int argc, char** argv) {
     if (*status) return cmd_status(file);
     if (*trace) {
       trace_options.samples = !apexes;
-      return cmd_trace(sweep_path, at, out, trace_options);
+      return cmd_trace(sweep_path, at, out, trace_options, force);
     }
-    if (*returnmap) return cmd_returnmap(sweep_path, at, out, samples);
+    if (*returnmap) return cmd_returnmap(sweep_path, at, out, samples, force);
     if (*fixedpoints)
       return cmd_fixedpoints(sweep_path, out, threads, quiet, force, resume, checkpoint_seconds, grace_seconds,
                              shard_text);

@@ -24,6 +24,7 @@
 #include "h5_schema.hpp"
 #include "h5_util.hpp"
 #include "slipsweep/atlas.hpp"
+#include "slipsweep/files.hpp"
 #include "slipsweep/shard.hpp"
 
 namespace slipsweep {
@@ -62,6 +63,18 @@ std::string run_command(const MergeOptions& options, const Shard& s, const char*
          " --shard " + s.spec.text() + " -o " + output_of(s.given) + " " + mode;
 }
 
+void read_shard_attributes(Shard& s, hid_t fid);
+
+/// Run `body` on shard `s`: an HDF5 failure in it (a damaged file) becomes one line naming the file.
+template <class F>
+void refuse_damaged(const Shard& s, F&& body) {
+  try {
+    body();
+  } catch (const RuntimeError& e) {
+    throw InputError(s.name + ": damaged, cannot be merged (" + e.what() + ")");
+  }
+}
+
 /// Open `given` (or its .partial) read-only and read everything the checks need.
 std::unique_ptr<Shard> open_shard(const std::string& given) {
   auto s = std::make_unique<Shard>();
@@ -79,6 +92,13 @@ std::unique_ptr<Shard> open_shard(const std::string& given) {
   const hid_t fid = H5Fopen(s->name.c_str(), H5F_ACC_RDONLY, fapl.get());
   if (fid < 0) throw InputError(s->name + ": cannot be read (" + h5::reason() + ")");
   s->objects.file = h5::Obj(fid, H5Fclose);
+  refuse_damaged(*s, [&] { read_shard_attributes(*s, fid); });
+  return s;
+}
+
+/// The root and /progress attributes of a shard that the checks need.
+void read_shard_attributes(Shard& sh, hid_t fid) {
+  Shard* s = &sh;
   if (!h5::has_attr(fid, "sweep")) throw InputError(s->name + ": not a slipsweep result file (no 'sweep' attribute)");
   s->sweep_json = h5::read_attr_string(fid, "sweep");
   s->kind = h5::file_kind(fid);
@@ -91,7 +111,6 @@ std::unique_ptr<Shard> open_shard(const std::string& given) {
   if (!s->spec.sharded())
     throw InputError(s->name + ": not a shard file (no /progress shard attributes): a result of the whole sweep " +
                      "needs no merge");
-  return s;
 }
 
 /// The shards' chunks in grid order, each verified against its checksum.
@@ -150,7 +169,13 @@ MergeReport merge_shards(const std::string& out, const std::vector<std::string>&
   h5::quiet();
   if (paths.empty()) throw InputError("merge: no shard files given");
   std::error_code ec;
-  if (!options.force && fs::exists(out, ec)) throw InputError(out + ": exists; use --force to overwrite");
+  // The lock on the output's name first (two merges into one file at once would corrupt it).
+  const OutputLock lock = OutputLock::acquire(out);
+  if (!options.force && entry_exists(out)) throw InputError(out + ": exists; use --force to overwrite");
+  std::vector<std::string> inputs = paths;
+  for (const std::string& p : paths) inputs.push_back(p + ".partial");
+  if (!options.sweep_path.empty()) inputs.push_back(options.sweep_path);
+  refuse_output_is_input(out, inputs, "merge: the merged file");
 
   // Open every shard and check that they belong together.
   std::vector<std::unique_ptr<Shard>> shards;
@@ -204,8 +229,10 @@ MergeReport merge_shards(const std::string& out, const std::vector<std::string>&
   // Each shard complete: its own chunks all done (and nobody else's), and finished.
   std::uint64_t shard_bytes = 0;
   for (Shard* s : by_index) {
-    h5::open_fields(s->objects, s->name, sweep, grid.shape, schema);
-    s->progress = h5::read_progress(s->objects.file.get(), s->name, grid.shape, &s->objects);
+    refuse_damaged(*s, [&] {
+      h5::open_fields(s->objects, s->name, sweep, grid.shape, schema);
+      s->progress = h5::read_progress(s->objects.file.get(), s->name, grid.shape, &s->objects);
+    });
     if (s == by_index.front()) {
       grid.layout = s->progress.layout;
       grid.chunk_target = static_cast<std::size_t>(s->progress.chunk_target);
@@ -242,6 +269,7 @@ MergeReport merge_shards(const std::string& out, const std::vector<std::string>&
                        std::to_string(space.available >> 20) + " MiB free)");
 
   const std::string tmp = out + ".tmp";
+  remove_stale(tmp);  // left by a killed merge (we hold the lock)
   ShardSource source(by_index, schema, grid, options);
   h5::with_path(tmp, [&] { h5::write_canonical(tmp, sweep, grid, schema, source); });
   shards.clear();  // close the shard files

@@ -40,6 +40,7 @@
 #include "h5_schema.hpp"
 #include "h5_util.hpp"
 #include "slipsweep/atlas.hpp"
+#include "slipsweep/files.hpp"
 #include "slipsweep/output.hpp"
 
 namespace slipsweep {
@@ -171,6 +172,18 @@ void check_room_for_copy(const std::string& path, const std::string& partial, st
                        ": free space, then run again with --resume");
 }
 
+bool is_complete_result(const std::string& path) {
+  try {
+    Obj fapl = file_access(false);
+    const hid_t fid = H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get());
+    if (fid < 0) return false;
+    Obj f(fid, H5Fclose);
+    return has_attr(fid, "complete") && read_attr_u64(fid, "complete") == 1;
+  } catch (const RuntimeError&) {
+    return false;
+  }
+}
+
 void publish(const std::string& from, const std::string& to, bool replace) {
   if (replace) {  // rename(2) replaces `to` atomically: there is always a result at `to`
     if (::rename(from.c_str(), to.c_str()) != 0)
@@ -204,6 +217,7 @@ void publish(const std::string& from, const std::string& to, bool replace) {
 namespace fs = std::filesystem;
 
 struct ResultFile::Impl {
+  OutputLock lock;               ///< on `path`, for the whole life of the file (released last)
   std::string path;
   std::string partial;
   Sweep sweep;                   ///< what the file is for (finish writes the canonical file)
@@ -323,8 +337,7 @@ struct ResultFile::Impl {
   }
   /// InputError if `path` exists and this run may not replace it (it was not forced).
   void check_not_taken(bool at_finish) const {
-    std::error_code ec;
-    if (overwrite || !fs::exists(path, ec)) return;
+    if (overwrite || !entry_exists(path)) return;
     throw InputError(path + (at_finish ? ": appeared while the sweep ran" : ": exists") +
                      " and the run was not started with --force; the results stay in " + partial + ": move " +
                      path + " away, then run again with --resume");
@@ -352,18 +365,26 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
   h5::quiet();
   const std::string partial = path + ".partial";
   std::error_code ec;
-  if (!force && fs::exists(path, ec)) throw InputError(path + ": exists; use --force to overwrite");
-  if (!force && fs::exists(partial, ec))
-    throw InputError(partial + ": an interrupted run exists; use --resume to continue it or --force to start over");
   h5::check_names(path, sweep, schema);
-
   const fs::path parent = fs::path(path).parent_path();
   if (!parent.empty() && !fs::is_directory(parent, ec)) {
     fs::create_directories(parent, ec);
     if (ec) throw RuntimeError(path + ": cannot create the directory '" + parent.string() + "': " + ec.message());
   }
+  // The lock on the output's name first: nothing is looked at, removed or created before it.
+  OutputLock lock = OutputLock::acquire(path);
+  if (!force && entry_exists(path)) throw InputError(path + ": exists; use --force to overwrite");
+  if (!force && entry_exists(partial)) {
+    require_regular_or_absent(partial, "an interrupted run");
+    throw InputError(partial + ": an interrupted run exists; use --resume to continue it or --force to start over");
+  }
+  // Forced: the interrupted run's file (or a link planted at its name) goes, as an entry; a
+  // canonical copy left by a killed command too.
+  remove_stale(partial);
+  remove_stale(path + ".tmp");
 
   auto impl = std::make_unique<Impl>();
+  impl->lock = std::move(lock);
   impl->path = path;
   impl->partial = partial;
   impl->overwrite = force;
@@ -385,7 +406,8 @@ ResultFile ResultFile::create(const std::string& path, const Sweep& sweep, bool 
       h5::hold_metadata_until_flush(impl->objects.file.get());
     });
   } catch (...) {
-    impl.reset();  // close every handle first
+    OutputLock held = std::move(impl->lock);  // the file is ours until it is removed
+    impl.reset();                             // close every handle first
     fs::remove(partial, ec);
     throw;
   }
@@ -396,11 +418,18 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
                               const RecordSchema& schema) {
   h5::quiet();
   const std::string partial = path + ".partial";
-  std::error_code ec;
-  if (!fs::exists(partial, ec)) throw InputError(partial + ": nothing to resume (no interrupted run found)");
   h5::check_names(path, sweep, schema);
+  OutputLock lock = OutputLock::acquire(path);
+  if (!entry_exists(partial)) {
+    if (entry_exists(path) && h5::is_complete_result(path))
+      throw InputError(path + " is complete; nothing to resume");
+    throw InputError(partial + ": nothing to resume (no interrupted run found)");
+  }
+  require_regular_or_absent(partial, "the interrupted run");
+  remove_stale(path + ".tmp");
 
   auto impl = std::make_unique<Impl>();
+  impl->lock = std::move(lock);
   impl->path = path;
   impl->partial = partial;
   impl->sweep = sweep;

@@ -108,4 +108,8 @@ void check_room_for_copy(const std::string& path, const std::string& partial, st
 /// InputError if `to` exists. RuntimeError on other failures.
 void publish(const std::string& from, const std::string& to, bool replace);
 
+/// Whether `path` is a finished slipsweep result file (root attribute `complete` = 1); false
+/// for anything it cannot open or read.
+bool is_complete_result(const std::string& path);
+
 }  // namespace slipsweep::h5

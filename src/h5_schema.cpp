@@ -221,7 +221,8 @@ ResultObjects create_result(const std::string& name, const Sweep& sweep, const G
   check(H5Pset_link_creation_order(fcpl.get(), kCreationOrder), "setting link creation order");
   check(H5Pset_attr_creation_order(fcpl.get(), kCreationOrder), "setting attribute creation order");
   Obj fapl = file_access(true);
-  const hid_t fid = H5Fcreate(name.c_str(), H5F_ACC_TRUNC, fcpl.get(), fapl.get());
+  // Created new (sec2: O_CREAT | O_EXCL): never through a link, never over another file.
+  const hid_t fid = H5Fcreate(name.c_str(), H5F_ACC_EXCL, fcpl.get(), fapl.get());
   if (fid < 0) throw RuntimeError("cannot create the file: " + reason());
   ResultObjects out;
   out.file = Obj(fid, H5Fclose);

@@ -9,7 +9,11 @@
 #include <filesystem>
 #include <fstream>
 
+#include <unistd.h>
+
+#include "h5_result.hpp"
 #include "h5_util.hpp"
+#include "slipsweep/files.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/trace.hpp"
 
@@ -26,7 +30,7 @@ void write_h5(const std::string& tmp, const std::string& path, const std::vector
               const std::vector<Attribute>& attrs) {
   h5::quiet();
   h5::with_path(path, [&] {
-    const hid_t fid = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    const hid_t fid = H5Fcreate(tmp.c_str(), H5F_ACC_EXCL, H5P_DEFAULT, H5P_DEFAULT);  // new: O_EXCL
     if (fid < 0) throw RuntimeError("cannot create the file: " + h5::reason());
     h5::Obj file(fid, H5Fclose);
     for (const Attribute& a : attrs) {
@@ -50,8 +54,12 @@ void write_h5(const std::string& tmp, const std::string& path, const std::vector
 
 void write_csv(const std::string& tmp, const std::string& path, const std::vector<Column>& columns,
                const std::vector<Attribute>& attrs) {
-  std::FILE* f = std::fopen(tmp.c_str(), "w");
-  if (!f) throw RuntimeError(path + ": cannot create the file: " + std::strerror(errno));
+  const int fd = create_new(tmp);
+  std::FILE* f = ::fdopen(fd, "w");
+  if (!f) {
+    ::close(fd);
+    throw RuntimeError(path + ": cannot create the file: " + std::strerror(errno));
+  }
   for (const Attribute& a : attrs) {
     if (a.text.empty()) std::fprintf(f, "# %s = %.17g\n", a.name.c_str(), a.number);
     else std::fprintf(f, "# %s = %s\n", a.name.c_str(), a.text.c_str());
@@ -69,14 +77,18 @@ void write_csv(const std::string& tmp, const std::string& path, const std::vecto
 
 }  // namespace
 
-void write_series(const std::string& path, const std::vector<Column>& columns, const std::vector<Attribute>& attrs) {
+void write_series(const std::string& path, const std::vector<Column>& columns, const std::vector<Attribute>& attrs,
+                  bool force) {
   const bool h5 = ends_with(path, ".h5") || ends_with(path, ".hdf5");
   if (!h5 && !ends_with(path, ".csv"))
     throw InputError("-o " + path + ": unknown extension (use .h5, .hdf5 or .csv)");
   const std::filesystem::path parent = std::filesystem::path(path).parent_path();
   std::error_code ec;
   if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+  const OutputLock lock = OutputLock::acquire(path);
+  if (!force && entry_exists(path)) throw InputError(path + ": exists; use --force to overwrite");
   const std::string tmp = path + ".partial";
+  remove_stale(tmp);  // a killed command's (we hold the lock), or a link: removed as an entry
   try {
     if (h5) write_h5(tmp, path, columns, attrs);
     else write_csv(tmp, path, columns, attrs);
@@ -84,8 +96,12 @@ void write_series(const std::string& path, const std::vector<Column>& columns, c
     std::filesystem::remove(tmp, ec);
     throw;
   }
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw RuntimeError(path + ": cannot rename the finished file: " + ec.message());
+  try {
+    h5::publish(tmp, path, force);  // without force, never over a file that appeared meanwhile
+  } catch (...) {
+    std::filesystem::remove(tmp, ec);
+    throw;
+  }
 }
 
 }  // namespace slipsweep

@@ -51,7 +51,10 @@ Failure failure() {
 
 void fail(const std::string& what) { throw RuntimeError(what + ": " + reason()); }
 
-void quiet() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+void quiet() {
+  thread_local bool done = false;
+  if (!done) done = H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr) >= 0;
+}
 
 // --- handles ---------------------------------------------------------------------------------
 

@@ -42,12 +42,15 @@ inline bool check_tri(htri_t t, const std::string& what) {
   return t > 0;
 }
 
-/// Turn off HDF5's automatic printing of error stacks (we report them ourselves).
+/// Turn off HDF5's automatic printing of error stacks (we report them ourselves) for the
+/// calling thread: a thread-safe HDF5 keeps one error stack, and its setting, per thread, so every
+/// thread that calls HDF5 does this first (with_path does it).
 void quiet();
 
-/// Run `body`, prefixing `file` to the RuntimeErrors it throws.
+/// Run `body`, prefixing `file` to the RuntimeErrors it throws (and quiet() first).
 template <class F>
 auto with_path(const std::string& file, F&& body) {
+  quiet();
   try {
     return body();
   } catch (const RuntimeError& e) {

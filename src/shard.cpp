@@ -36,6 +36,8 @@ ShardSpec parse_shard(const std::string& text, const std::function<const char*(c
       !parse_count(text.substr(slash + 1), spec.count))
     throw InputError("--shard '" + text + "': expected I/N with 0 <= I < N (e.g. 0/4), or slurm");
   if (spec.count == 0) throw InputError("--shard '" + text + "': the shard count N must be at least 1");
+  if (spec.count > kMaxShards)
+    throw InputError("--shard '" + text + "': the shard count N must be at most " + std::to_string(kMaxShards));
   if (spec.index >= spec.count)
     throw InputError("--shard '" + text + "': the shard index " + std::to_string(spec.index) +
                      " must be below the shard count " + std::to_string(spec.count) + " (shards 0 .. " +

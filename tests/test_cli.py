@@ -256,7 +256,7 @@ class Cli(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         # k index 8, gamma_td_deg = 23 is index 3 of 14..32 in 7: flat 8 * 7 + 3 = 59
         self.assertIn("--at k=41999,gamma_td_deg=23 -> k=40000,gamma_td_deg=23 (cell 59)", r.stdout)
-        r = run("trace", path, "--at", "k=20000,gamma_td_deg=23", "-o", out)  # on the grid: nothing to say
+        r = run("trace", path, "--at", "k=20000,gamma_td_deg=23", "-o", out, "--force")  # on the grid: nothing to say
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertNotIn("->", r.stdout)
 

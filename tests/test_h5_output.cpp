@@ -736,7 +736,8 @@ TEST_CASE("h5: create in an unwritable place is a RuntimeError naming the path",
     const std::string in_proc = "/proc/self/out.h5";
     const std::string m2 = message_of<RuntimeError>([&] { ResultFile::create(in_proc, sweep, false); });
     INFO(m2);
-    CHECK(m2.rfind(in_proc + ".partial: cannot create the file: ", 0) == 0);
+    // The first file a command creates is the lock beside its output.
+    CHECK(m2.rfind(in_proc + ".lock: cannot create the lock file: ", 0) == 0);
     CHECK(m2.find('\n') == std::string::npos);
   }
   CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 0);
@@ -921,8 +922,9 @@ TEST_CASE("h5: while another process writes, status reads it and resume is refus
   CHECK_FALSE(st.complete);
   const std::string msg = message_of<InputError>([&] { ResultFile::resume(path, plane_sweep()); });
   INFO(msg);
-  CHECK(msg.rfind(path + ".partial: cannot be opened for writing (", 0) == 0);
-  CHECK(msg.find("is another slipsweep run still writing it?") != std::string::npos);
+  // Refused on the output's lock, naming the writer, before anything is opened.
+  CHECK(msg == "another slipsweep is writing " + path + " (pid " + std::to_string(pid) + "); " + path +
+                   ".lock is its lock");
   (void)!::write(release[1], &c, 1);
   int status = 0;
   REQUIRE(::waitpid(pid, &status, 0) == pid);
@@ -1272,9 +1274,9 @@ TEST_CASE("h5: a failed final copy keeps the partial file and leaves no temporar
   TempDir tmp;
   const std::string path = tmp.file("copy.h5");
   const Sweep sweep = plane_sweep();
-  fs::create_directory(path + ".tmp");  // nothing can be created under the temporary name
   {
     ResultFile file = ResultFile::create(path, sweep, false, 4);
+    fs::create_directory(path + ".tmp");  // nothing can be created under the temporary name
     for (std::size_t u = 0; u < 6; ++u) write_unit(file, u);
     const std::string msg = message_of<RuntimeError>([&] { file.finish(); });
     INFO(msg);

@@ -30,6 +30,10 @@ struct ShardSpec {
   std::string text() const;
 };
 
+/// The largest shard count accepted (a shard is at least one chunk; a million shards of a
+/// sweep is already far past any job array a scheduler takes).
+inline constexpr std::size_t kMaxShards = 1000000;
+
 /// The assignment rule's name as stored in shard files (/progress attribute shard_rule).
 inline constexpr const char* kShardRule = "interleaved: chunk u belongs to shard u mod shard_count";
 

@@ -80,6 +80,9 @@ struct Attribute {
 /// Write columns and attributes as HDF5 (1-D datasets) or CSV ("# name = value" lines, a
 /// header, rows), chosen by the extension of `path` (.h5/.hdf5 or .csv). Writes to a
 /// temporary name and renames; InputError on another extension, RuntimeError on I/O failure.
-void write_series(const std::string& path, const std::vector<Column>& columns, const std::vector<Attribute>& attrs);
+/// Takes the output's lock (files.hpp) for the whole write; InputError if `path` exists and
+/// !force. The file is written as "<path>.partial" (created new) and renamed to `path`.
+void write_series(const std::string& path, const std::vector<Column>& columns, const std::vector<Attribute>& attrs,
+                  bool force);
 
 }  // namespace slipsweep
