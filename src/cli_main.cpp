@@ -457,7 +457,7 @@ int cmd_trace(const std::string& sweep_path, const std::string& at, const std::s
   const Sweep sweep = load(sweep_path);
   refuse_overwriting_input(out, sweep_path);
   const std::size_t cell = resolve_at(sweep, at);
-  if (!force && entry_exists(out)) throw InputError(out + ": exists; use --force to overwrite");
+  const SeriesOutput output(out, force);  // claimed before the work
   const Trace trace = trace_run(sweep.cell_params(cell), sweep.options, options);
   std::vector<Column> cols;
   if (options.samples) {
@@ -498,7 +498,7 @@ int cmd_trace(const std::string& sweep_path, const std::string& at, const std::s
   attrs.push_back({"reason", 0, std::string(reason)});
   attrs.push_back({"strides", double(trace.result.strides), ""});
   attrs.push_back({"strides_recorded", double(trace.strides_recorded), ""});
-  write_series(out, cols, attrs, force);
+  write_series(output, cols, attrs);
   const std::size_t rows = options.samples ? trace.samples.size() : trace.apexes.size();
   std::string recorded;
   if (trace.strides_recorded < trace.result.strides)
@@ -515,7 +515,7 @@ int cmd_returnmap(const std::string& sweep_path, const std::string& at, const st
   if (samples < 2) throw InputError("--samples " + std::to_string(samples) + ": must be >= 2");
   refuse_overwriting_input(out, sweep_path);
   const std::size_t cell = resolve_at(sweep, at);
-  if (!force && entry_exists(out)) throw InputError(out + ": exists; use --force to overwrite");
+  const SeriesOutput output(out, force);  // claimed before the work
   const ModelParams p = sweep.cell_params(cell);
   // The curve: the height map at the cell's energy, feasible samples only (NaN where the stride
   // does not lift off or its next apex is no valid start); the fixed points and multipliers
@@ -564,7 +564,7 @@ int cmd_returnmap(const std::string& sweep_path, const std::string& at, const st
     std::printf(" (spectral radius %.6g: %s)\n", fp.spectral_radius, fp.stable ? "stable" : "unstable");
   }
   if (fps.points.empty()) std::printf("  no fixed point\n");
-  write_series(out, cols, attrs, force);
+  write_series(output, cols, attrs);
   return 0;
 }
 
@@ -799,32 +799,39 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  try {
-    if (*run)
-      return cmd_run(sweep_path, out, threads, quiet, force, resume, engine, checkpoint_seconds, grace_seconds,
-                     shard_text, verbose);
-    if (*merge) return cmd_merge(merge_files, sweep_path, merge_shard_count, out, force, merge_atlas);
-    if (*validate) return cmd_validate(sweep_path, threads);
-    if (*status) return cmd_status(file);
-    if (*trace) {
-      trace_options.samples = !apexes;
-      return cmd_trace(sweep_path, at, out, trace_options, force);
+  // The command, its refusals (exit 2) and its failures (exit 1).
+  const auto dispatch = [&]() -> int {
+    try {
+      if (*run)
+        return cmd_run(sweep_path, out, threads, quiet, force, resume, engine, checkpoint_seconds, grace_seconds,
+                       shard_text, verbose);
+      if (*merge) return cmd_merge(merge_files, sweep_path, merge_shard_count, out, force, merge_atlas);
+      if (*validate) return cmd_validate(sweep_path, threads);
+      if (*status) return cmd_status(file);
+      if (*trace) {
+        trace_options.samples = !apexes;
+        return cmd_trace(sweep_path, at, out, trace_options, force);
+      }
+      if (*returnmap) return cmd_returnmap(sweep_path, at, out, samples, force);
+      if (*fixedpoints)
+        return cmd_fixedpoints(sweep_path, out, threads, quiet, force, resume, checkpoint_seconds, grace_seconds,
+                               shard_text);
+      if (*benchcmd) return run_bench(bench);
+    } catch (const InputError& e) {
+      std::cerr << "slipsweep: error: " << e.what() << "\n";
+      return 2;
+    } catch (const std::exception& e) {
+      std::cerr << "slipsweep: failed: " << e.what() << "\n";
+      return 1;
     }
-    if (*returnmap) return cmd_returnmap(sweep_path, at, out, samples, force);
-    if (*fixedpoints)
-      return cmd_fixedpoints(sweep_path, out, threads, quiet, force, resume, checkpoint_seconds, grace_seconds,
-                             shard_text);
-    if (*benchcmd) return run_bench(bench);
-  } catch (const InputError& e) {
-    std::cerr << "slipsweep: error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "slipsweep: failed: " << e.what() << "\n";
-    // After a failed write (a full disk) HDF5's own exit handler can crash closing the file
-    // again; every file of ours is closed by now, so leave without it.
-    std::fflush(stdout);
-    std::fflush(stderr);
-    std::_Exit(1);
-  }
+    return 0;
+  };
+  const int code = dispatch();
+  // A command that stopped early (a full disk, a signal, a failed write) may leave a file that
+  // HDF5 failed to close: its exit handler would close it again, and can crash. Every file of
+  // ours is closed or abandoned by now, so leave without it.
+  std::fflush(stdout);
+  std::fflush(stderr);
+  if (code != 0) std::_Exit(code);
   return 0;
 }

@@ -291,6 +291,7 @@ MergeReport merge_shards(const std::string& out, const std::vector<std::string>&
 MergeReport merge_sweep_shards(const std::string& out, const Sweep& sweep, std::size_t count,
                                const MergeOptions& options) {
   if (count == 0) throw InputError("--shards 0: the shard count must be at least 1");
+  if (!options.sweep_path.empty()) refuse_output_is_input(out, {options.sweep_path}, "merge: the merged file");
   std::error_code ec;
   if (!options.force && fs::exists(out, ec)) throw InputError(out + ": exists; use --force to overwrite");
   std::vector<std::string> paths;

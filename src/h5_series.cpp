@@ -77,27 +77,31 @@ void write_csv(const std::string& tmp, const std::string& path, const std::vecto
 
 }  // namespace
 
-void write_series(const std::string& path, const std::vector<Column>& columns, const std::vector<Attribute>& attrs,
-                  bool force) {
-  const bool h5 = ends_with(path, ".h5") || ends_with(path, ".hdf5");
-  if (!h5 && !ends_with(path, ".csv"))
+SeriesOutput::SeriesOutput(const std::string& path_, bool force_) : path(path_), force(force_) {
+  hdf5 = ends_with(path, ".h5") || ends_with(path, ".hdf5");
+  if (!hdf5 && !ends_with(path, ".csv"))
     throw InputError("-o " + path + ": unknown extension (use .h5, .hdf5 or .csv)");
   const std::filesystem::path parent = std::filesystem::path(path).parent_path();
   std::error_code ec;
   if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-  const OutputLock lock = OutputLock::acquire(path);
+  lock = OutputLock::acquire(path);
   if (!force && entry_exists(path)) throw InputError(path + ": exists; use --force to overwrite");
+}
+
+void write_series(const SeriesOutput& out, const std::vector<Column>& columns, const std::vector<Attribute>& attrs) {
+  const std::string& path = out.path;
   const std::string tmp = path + ".partial";
   remove_stale(tmp);  // a killed command's (we hold the lock), or a link: removed as an entry
+  std::error_code ec;
   try {
-    if (h5) write_h5(tmp, path, columns, attrs);
+    if (out.hdf5) write_h5(tmp, path, columns, attrs);
     else write_csv(tmp, path, columns, attrs);
   } catch (...) {
     std::filesystem::remove(tmp, ec);
     throw;
   }
   try {
-    h5::publish(tmp, path, force);  // without force, never over a file that appeared meanwhile
+    h5::publish(tmp, path, out.force);  // without force, never over a file that appeared meanwhile
   } catch (...) {
     std::filesystem::remove(tmp, ec);
     throw;

@@ -12,6 +12,7 @@ add_executable(slipsweep_tests
   test_cli_units.cpp
   test_shard.cpp
   test_fixedpoints.cpp
+  test_files.cpp
 )
 target_include_directories(slipsweep_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slipsweep_tests PRIVATE slipsweep_core slipsweep_cli Catch2::Catch2)
@@ -87,6 +88,13 @@ endif()
 if(SLIPSWEEP_PYTHON)
   add_test(NAME shard_cli COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_shard_cli.py $<TARGET_FILE:slipsweep>)
   set_tests_properties(shard_cli PROPERTIES SKIP_RETURN_CODE 77 LABELS python TIMEOUT 900)
+endif()
+
+# The files slipsweep writes, tried as a hostile user would (docs/safety.md): planted links,
+# concurrent commands (real processes), outputs that are inputs, numeric options out of bounds.
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME safety COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_safety.py $<TARGET_FILE:slipsweep>)
+  set_tests_properties(safety PROPERTIES SKIP_RETURN_CODE 77 LABELS python TIMEOUT 900)
 endif()
 
 # The stability atlas end to end (slipsweep fixedpoints, xarray, plot_stability.py).

@@ -55,6 +55,37 @@ class DiskFull(testlib.TempDirCase):
                 self.assertTrue(a.read() == b.read(),
                                 "the resumed file differs from the uninterrupted run")
 
+    def test_a_disk_full_to_the_last_byte_gives_one_line(self):
+        """No reserve left at all: the chunk writes of the worker threads fail (ENOSPC). The
+        failure is slipsweep's one line with HDF5's reason in it, never HDF5's own error stack
+        (a thread-safe HDF5 keeps its error printing per thread)."""
+        sweep = testlib.ARGS["SWEEP"]
+        with self.small_disk("fs_full") as fs:
+            out = os.path.join(fs, "out.h5")
+            p = testlib.slipsweep_popen("run", sweep, "-o", out, "--quiet", "--threads", 2,
+                                        "--checkpoint-seconds", "0.02")
+            test_resume.Resume.wait_until_open(p, out + ".partial")
+            try:  # every byte of the disk
+                with open(os.path.join(fs, "filler2"), "wb") as f:
+                    while True:
+                        f.write(b"\0" * (1 << 20))
+            except OSError:
+                pass
+            _, err = p.communicate(timeout=300)
+            if p.returncode == 0:
+                self.skipTest("the sweep finished before the disk filled; nothing was checked")
+            self.assertEqual(p.returncode, 1, err)
+            self.assertNotIn("HDF5-DIAG", err)
+            self.assertEqual(len(err.strip().splitlines()), 1, err)
+            self.assertTrue("No space left on device" in err or "nearly full" in err, err)
+            # A series file on the full disk: the same, and nothing left behind.
+            r = testlib.slipsweep("trace", sweep, "--at", "k=20000,gamma_td_deg=22", "-o",
+                                  os.path.join(fs, "t.h5"))
+            self.assertEqual(r.returncode, 1, r.stderr)
+            self.assertNotIn("HDF5-DIAG", r.stderr)
+            self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
+            self.assertEqual(sorted(f for f in os.listdir(fs) if f.startswith("t.h5")), [])
+
 
 if __name__ == "__main__":
     testlib.main("SLIPSWEEP_BINARY", "SWEEP")

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "slipsweep/files.hpp"
+
 #include "slipsweep/engine.hpp"
 
 namespace slipsweep {
@@ -77,12 +79,20 @@ struct Attribute {
   std::string text;  ///< used when not empty
 };
 
+/// The output of a series file, claimed before the work that fills it: the lock on its name
+/// (files.hpp) is taken and held until destroyed, the extension checked (.h5/.hdf5 or .csv) and
+/// an existing file refused unless `force` (InputError for each).
+struct SeriesOutput {
+  SeriesOutput(const std::string& path, bool force);
+  std::string path;
+  bool force = false;
+  bool hdf5 = false;  ///< by the extension: HDF5, else CSV
+  OutputLock lock;
+};
+
 /// Write columns and attributes as HDF5 (1-D datasets) or CSV ("# name = value" lines, a
-/// header, rows), chosen by the extension of `path` (.h5/.hdf5 or .csv). Writes to a
-/// temporary name and renames; InputError on another extension, RuntimeError on I/O failure.
-/// Takes the output's lock (files.hpp) for the whole write; InputError if `path` exists and
-/// !force. The file is written as "<path>.partial" (created new) and renamed to `path`.
-void write_series(const std::string& path, const std::vector<Column>& columns, const std::vector<Attribute>& attrs,
-                  bool force);
+/// header, rows) to `out`: to "<path>.partial" (created new), then renamed to the path (over an
+/// existing file only if forced). RuntimeError on I/O failure.
+void write_series(const SeriesOutput& out, const std::vector<Column>& columns, const std::vector<Attribute>& attrs);
 
 }  // namespace slipsweep
