@@ -58,6 +58,7 @@ add_library(slipsweep_core
   src/fixedpoints.cpp
   src/records.cpp
   src/files.cpp
+  src/result_kinds.cpp
   src/atlas_json.cpp
 )
 target_include_directories(slipsweep_core PUBLIC include PRIVATE ${HDF5_INCLUDE_DIRS})

@@ -429,7 +429,7 @@ int cmd_merge(const std::vector<std::string>& files, const std::string& sweep_pa
   MergeOptions options;
   options.force = force;
   options.sweep_path = sweep_path;
-  options.atlas = atlas;
+  if (atlas) options.command = "fixedpoints";
   MergeReport report;
   if (!sweep_path.empty()) {
     if (!files.empty())

@@ -23,8 +23,8 @@
 #include "h5_result.hpp"
 #include "h5_schema.hpp"
 #include "h5_util.hpp"
-#include "slipsweep/atlas.hpp"
 #include "slipsweep/files.hpp"
+#include "slipsweep/result_kinds.hpp"
 #include "slipsweep/shard.hpp"
 
 namespace slipsweep {
@@ -54,11 +54,12 @@ std::string output_of(const std::string& shard_name) {
 
 /// What a shard of `kind` is.
 std::string kind_text(const std::string& kind) {
-  return kind == kAtlasKind ? "a stability atlas shard (slipsweep fixedpoints)" : "a basin shard (slipsweep run)";
+  const ResultKind& k = result_kind(kind);
+  return "a shard of " + k.label + " (slipsweep " + k.command + ")";
 }
 
 std::string run_command(const MergeOptions& options, const Shard& s, const char* mode) {
-  return std::string("slipsweep ") + (s.kind == kAtlasKind ? "fixedpoints " : "run ") +
+  return "slipsweep " + result_kind(s.kind).command + " " +
          (options.sweep_path.empty() ? std::string("SWEEP.json") : options.sweep_path) +
          " --shard " + s.spec.text() + " -o " + output_of(s.given) + " " + mode;
 }
@@ -182,8 +183,8 @@ MergeReport merge_shards(const std::string& out, const std::vector<std::string>&
   for (const std::string& p : paths) shards.push_back(open_shard(p));
   const Shard& first = *shards.front();
   for (const auto& s : shards) {
-    if (options.atlas && s->kind != kAtlasKind)
-      throw InputError(s->name + ": is " + kind_text(s->kind) + ", not a stability atlas shard (merge --fixedpoints)");
+    if (!options.command.empty() && result_kind(s->kind).command != options.command)
+      throw InputError(s->name + ": is " + kind_text(s->kind) + ", not a shard of slipsweep " + options.command);
     if (s->kind != first.kind)
       throw InputError(first.name + " is " + kind_text(first.kind) + ", " + s->name + " is " + kind_text(s->kind) +
                        ": shards of different computations");
@@ -221,7 +222,7 @@ MergeReport merge_shards(const std::string& out, const std::vector<std::string>&
   if (!sweep_file) stored.normalized_json = first.sweep_json;
   // The schema of the shards' kind, and the sweep of their grid (an atlas drops apex_height).
   Sweep sweep;
-  const RecordSchema schema = h5::schema_of_kind(first.kind, stored, sweep);
+  const RecordSchema schema = result_kind(first.kind).schema(stored, sweep);
   h5::Grid grid;
   const std::vector<std::size_t> shape = sweep.shape();
   grid.shape.assign(shape.begin(), shape.end());
@@ -294,13 +295,25 @@ MergeReport merge_sweep_shards(const std::string& out, const Sweep& sweep, std::
   if (!options.sweep_path.empty()) refuse_output_is_input(out, {options.sweep_path}, "merge: the merged file");
   std::error_code ec;
   if (!options.force && fs::exists(out, ec)) throw InputError(out + ": exists; use --force to overwrite");
+  // The command that computes a missing shard: the one asked for, else that of the kind of the
+  // shards present, else the default kind's.
+  std::string command = options.command;
+  for (std::size_t i = 0; i < count && command.empty(); ++i) {
+    const std::string p = shard_path(out, {i, count});
+    if (entry_exists(p)) {
+      try {
+        command = result_kind(open_shard(p)->kind).command;
+      } catch (const InputError&) {  // refused below, when the merge reads it
+      }
+    }
+  }
+  if (command.empty()) command = result_kinds().front().command;
   std::vector<std::string> paths;
   for (std::size_t i = 0; i < count; ++i) {
     paths.push_back(shard_path(out, {i, count}));
     if (!fs::exists(paths.back(), ec) && !fs::exists(paths.back() + ".partial", ec))
       throw InputError("shard " + std::to_string(i) + " of " + std::to_string(count) + " is missing: no " +
-                       paths.back() + " (nor .partial); compute it with: slipsweep " +
-                       (options.atlas ? "fixedpoints " : "run ") +
+                       paths.back() + " (nor .partial); compute it with: slipsweep " + command + " " +
                        (options.sweep_path.empty() ? std::string("SWEEP.json") : options.sweep_path) + " --shard " +
                        std::to_string(i) + "/" + std::to_string(count) + " -o " + out);
   }

@@ -39,9 +39,9 @@
 #include "h5_result.hpp"
 #include "h5_schema.hpp"
 #include "h5_util.hpp"
-#include "slipsweep/atlas.hpp"
 #include "slipsweep/files.hpp"
 #include "slipsweep/output.hpp"
+#include "slipsweep/result_kinds.hpp"
 
 namespace slipsweep {
 namespace h5 {
@@ -458,11 +458,11 @@ ResultFile ResultFile::resume(const std::string& path, const Sweep& sweep, const
     if (!diff.empty()) throw InputError(partial + ": the file was written for a different sweep: " + diff);
     // The same kind of records: a basin run does not continue an atlas, nor the reverse.
     const std::string kind = h5::file_kind(f), want = schema.kind();
-    if (kind != want)
-      throw InputError(partial + ": holds " + (kind == kAtlasKind ? "a stability atlas" : "basin results") +
-                       ", not " + (want == kAtlasKind ? "a stability atlas" : "basin results") +
-                       "; resume it with slipsweep " + (kind == kAtlasKind ? "fixedpoints" : "run") +
-                       " SWEEP --resume");
+    if (kind != want) {
+      const ResultKind &held = result_kind(kind), &wanted = result_kind(want);
+      throw InputError(partial + ": holds " + held.label + ", not " + wanted.label + "; resume it with slipsweep " +
+                       held.command + " SWEEP --resume");
+    }
     h5::open_fields(impl->objects, partial, sweep, impl->grid.shape, schema);
     h5::Progress progress = h5::read_progress(f, partial, impl->grid.shape, &impl->objects);
     impl->grid.layout = std::move(progress.layout);
@@ -691,14 +691,12 @@ FileStatus read_status(const std::string& file) {
       throw InputError(name + ": not a slipsweep result file (no 'sweep' attribute)");
     FileStatus st;
     st.sweep_name = h5::read_attr_string(f.get(), "title");
-    // The grid's shape from the first field of the file's schema (one value per cell in both).
-    const bool atlas = h5::file_kind(f.get()) == kAtlasKind;
-    if (atlas) {
-      st.command = "fixedpoints";
-      const std::string suffix = kAtlasTitleSuffix;
-      if (st.sweep_name.ends_with(suffix)) st.sweep_name.resize(st.sweep_name.size() - suffix.size());
-    }
-    const std::string first = atlas ? std::string(kAtlasCountField) : basin_schema().fields[0].name;
+    // The file's kind, and the grid's shape from the kind's field with one value per cell.
+    const ResultKind& kind = result_kind(h5::file_kind(f.get()));
+    st.command = kind.command;
+    if (st.sweep_name.ends_with(kind.title_suffix))
+      st.sweep_name.resize(st.sweep_name.size() - kind.title_suffix.size());
+    const std::string& first = kind.cell_field;
     if (!h5::link_exists(f.get(), first.c_str()))
       throw InputError(name + ": not a complete slipsweep result file (no dataset '" + first + "')");
     std::vector<hsize_t> shape;

@@ -13,7 +13,6 @@
 #include <limits>
 #include <stdexcept>
 
-#include "slipsweep/atlas.hpp"
 #include "slipsweep/model.hpp"
 #include "slipsweep/output.hpp"
 
@@ -199,16 +198,6 @@ Grid grid_of(const Sweep& sweep, std::size_t chunk_target) {
   g.chunk_target = chunk_target == 0 ? default_chunk_target(sweep.cell_count()) : chunk_target;
   g.layout = chunk_layout(shape, g.chunk_target);
   return g;
-}
-
-RecordSchema schema_of_kind(const std::string& kind, const Sweep& stored, Sweep& grid) {
-  if (kind == kAtlasKind) {
-    AtlasSetup setup = atlas_setup(stored);
-    grid = std::move(setup.grid);
-    return std::move(setup.schema);
-  }
-  grid = stored;
-  return basin_schema();
 }
 
 std::string file_kind(hid_t f) { return has_attr(f, "kind") ? read_attr_string(f, "kind") : std::string(); }

@@ -44,10 +44,6 @@ inline constexpr const char* kChecksumName = "checksum";
 /// `path`).
 void check_names(const std::string& path, const Sweep& sweep, const RecordSchema& schema);
 
-/// The schema of an open file from its root attribute `kind` (atlas files) and its stored sweep
-/// `stored`: `grid` becomes the sweep of its grid (atlas_sweep for an atlas, `stored` itself for
-/// basin results).
-RecordSchema schema_of_kind(const std::string& kind, const Sweep& stored, Sweep& grid);
 /// The root attribute `kind` of an open file ("" when it has none: basin results).
 std::string file_kind(hid_t f);
 

@@ -329,9 +329,10 @@ class AtlasProtocol(testlib.TempDirCase):
             self.assert_ok(r)
             bpaths.append(f"{basin[:-3]}.shard-{i}-of-3.h5")
         self.assert_input_error(testlib.slipsweep("merge", out, paths[0], paths[1], bpaths[2]),
-                                "a stability atlas shard", "a basin shard", "different computations")
+                                "a shard of a stability atlas", "a shard of basin results",
+                                "different computations")
         self.assert_input_error(testlib.slipsweep("merge", "--fixedpoints", out, *bpaths),
-                                "not a stability atlas shard")
+                                "not a shard of slipsweep fixedpoints")
         # An incomplete shard: stopped early, its .partial named with the resume command.
         code, err = self.interrupt_shard(out, 1, 3)
         self.assertEqual(code, 143, err)

@@ -898,6 +898,9 @@ TEST_CASE("h5: while another process writes, status reads it and resume is refus
   const pid_t pid = ::fork();
   REQUIRE(pid >= 0);
   if (pid == 0) {
+    // Only the parent writes `release`: a parent that fails ends the child's wait (EOF).
+    ::close(release[1]);
+    ::close(ready[0]);
     int code = 0;
     try {
       ResultFile file = ResultFile::create(path, plane_sweep(), false, 4);

@@ -393,7 +393,7 @@ TEST_CASE("shard: atlas shards merge to the single atlas's bytes; basin and atla
     CHECK(bytes_of(out) == reference);
     // --sweep form, with the original sweep (its apex_height axis included).
     fs::remove(out);
-    MergeOptions options{false, "atlas.json", true};
+    MergeOptions options{false, "atlas.json", "fixedpoints"};
     const MergeReport r = merge_sweep_shards(out, sweep, n, options);
     CHECK(r.cells == 370);
     CHECK(bytes_of(out) == reference);
@@ -409,12 +409,12 @@ TEST_CASE("shard: atlas shards merge to the single atlas's bytes; basin and atla
   const std::string atlas0 = shard_path(tmp.file("a2.h5"), {0, 2});
   const std::string out = tmp.file("mixed.h5");
   CHECK(message_of<InputError>([&] { merge_shards(out, {atlas0, basin1}, nullptr, {}); }) ==
-        atlas0 + " is a stability atlas shard (slipsweep fixedpoints), " + basin1 +
-            " is a basin shard (slipsweep run): shards of different computations");
+        atlas0 + " is a shard of a stability atlas (slipsweep fixedpoints), " + basin1 +
+            " is a shard of basin results (slipsweep run): shards of different computations");
   MergeOptions atlas_only;
-  atlas_only.atlas = true;
+  atlas_only.command = "fixedpoints";
   CHECK(message_of<InputError>([&] { merge_shards(out, {basin1}, nullptr, atlas_only); }) ==
-        basin1 + ": is a basin shard (slipsweep run), not a stability atlas shard (merge --fixedpoints)");
+        basin1 + ": is a shard of basin results (slipsweep run), not a shard of slipsweep fixedpoints");
   CHECK_FALSE(fs::exists(out));
   CHECK_FALSE(fs::exists(out + ".tmp"));
 }

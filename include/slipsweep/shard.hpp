@@ -60,8 +60,9 @@ struct MergeOptions {
   bool force = false;       ///< replace an existing output
   std::string sweep_path;   ///< the sweep file the shards must match ("" in the list form); also
                             ///< named in the resume/run commands of the refusals
-  bool atlas = false;       ///< the shards must be of a stability atlas (merge --fixedpoints);
-                            ///< otherwise their kind is read from the files
+  std::string command;      ///< the shards must be of the kind this subcommand computes
+                            ///< ("fixedpoints" for merge --fixedpoints); "" (the default): the
+                            ///< kind is read from the files (result_kinds.hpp)
 };
 
 /// What merge_shards did.
