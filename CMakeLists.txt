@@ -50,6 +50,9 @@ add_library(slipsweep_core
   src/shard.cpp
   src/summary_json.cpp
   src/sweep_json.cpp
+  src/json_reader.cpp
+  src/sweep_checks.cpp
+  src/sweep_file.cpp
   src/batch.cpp
   src/trace.cpp
   src/h5_series.cpp

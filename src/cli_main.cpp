@@ -270,6 +270,7 @@ int cmd_validate(const std::string& sweep_path, int threads) {
     std::printf("%s %s[%zu]", i ? " x" : "", sweep.axes[i].name.c_str(), sweep.axes[i].values.size());
   std::printf(" = %zu cells\n  output: %s, about %.3g MB before compression\n", sweep.cell_count(),
               sweep.output.c_str(), double(estimated_output_bytes(sweep)) / 1e6);
+  for (const std::string& note : sweep.notes) std::printf("  note: %s\n", note.c_str());
   const RunTimeEstimate est = estimate_run_time(sweep, threads);
   std::printf("  expected run time: %s (about %s on %d idle cores; %s at the machine's current load, the ETA that "
               "run starts with; from %zu sampled cells)\n",

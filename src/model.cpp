@@ -1,5 +1,6 @@
 #include "slipsweep/model.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -9,11 +10,11 @@ namespace slipsweep {
 
 namespace {
 
+/// Shortest round-trip text of a double ("0.1", "1e+300", "nan").
 std::string fmt(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
+  if (std::isnan(v)) return "nan";
+  char buf[32];
+  return std::string(buf, std::to_chars(buf, buf + sizeof buf, v).ptr);
 }
 
 /// Every accepted input name: identity forms of kParams, then kParamForms.
@@ -55,8 +56,12 @@ const ParamForm* find_param_form(std::string_view name) {
 std::string form_violation(const ParamForm& form, double written) {
   if (std::string bad = rule_violation(form.name, form.rule, written); !bad.empty()) return bad;
   if (form.conversion != Conversion::affine) return "";  // the SI value depends on the cell
-  const ParamInfo& info = param_info(form.param);
-  return rule_violation(info.name, info.rule, form_to_si(form, written));
+  return param_violation(param_info(form.param), form_to_si(form, written));
+}
+
+std::string param_violation(const ParamInfo& info, double v) {
+  if (std::string bad = rule_violation(info.name, info.rule, v); !bad.empty()) return bad;
+  return rule_violation(info.name, info.range, v);
 }
 
 void validate(const ModelParams& p) {
@@ -64,7 +69,7 @@ void validate(const ModelParams& p) {
   for (const ParamInfo& info : kParams)
     if (!std::isfinite(p.*info.member)) throw InputError(rule_violation(info.name, kAny, p.*info.member));
   for (const ParamInfo& info : kParams)
-    if (std::string bad = rule_violation(info.name, info.rule, p.*info.member); !bad.empty()) throw InputError(bad);
+    if (std::string bad = param_violation(info, p.*info.member); !bad.empty()) throw InputError(bad);
 }
 
 void validate(const RunOptions& o) {
@@ -72,7 +77,19 @@ void validate(const RunOptions& o) {
   const IntegratorOptions& i = o.integrator;
   if (!(i.event_tol < i.dt))
     throw OptionError(block_name(&i), "event_tol", "event_tol = " + fmt(i.event_tol) + ": must be < dt");
+  if (const double floor = min_event_tol(i.dt); !(i.event_tol >= floor)) {
+    std::ostringstream s;
+    s.precision(3);
+    s << "event_tol = " << fmt(i.event_tol) << ": must be >= " << floor << " s, 4 ulp of dt = " << fmt(i.dt)
+      << " s (the event bisection cannot narrow its bracket below the spacing of doubles near dt)";
+    throw OptionError(block_name(&i), "event_tol", s.str());
+  }
   validate_block(o.classify);
+}
+
+double min_event_tol(double dt) {
+  const double ulp = std::nextafter(dt, std::numeric_limits<double>::infinity()) - dt;
+  return 4.0 * ulp;
 }
 
 std::uint64_t timeout_steps(const IntegratorOptions& o, double half_period) {

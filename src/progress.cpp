@@ -53,11 +53,11 @@ void Progress::draw(bool final_line) {
     const int filled = static_cast<int>(fraction * width);
     for (int i = 0; i < width; ++i) bar[i] = i < filled ? '#' : '.';
     bar[width] = '\0';
-    std::fprintf(stderr, "\r[%s] %llu/%llu cells  %.0f runs/s  ETA %s   %s", bar,
+    std::fprintf(stderr, "\r[%s] %llu/%llu cells  %.0f cells/s  ETA %s   %s", bar,
                  static_cast<unsigned long long>(done_), static_cast<unsigned long long>(total_), rate,
                  format_duration(eta).c_str(), final_line ? "\n" : "");
   } else {
-    std::fprintf(stderr, "progress: %llu/%llu cells (%.1f%%), %.0f runs/s, ETA %s\n",
+    std::fprintf(stderr, "progress: %llu/%llu cells (%.1f%%), %.0f cells/s, ETA %s\n",
                  static_cast<unsigned long long>(done_), static_cast<unsigned long long>(total_),
                  100.0 * fraction, rate, format_duration(eta).c_str());
   }

@@ -320,7 +320,7 @@ std::string SweepSummary::report() const {
   s << (interrupted ? "interrupted: " : "") << cells << " cells computed";
   if (cells_before > 0) s << " in this session";
   else if (cells != cells_total) s << " (" << cells_total << " in the sweep)";
-  s << " in " << wall_seconds << " s: " << rate << " runs/s, " << step_rate << " RK4 steps/s\n";
+  s << " in " << wall_seconds << " s: " << rate << " cells/s, " << step_rate << " RK4 steps/s\n";
   if (cells_before > 0) {
     s << "the file has " << cells_before + cells << " of " << cells_total << " cells: " << cells
       << " from this session, " << cells_before << " from earlier ones\n";

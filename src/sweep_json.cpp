@@ -1,15 +1,13 @@
 /// @file sweep_json.cpp
-/// The JSON sweep format: parsing, validation (every error names source and JSON path),
-/// grid expansion, the normalized form, output size estimates and sweep comparison.
-/// The only file that includes nlohmann/json.
+/// The JSON sweep format: parsing, validation (every error names source and JSON path; all
+/// errors of a file are reported at once), grid expansion, the normalized form and sweep
+/// comparison. The checks over the whole grid are in sweep_checks.cpp, reading the file in
+/// sweep_file.cpp.
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
-#include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <iterator>
 #include <limits>
 #include <numbers>
@@ -19,208 +17,17 @@
 #include <string_view>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
-#include "slipsweep/fields.hpp"
+#include "json_reader.hpp"
 #include "slipsweep/sweep.hpp"
+#include "sweep_checks.hpp"
 
 namespace slipsweep {
 namespace {
 
-using json = nlohmann::json;
+using namespace detail;  // the JSON reader and the grid checks
 
-constexpr std::uint64_t kMaxCells = std::uint64_t{1} << 40;       // grid limit
 constexpr std::uint64_t kMaxAxisValues = std::uint64_t{1} << 27;  // one axis' coordinates in memory
-
-// ---- formatting ---------------------------------------------------------------------------
-
-/// Shortest round-trip text of a double ("0.1", "-3", "95", "inf").
-std::string fmt(double v) {
-  if (std::isnan(v)) return "nan";
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  std::string s = json(v).dump();
-  if (s.size() > 2 && s.ends_with(".0")) s.resize(s.size() - 2);
-  return s;
-}
-
-/// A JSON value for a one-line message, truncated.
-std::string show(const json& j) {
-  std::string s = j.dump();
-  if (s.size() > 60) s = s.substr(0, 57) + "...";
-  return s;
-}
-
-/// "string \"abc\"", "array [1,2]": what was found instead.
-std::string found(const json& j) { return j.is_null() ? "null" : std::string(j.type_name()) + " " + show(j); }
-
-std::string child(const std::string& path, std::string_view key) {
-  return path.empty() ? std::string(key) : path + "." + std::string(key);
-}
-std::string item(const std::string& path, std::size_t i) { return path + "[" + std::to_string(i) + "]"; }
-
-// ---- key suggestions ----------------------------------------------------------------------
-
-/// Case-insensitive Levenshtein distance.
-std::size_t edit_distance(std::string_view a, std::string_view b) {
-  auto lower = [](char c) { return static_cast<char>(std::tolower(static_cast<unsigned char>(c))); };
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diag = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (lower(a[i - 1]) == lower(b[j - 1]) ? 0 : 1)});
-      diag = up;
-    }
-  }
-  return row[b.size()];
-}
-
-/// A word a user may write for a valid name (the name itself, or a synonym), for suggestions
-/// only (the accepted input forms are kParamForms).
-struct Alias {
-  std::string_view word;
-  std::string_view name;
-};
-
-/// Parameter synonyms (symbols of docs/model.md and plain words), so 'stifness' suggests 'k'.
-constexpr Alias kParamAliases[] = {
-    {"mass", "m"},           {"body_mass", "m"},       {"length", "l0"},         {"leg_length", "l0"},
-    {"rest_length", "l0"},   {"gravity", "g"},         {"stiffness", "k"},       {"spring", "k"},
-    {"damping", "c"},        {"damper", "c"},          {"torque", "tau"},        {"hip_torque", "tau"},
-    {"gamma", "gamma_td"},   {"angle", "gamma_td_deg"}, {"angle_deg", "gamma_td_deg"},
-    {"alpha", "alpha0"},     {"angle_of_attack", "alpha0_deg"}, {"attack", "alpha0_deg"},
-    {"E", "energy"},         {"v0", "speed"},          {"velocity", "speed"},         {"y0", "apex_height"},    {"height", "apex_height"}, {"apex", "apex_height"},
-};
-
-/// The valid name closest to `key` by edit distance (aliases count for their name).
-std::string_view closest(std::string_view key, const std::vector<std::string_view>& names,
-                         const std::vector<Alias>& aliases) {
-  std::string_view best = names.front();
-  std::size_t best_d = std::numeric_limits<std::size_t>::max();
-  auto consider = [&](std::string_view word, std::string_view name) {
-    const std::size_t d = edit_distance(key, word);
-    if (d < best_d) best_d = d, best = name;
-  };
-  for (std::string_view n : names) consider(n, n);
-  for (const Alias& a : aliases)
-    if (std::find(names.begin(), names.end(), a.name) != names.end()) consider(a.word, a.name);
-  return best;
-}
-
-/// Every accepted parameter input name (the parameters and their forms).
-std::vector<std::string_view> param_names() {
-  std::vector<std::string_view> n;
-  for (const ParamForm& f : param_forms()) n.push_back(f.name);
-  return n;
-}
-
-std::vector<Alias> param_aliases() { return {std::begin(kParamAliases), std::end(kParamAliases)}; }
-
-// ---- the reader: typed access with errors "<source>: <path>: <what>" ----------------------
-
-struct Reader {
-  std::string source;
-
-  [[noreturn]] void fail(const std::string& path, const std::string& what) const {
-    throw InputError(source + ": " + (path.empty() ? "(root)" : path) + ": " + what);
-  }
-
-  const json& object(const json& j, const std::string& path) const {
-    if (!j.is_object()) fail(path, "expected an object, got " + found(j));
-    return j;
-  }
-  const json& array(const json& j, const std::string& path) const {
-    if (!j.is_array()) fail(path, "expected an array, got " + found(j));
-    return j;
-  }
-  std::string string(const json& j, const std::string& path) const {
-    if (!j.is_string()) fail(path, "expected a string, got " + found(j));
-    std::string s = j.get<std::string>();
-    if (s.empty()) fail(path, "must not be empty");
-    return s;
-  }
-  double number(const json& j, const std::string& path) const {
-    if (!j.is_number()) fail(path, "expected a number, got " + found(j));
-    const double v = j.get<double>();
-    if (!std::isfinite(v)) fail(path, fmt(v) + ": must be a finite number");
-    return v;
-  }
-  /// An integral number (3 or 3.0), returned as double for range checks by the caller.
-  double integer(const json& j, const std::string& path) const {
-    if (!j.is_number()) fail(path, "expected an integer, got " + found(j));
-    const double v = number(j, path);
-    if (v != std::floor(v)) fail(path, "expected an integer, got " + fmt(v));
-    return v;
-  }
-
-  /// Every key of `obj` must be in `names`; else the closest one is suggested.
-  void known_keys(const json& obj, const std::string& path, const std::vector<std::string_view>& names,
-                  const std::vector<Alias>& aliases = {}) const {
-    for (const auto& [key, value] : obj.items())
-      if (std::find(names.begin(), names.end(), key) == names.end())
-        fail(path, "unknown key '" + key + "'; did you mean '" + std::string(closest(key, names, aliases)) + "'?");
-  }
-
-  /// A parameter value as written in `form`, checked by the form's and the parameter's
-  /// rules; returns SI.
-  double param(const std::string& path, const ParamForm& form, double v) const {
-    if (const std::string bad = form_violation(form, v); !bad.empty()) fail(path, bad);
-    return form_to_si(form, v);
-  }
-};
-
-/// Parse JSON text, rejecting duplicate keys (nlohmann would keep the last silently).
-json parse_text(const std::string& text, const Reader& rd) {
-  struct Frame {
-    bool array;
-    std::size_t index = 0;  // current element of an array
-    std::string key;        // current key of an object
-    std::set<std::string> keys;
-  };
-  std::vector<Frame> stack;
-  auto path_of = [&](std::size_t frames) {
-    std::string p;
-    for (std::size_t i = 0; i < frames; ++i) p = stack[i].array ? item(p, stack[i].index) : child(p, stack[i].key);
-    return p;
-  };
-  auto element_done = [&] {
-    if (!stack.empty() && stack.back().array) ++stack.back().index;
-  };
-  const json::parser_callback_t cb = [&](int, json::parse_event_t ev, json& parsed) {
-    switch (ev) {
-      case json::parse_event_t::object_start: stack.push_back(Frame{false, 0, {}, {}}); break;
-      case json::parse_event_t::array_start: stack.push_back(Frame{true, 0, {}, {}}); break;
-      case json::parse_event_t::key: {
-        Frame& f = stack.back();
-        f.key = parsed.get<std::string>();
-        if (!f.keys.insert(f.key).second) rd.fail(path_of(stack.size() - 1), "duplicate key '" + f.key + "'");
-        break;
-      }
-      case json::parse_event_t::object_end:
-      case json::parse_event_t::array_end:
-        stack.pop_back();
-        element_done();
-        break;
-      case json::parse_event_t::value: element_done(); break;
-    }
-    return true;
-  };
-  try {
-    return json::parse(text, cb);
-  } catch (const json::parse_error& e) {
-    std::string what = e.what();
-    if (const auto p = what.find("] "); what.rfind("[json.exception", 0) == 0 && p != std::string::npos)
-      what = what.substr(p + 2);
-    rd.fail("", "invalid JSON at byte " + std::to_string(e.byte) + ": " + what);
-  } catch (const json::out_of_range& e) {
-    // a number beyond the double range (1e999): the path is where the parser stopped
-    std::string what = e.what();
-    if (const auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
-    rd.fail(path_of(stack.size()), what + ": must be a finite number");
-  }
-}
+constexpr std::size_t kMaxNameBytes = 200;                          // a sweep's name: a file name
 
 // ---- the sweep ----------------------------------------------------------------------------
 
@@ -243,34 +50,16 @@ struct PendingAxis {
   std::uint64_t count = 0;
 };
 
-/// Product of the axis lengths, or a message when it overflows 64 bits or exceeds kMaxCells.
-std::optional<std::string> grid_too_large(const std::vector<std::uint64_t>& counts, std::uint64_t& cells) {
-  cells = 1;
-  std::string dims;
-  for (std::uint64_t n : counts) dims += (dims.empty() ? "" : " x ") + std::to_string(n);
-  for (std::uint64_t n : counts) {
-    if (n != 0 && cells > std::numeric_limits<std::uint64_t>::max() / n)
-      return "the grid " + dims + " has more cells than a 64-bit count can hold";
-    cells *= n;
-  }
-  if (cells > kMaxCells)
-    return "the grid " + dims + " has " + std::to_string(cells) + " cells, more than the limit 2^40 = " +
-           std::to_string(kMaxCells);
-  return std::nullopt;
-}
-
 /// Read "axes[i]": its parameter and its coordinates (values now; linspace/logspace bounds only).
-PendingAxis read_axis(const Reader& rd, const json& a, const std::string& path) {
+PendingAxis read_axis(Reader& rd, const json& a, const std::string& path) {
   rd.object(a, path);
-  rd.known_keys(a, path, {"param", "values", "linspace", "logspace"});
+  const bool keys_ok = rd.known_keys(a, path, {"param", "values", "linspace", "logspace"});
   if (!a.contains("param")) rd.fail(path, "missing key 'param'");
   PendingAxis pa;
   pa.path = path;
   const std::string name = rd.string(a["param"], child(path, "param"));
   const ParamForm* form = find_param_form(name);
-  if (!form)
-    rd.fail(child(path, "param"), "unknown parameter '" + name + "'; did you mean '" +
-                                      std::string(closest(name, param_names(), param_aliases())) + "'?");
+  if (!form) rd.fail(child(path, "param"), unknown("parameter", name, "a sweep", param_names(), param_aliases()));
   pa.form = form;
   pa.axis.name = name;
   pa.axis.param = form->param;
@@ -283,6 +72,7 @@ PendingAxis read_axis(const Reader& rd, const json& a, const std::string& path) 
   std::vector<std::string> kinds;
   for (const char* k : {"values", "linspace", "logspace"})
     if (a.contains(k)) kinds.push_back(k);
+  if (kinds.empty() && !keys_ok) throw Reported{};  // an unknown key (reported) was likely the attempt
   if (kinds.empty()) rd.fail(path, "give one of values, linspace, logspace");
   if (kinds.size() > 1) rd.fail(path, "give only one of values, linspace, logspace (found " + kinds[0] + " and " + kinds[1] + ")");
   pa.kind = kinds[0];
@@ -291,22 +81,24 @@ PendingAxis read_axis(const Reader& rd, const json& a, const std::string& path) 
 
   if (pa.kind == "values") {
     if (spec.empty()) rd.fail(kp, "must not be empty");
+    if (spec.size() > kMaxAxisValues) rd.fail(kp, std::to_string(spec.size()) + " values: more than 2^27 on one axis");
     for (std::size_t j = 0; j < spec.size(); ++j) pa.axis.values.push_back(rd.number(spec[j], item(kp, j)));
     pa.count = pa.axis.values.size();
-    return pa;
+  } else {
+    if (spec.size() != 3) rd.fail(kp, "expected [start, stop, count], got " + show(spec));
+    pa.start = rd.number(spec[0], item(kp, 0));
+    pa.stop = rd.number(spec[1], item(kp, 1));
+    const double count = rd.integer(spec[2], item(kp, 2));
+    if (count < 1) rd.fail(item(kp, 2), "count = " + fmt(count) + ": must be an integer >= 1");
+    if (count > static_cast<double>(kMaxAxisValues))
+      rd.fail(item(kp, 2), "count = " + fmt(count) + ": more than 2^27 values on one axis");
+    pa.count = static_cast<std::uint64_t>(count);
+    if (pa.kind == "logspace") {
+      if (!(pa.start > 0)) rd.fail(item(kp, 0), "start = " + fmt(pa.start) + ": must be > 0 for logspace");
+      if (!(pa.stop > 0)) rd.fail(item(kp, 1), "stop = " + fmt(pa.stop) + ": must be > 0 for logspace");
+    }
   }
-  if (spec.size() != 3) rd.fail(kp, "expected [start, stop, count], got " + show(spec));
-  pa.start = rd.number(spec[0], item(kp, 0));
-  pa.stop = rd.number(spec[1], item(kp, 1));
-  const double count = rd.integer(spec[2], item(kp, 2));
-  if (count < 1) rd.fail(item(kp, 2), "count = " + fmt(count) + ": must be an integer >= 1");
-  if (count > static_cast<double>(kMaxAxisValues))
-    rd.fail(item(kp, 2), "count = " + fmt(count) + ": more than 2^27 values on one axis");
-  pa.count = static_cast<std::uint64_t>(count);
-  if (pa.kind == "logspace") {
-    if (!(pa.start > 0)) rd.fail(item(kp, 0), "start = " + fmt(pa.start) + ": must be > 0 for logspace");
-    if (!(pa.stop > 0)) rd.fail(item(kp, 1), "stop = " + fmt(pa.stop) + ": must be > 0 for logspace");
-  }
+  if (!keys_ok) throw Reported{};
   return pa;
 }
 
@@ -338,46 +130,57 @@ void expand_axis(const Reader& rd, PendingAxis& pa) {
 }
 
 /// Read one option block (its table: kIntegratorOptions or kClassifyOptions) into `block`
-/// and the normalized `norm`; unset options keep their defaults.
+/// and the normalized `norm`, each option checked by its table rule; unset options keep
+/// their defaults. Returns whether every option was valid.
 template <class Block>
-void read_block(const Reader& rd, const json& root, Block& block, json& norm) {
+bool read_block(Reader& rd, const json& root, Block& block, json& norm) {
   const std::string name(block_name(&block));
   const auto table = option_table(&block);
+  bool ok = true;
   if (root.contains(name)) {
-    const json& j = rd.object(root[name], name);
+    if (!rd.attempt([&] { rd.object(root[name], name); })) return false;
+    const json& j = root[name];
     std::vector<std::string_view> keys;
     for (const OptionInfo<Block>& opt : table) keys.push_back(opt.key);
-    rd.known_keys(j, name, keys);
+    ok = rd.known_keys(j, name, keys);
     for (const OptionInfo<Block>& opt : table) {
       const std::string key(opt.key);
       if (!j.contains(key)) continue;
       const std::string path = child(name, key);
-      if (opt.real) {
-        block.*opt.real = rd.number(j[key], path);
-      } else {
-        // unsigned 32-bit counts: out-of-range values get the table rule
-        const double v = rd.integer(j[key], path);
-        if (v < 0 || v > std::numeric_limits<std::uint32_t>::max())
-          rd.fail(path, key + " = " + fmt(v) + ": " + std::string(opt.rule.text));
-        block.*opt.count = static_cast<std::uint32_t>(v);
-      }
+      ok &= rd.attempt([&] {
+        if (opt.real) {
+          block.*opt.real = rd.number(j[key], path);
+        } else {
+          // unsigned 32-bit counts: out-of-range values get the table rule
+          const double v = rd.integer(j[key], path);
+          if (v < 0 || v > std::numeric_limits<std::uint32_t>::max())
+            rd.fail(path, key + " = " + fmt(v) + ": " + std::string(opt.rule.text));
+          block.*opt.count = static_cast<std::uint32_t>(v);
+        }
+        if (const std::string bad = rule_violation(opt.key, opt.rule, opt.get(block)); !bad.empty()) rd.fail(path, bad);
+      });
     }
   }
   json out = json::object();
   for (const OptionInfo<Block>& opt : table)
     out[std::string(opt.key)] = opt.real ? json(block.*opt.real) : json(block.*opt.count);
   norm[name] = std::move(out);
+  return ok;
 }
 
-/// Read "integrator" and "classify" into `o` and the normalized `norm`; then validate(RunOptions).
-void read_options(const Reader& rd, const json& root, RunOptions& o, json& norm) {
-  read_block(rd, root, o.integrator, norm);
-  read_block(rd, root, o.classify, norm);
-  try {
-    validate(o);
-  } catch (const OptionError& e) {
-    rd.fail(child(std::string(e.block), e.key), e.what());
-  }
+/// Read "integrator" and "classify" into `o` and the normalized `norm`; then the cross rules
+/// of validate(RunOptions). Returns whether all were valid.
+bool read_options(Reader& rd, const json& root, RunOptions& o, json& norm) {
+  const bool integrator_ok = read_block(rd, root, o.integrator, norm);
+  const bool classify_ok = read_block(rd, root, o.classify, norm);
+  if (!integrator_ok || !classify_ok) return false;
+  return rd.attempt([&] {
+    try {
+      validate(o);
+    } catch (const OptionError& e) {
+      rd.fail(child(std::string(e.block), e.key), e.what());
+    }
+  });
 }
 
 /// The longest spring half-period pi sqrt(m/k) [s] of the grid: largest m over smallest k.
@@ -394,39 +197,60 @@ double max_half_period(const ModelParams& base, const std::vector<Axis>& axes) {
 /// Read "fixed_points" (the table kFixedPointOptions) into `f`; then validate(FixedPointOptions).
 /// The block goes into the normalized sweep only when given, so that the normalized form of a
 /// sweep without it (stored in basin files) does not change.
-void read_fixed_point_options(const Reader& rd, const json& root, FixedPointOptions& f, json& norm) {
+void read_fixed_point_options(Reader& rd, const json& root, FixedPointOptions& f, json& norm) {
   if (!root.contains("fixed_points")) return;
-  const json& j = rd.object(root["fixed_points"], "fixed_points");
+  if (!rd.attempt([&] { rd.object(root["fixed_points"], "fixed_points"); })) return;
+  const json& j = root["fixed_points"];
   std::vector<std::string_view> names;
   for (const FixedPointOptionInfo& o : kFixedPointOptions) names.push_back(o.name);
-  rd.known_keys(j, "fixed_points", names);
+  bool ok = rd.known_keys(j, "fixed_points", names);
   json out = json::object();
   for (const FixedPointOptionInfo& o : kFixedPointOptions) {
     const std::string key(o.name), path = child("fixed_points", key);
-    if (o.count != nullptr) {
-      if (j.contains(key)) {
-        const double v = rd.integer(j[key], path);
-        if (v < 0 || v > std::numeric_limits<std::uint32_t>::max()) rd.fail(path, key + " = " + fmt(v) + ": out of range");
-        f.*o.count = static_cast<std::uint32_t>(v);
+    ok &= rd.attempt([&] {
+      if (o.count != nullptr) {
+        if (j.contains(key)) {
+          const double v = rd.integer(j[key], path);
+          if (v < 0 || v > std::numeric_limits<std::uint32_t>::max()) rd.fail(path, key + " = " + fmt(v) + ": out of range");
+          f.*o.count = static_cast<std::uint32_t>(v);
+        }
+        out[key] = f.*o.count;
+      } else {
+        if (j.contains(key)) f.*o.number = rd.number(j[key], path);
+        out[key] = f.*o.number;
       }
-      out[key] = f.*o.count;
-    } else {
-      if (j.contains(key)) f.*o.number = rd.number(j[key], path);
-      out[key] = f.*o.number;
+    });
+  }
+  if (!ok) return;
+  rd.attempt([&] {
+    try {
+      validate(f);
+    } catch (const InputError& e) {
+      const std::string msg = e.what();
+      rd.fail(child("fixed_points", msg.substr(0, msg.find(" = "))), msg);
     }
-  }
-  try {
-    validate(f);
-  } catch (const InputError& e) {
-    const std::string msg = e.what();
-    rd.fail(child("fixed_points", msg.substr(0, msg.find(" = "))), msg);
-  }
+  });
   norm["fixed_points"] = out;
+}
+
+/// The file stem, or "sweep" when it is not a plain file name.
+std::string default_name(const std::string& source);
+
+/// "" when `name` can name a file in results/; else what is wrong with it.
+std::string name_problem(const std::string& name) {
+  const std::string rule = "must be a plain file name (no '/' or '\\', not '.' or '..', no control characters): "
+                           "it names the output results/NAME.h5";
+  if (name == "." || name == "..") return quoted(name, 60) + ": " + rule;
+  for (const unsigned char c : name)
+    if (c == '/' || c == '\\' || c < 0x20 || c == 0x7f) return quoted(name, 60) + ": " + rule;
+  if (name.size() > kMaxNameBytes)
+    return std::to_string(name.size()) + " bytes: at most " + std::to_string(kMaxNameBytes) + " (it names the output file)";
+  return "";
 }
 
 std::string default_name(const std::string& source) {
   const std::string stem = std::filesystem::path(source).stem().string();
-  return stem.empty() ? "sweep" : stem;
+  return stem.empty() || !name_problem(stem).empty() ? "sweep" : stem;
 }
 
 // ---- describe_difference ------------------------------------------------------------------
@@ -458,57 +282,52 @@ std::string first_difference(const json& a, const json& b, const std::string& pa
   return at + ": " + show(a) + " in the file, " + show(b) + " in the sweep";
 }
 
-std::string gigabytes(std::uint64_t bytes) {
-  const double gb = static_cast<double>(bytes) / 1e9;
-  char buf[32];
-  std::snprintf(buf, sizeof buf, gb < 1000 ? "%.3g" : "%.0f", gb);
-  return buf;
-}
-
 }  // namespace
 
 // ---- public API ---------------------------------------------------------------------------
 
-/// A note for touchdown angles in degrees that look like another quantity: every value below
-/// 1.6 (radians typed as degrees: 1.6 rad is 92 deg) or a value above 45 (an angle of attack,
-/// measured from the ground, typed as the angle from vertical). "" when neither applies.
-std::string angle_warning(std::string_view name, const std::vector<double>& values) {
-  if (name != "gamma_td_deg" || values.empty()) return "";
-  const auto hi = std::max_element(values.begin(), values.end(), [](double a, double b) { return std::abs(a) < std::abs(b); });
-  if (std::abs(*hi) < 1.6)
-    return "warning: every value is below 1.6 degrees; if these are radians, write gamma_td instead";
-  if (std::abs(*hi) > 45.0)
-    return "warning: values up to " + fmt(*hi) + " degrees from vertical; if these are angles of attack "
-           "(from the ground), write alpha0_deg instead (alpha0_deg = 90 - gamma_td_deg)";
-  return "";
-}
-
 Sweep parse_sweep(const std::string& json_text, const std::string& source) {
-  const Reader rd{source};
-  const json root = parse_text(json_text, rd);
+  Reader rd{source, {}, 0};
+  const json root = parse_text(json_text, rd);  // a syntax error ends here, alone
   rd.object(root, "");
   rd.known_keys(root, "", {"name", "description", "model", "axes", "integrator", "classify", "fixed_points", "output"});
 
   Sweep s;
   json norm = json::object();
-  s.name = root.contains("name") ? rd.string(root["name"], "name") : default_name(source);
+  s.name = default_name(source);
+  if (root.contains("name"))
+    rd.attempt([&] {
+      s.name = rd.string(root["name"], "name");
+      if (const std::string bad = name_problem(s.name); !bad.empty()) rd.fail("name", bad);
+    });
   norm["name"] = s.name;
-  if (root.contains("description")) norm["description"] = rd.string(root["description"], "description");
+  if (root.contains("description"))
+    rd.attempt([&] { norm["description"] = rd.string(root["description"], "description"); });
 
   // model: fixed parameters, as written, each checked by the model rules
-  if (!root.contains("model")) rd.fail("", "missing key 'model'");
-  const json& model = rd.object(root["model"], "model");
-  rd.known_keys(model, "model", param_names(), param_aliases());
+  bool model_ok = false;
   std::vector<Fixed> fixed;
-  for (const auto& [key, value] : model.items()) {
+  std::vector<Param> given;  // every parameter the sweep gives, valid or not
+  const json no_model = json::object();
+  const json* model = &no_model;
+  if (!root.contains("model"))
+    rd.add("", "missing key 'model'");
+  else if (rd.attempt([&] { rd.object(root["model"], "model"); }))
+    model = &root["model"], model_ok = true;
+  model_ok &= rd.known_keys(*model, "model", param_names(), param_aliases());
+  for (const auto& [key, value] : model->items()) {
     const std::string path = child("model", key);
-    const ParamForm& form = *find_param_form(key);
-    for (const Fixed& f : fixed)
-      if (f.param == form.param)
-        rd.fail(path, "'" + key + "' and '" + f.key + "' are the same parameter; give only one");
-    const double v = rd.number(value, path);
-    const double si = rd.param(path, form, v);
-    fixed.push_back({key, form.param, form.conversion, v, form.conversion == Conversion::affine ? si : std::nan("")});
+    const ParamForm* form = find_param_form(key);
+    if (!form) continue;  // reported by known_keys
+    given.push_back(form->param);
+    model_ok &= rd.attempt([&] {
+      for (const Fixed& f : fixed)
+        if (f.param == form->param)
+          rd.fail(path, "'" + key + "' and '" + f.key + "' are the same parameter; give only one");
+      const double v = rd.number(value, path);
+      const double si = rd.param(path, *form, v);
+      fixed.push_back({key, form->param, form->conversion, v, form->conversion == Conversion::affine ? si : std::nan("")});
+    });
   }
   auto fixed_of = [&](Param which) -> const Fixed* {
     for (const Fixed& f : fixed)
@@ -517,20 +336,25 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
   };
 
   // axes: parameter, no overlap with model or each other
+  bool axes_ok = true;
   std::vector<PendingAxis> pending;
-  if (root.contains("axes")) {
-    const json& axes = rd.array(root["axes"], "axes");
+  if (root.contains("axes") && (axes_ok = rd.attempt([&] { rd.array(root["axes"], "axes"); }))) {
+    const json& axes = root["axes"];
     for (std::size_t i = 0; i < axes.size(); ++i) {
       const std::string path = item("axes", i);
-      PendingAxis pa = read_axis(rd, axes[i], path);
-      const std::string ppath = child(path, "param");
-      if (const Fixed* f = fixed_of(pa.axis.param))
-        rd.fail(ppath, "'" + pa.axis.name + "' is both swept and fixed (model." + f->key + "); remove one");
-      for (std::size_t j = 0; j < pending.size(); ++j)
-        if (pending[j].axis.param == pa.axis.param)
-          rd.fail(ppath, "'" + pa.axis.name + "' is already swept by " + item("axes", j) + " ('" +
-                             pending[j].axis.name + "'); sweep each parameter once");
-      pending.push_back(std::move(pa));
+      if (const json& a = axes[i]; a.is_object() && a.contains("param") && a["param"].is_string())
+        if (const ParamForm* f = find_param_form(a["param"].get<std::string>())) given.push_back(f->param);
+      axes_ok &= rd.attempt([&] {
+        PendingAxis pa = read_axis(rd, axes[i], path);
+        const std::string ppath = child(path, "param");
+        if (const Fixed* f = fixed_of(pa.axis.param))
+          rd.fail(ppath, "'" + pa.axis.name + "' is both swept and fixed (model." + f->key + "); remove one");
+        for (std::size_t j = 0; j < pending.size(); ++j)
+          if (pending[j].axis.param == pa.axis.param)
+            rd.fail(ppath, "'" + pa.axis.name + "' is already swept by " + pending[j].path + " ('" +
+                               pending[j].axis.name + "'); sweep each parameter once");
+        pending.push_back(std::move(pa));
+      });
     }
   }
   auto swept = [&](Param which) {
@@ -538,32 +362,40 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
   };
 
   // every parameter but the optional ones is required, in one of its forms
-  for (const ParamInfo& info : kParams) {
-    if (info.optional || fixed_of(info.param) || swept(info.param)) continue;
-    std::string what = "missing parameter '" + std::string(info.name) + "'";
-    std::string others;
-    for (const ParamForm& f : kParamForms)
-      if (f.param == info.param) others += (others.empty() ? "" : " or ") + std::string(f.name);
-    if (!others.empty()) what += " (or " + others + ")";
-    rd.fail("model", what + ": fix it in model or sweep it in axes");
-  }
+  if (model != &no_model)
+    for (const ParamInfo& info : kParams) {
+      if (info.optional || std::find(given.begin(), given.end(), info.param) != given.end()) continue;
+      std::string what = "missing parameter '" + std::string(info.name) + "'";
+      std::string others;
+      for (const ParamForm& f : kParamForms)
+        if (f.param == info.param) others += (others.empty() ? "" : " or ") + std::string(f.name);
+      if (!others.empty()) what += " (or " + others + ")";
+      rd.add("model", what + ": fix it in model or sweep it in axes");
+      model_ok = false;
+    }
 
-  // grid size before any expansion
+  // grid size (of the axes read) before any expansion, then every coordinate
   std::vector<std::uint64_t> counts;
   for (const PendingAxis& pa : pending) counts.push_back(pa.count);
   std::uint64_t cells = 0;
-  if (const auto too_large = grid_too_large(counts, cells)) rd.fail("axes", *too_large);
-
-  for (PendingAxis& pa : pending) expand_axis(rd, pa);
-  read_options(rd, root, s.options, norm);
+  if (const auto too_large = grid_too_large(counts, cells)) {
+    rd.add("axes", *too_large), axes_ok = false;
+  } else {
+    for (PendingAxis& pa : pending) axes_ok &= rd.attempt([&] { expand_axis(rd, pa); });
+  }
+  const bool options_ok = read_options(rd, root, s.options, norm);
   read_fixed_point_options(rd, root, s.fixed_points, norm);
+  if (root.contains("output")) rd.attempt([&] { s.output = rd.string(root["output"], "output"); });
+  if (!model_ok || !axes_ok || !options_ok) rd.report();  // the grid checks need all of these
+
   for (const Fixed& f : fixed)
-    if (const std::string w = angle_warning(f.key, {f.value}); !w.empty()) s.warnings.push_back(source + ": " + child("model", f.key) + ": " + w);
+    if (const std::string w = detail::angle_warning(f.key, {f.value}); !w.empty())
+      s.warnings.push_back(source + ": " + child("model", f.key) + ": " + w);
   for (const PendingAxis& pa : pending)
-    if (const std::string w = angle_warning(pa.axis.name, pa.axis.values); !w.empty())
+    if (const std::string w = detail::angle_warning(pa.axis.name, pa.axis.values); !w.empty())
       s.warnings.push_back(source + ": " + pa.path + ": " + w);
 
-  s.output = root.contains("output") ? rd.string(root["output"], "output") : "results/" + s.name + ".h5";
+  if (!root.contains("output")) s.output = "results/" + s.name + ".h5";
 
   // base: fixed values, c/tau defaults, axis first values (SI)
   json norm_model = json::object();
@@ -572,7 +404,7 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
       param_ref(s.base, f.param) = f.si;
     else
       s.cell_dependent.push_back({f.param, f.conversion, f.value});
-    norm_model[f.key] = model[f.key];
+    norm_model[f.key] = (*model)[f.key];
   }
   for (const ParamInfo& info : kParams)
     if (info.optional && !fixed_of(info.param) && !swept(info.param)) {
@@ -588,12 +420,21 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
   // forms that depend on the cell: the base holds the first cell's value
   const bool dependent_axis = std::any_of(s.axes.begin(), s.axes.end(), [](const Axis& a) { return a.conversion != Conversion::affine; });
   if (!s.cell_dependent.empty() || dependent_axis) s.base = s.cell_params(0);
-  // the stance timeout in steps must be representable for every cell
-  try {
-    validate_timeout(s.options.integrator, max_half_period(s.base, s.axes));
-  } catch (const OptionError& e) {
-    rd.fail(child(std::string(e.block), e.key), e.what());
-  }
+
+  // the step against the grid's time scales: a stance timeout in steps representable for
+  // every cell, and steps small against the shortest stance
+  rd.attempt([&] {
+    try {
+      validate_timeout(s.options.integrator, max_half_period(s.base, s.axes));
+    } catch (const OptionError& e) {
+      rd.fail(child(std::string(e.block), e.key), e.what());
+    }
+  });
+  if (const std::string bad = detail::step_size_error(s); !bad.empty()) rd.add("integrator.dt", bad);
+  rd.report();
+  if (const std::string w = detail::step_size_warning(s); !w.empty()) s.warnings.push_back(source + ": integrator.dt: " + w);
+  for (const std::string& w : detail::start_warnings(s)) s.warnings.push_back(source + ": " + (s.axes.empty() ? "model" : "axes") + ": " + w);
+  if (const std::string n = detail::speed_energy_note(s); !n.empty()) s.notes.push_back(n);
 
   norm["model"] = std::move(norm_model);
   norm["axes"] = root.contains("axes") ? root["axes"] : json::array();
@@ -602,53 +443,13 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
   return s;
 }
 
-Sweep load_sweep(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": cannot read: " + std::strerror(EISDIR));
-  errno = 0;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot read: " + std::strerror(errno ? errno : ENOENT));
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw InputError(path + ": cannot read: " + std::strerror(errno ? errno : EIO));
-  return parse_sweep(text, path);
-}
-
-std::uint64_t output_bytes_per_cell() { return kResultBytesPerCell; }
-
-std::uint64_t estimated_output_bytes(const Sweep& sweep) {
-  return static_cast<std::uint64_t>(sweep.cell_count()) * output_bytes_per_cell();
-}
-
-void check_output_fits(const Sweep& sweep, const std::string& output_path, std::uint64_t bytes_per_cell) {
-  namespace fs = std::filesystem;
-  std::vector<std::uint64_t> counts;
-  for (const Axis& a : sweep.axes) counts.push_back(a.values.size());
-  std::uint64_t cells = 0;
-  if (const auto too_large = grid_too_large(counts, cells)) throw InputError(output_path + ": " + *too_large);
-  const std::uint64_t per_cell = bytes_per_cell > 0 ? bytes_per_cell : output_bytes_per_cell();
-  const std::uint64_t need = cells > 0 && per_cell > std::numeric_limits<std::uint64_t>::max() / cells
-                                    ? std::numeric_limits<std::uint64_t>::max()
-                                    : cells * per_cell;
-
-  // nearest existing parent directory of the output
-  std::error_code ec;
-  fs::path dir = fs::absolute(output_path, ec).parent_path();
-  while (!fs::exists(dir, ec) && dir.has_parent_path() && dir.parent_path() != dir) dir = dir.parent_path();
-  const fs::space_info space = fs::space(dir, ec);
-  if (ec) throw InputError(output_path + ": cannot check the free space of " + dir.string() + ": " + ec.message());
-  // finish() writes the canonical copy while the partial file still exists: room for both.
-  if (need > space.available / 2)
-    throw InputError(output_path + ": the output needs about " + gigabytes(need) + " GB but only " +
-                     gigabytes(space.available) + " GB are free (room for it twice: the partial file and the final copy)");
-}
-
 std::string describe_difference(const std::string& file_json, const std::string& sweep_json) {
   auto parse = [](const std::string& text, const char* which) {
     try {
-      json j = json::parse(text);
+      json j = parse_text(text, Reader{std::string("the ") + which + "'s sweep JSON", {}, 0});
       if (j.is_object()) j.erase("output"), j.erase("description");
       return j;
-    } catch (const json::parse_error& e) {
+    } catch (const InputError& e) {
       throw InputError(std::string("the ") + which + "'s sweep JSON is not valid JSON: " + e.what());
     }
   };

@@ -71,26 +71,40 @@ std::string rule_violation(std::string_view name, const Rule& rule, double v);
 
 // ---- parameters ---------------------------------------------------------------------------
 
-/// X(name, default, units, long_name, rule, optional): the physical parameters of one run.
-/// Defaults are the passive Seyfarth (2002) example. `optional` parameters may be left out
-/// of a sweep (they then take their default, 0); the others are required.
+/// A physical range: a <= v <= b, with the text for messages.
+constexpr Rule physical_range(double a, double b, std::string_view text) { return Rule{RuleKind::in_range, a, b, text}; }
+
+/// X(name, default, units, long_name, rule, range, optional): the physical parameters of one
+/// run. Defaults are the passive Seyfarth (2002) example. `optional` parameters may be left
+/// out of a sweep (they then take their default, 0); the others are required. `rule` is what
+/// the value must satisfy to make sense at all; `range` the span this model supports, decades
+/// beyond any animal or legged robot (a fruit fly to an elephant, the Moon to the Sun), so
+/// that absurd scales (k = 1e300) are refused instead of every cell ending after one step.
 ///  m [kg] body mass; l0 [m] leg rest length; g [m/s^2] gravity; k [N/m] leg stiffness;
 ///  c [N s/m] leg damper; tau [N m] constant hip torque in stance, > 0 pushes forward;
 ///  gamma_td [rad] touchdown leg angle from vertical; energy [J] system energy at the start
 ///  apex; apex_height [m] height of the start apex.
 #define SLIPSWEEP_PARAMS(X)                                                                            \
-  X(m, 80.0, "kg", "body mass", ::slipsweep::kPositive, false)                                       \
-  X(l0, 1.0, "m", "leg rest length", ::slipsweep::kPositive, false)                                  \
-  X(g, 9.81, "m s-2", "gravitational acceleration", ::slipsweep::kPositive, false)                   \
-  X(k, 20000.0, "N m-1", "leg stiffness", ::slipsweep::kPositive, false)                             \
-  X(c, 0.0, "N s m-1", "leg damping coefficient", ::slipsweep::kNonneg, true)                        \
-  X(tau, 0.0, "N m", "hip torque during stance", ::slipsweep::kAny, true)                            \
+  X(m, 80.0, "kg", "body mass", ::slipsweep::kPositive,                                              \
+    ::slipsweep::physical_range(1e-6, 1e6, "outside the supported range 1e-6..1e6 kg"), false)        \
+  X(l0, 1.0, "m", "leg rest length", ::slipsweep::kPositive,                                         \
+    ::slipsweep::physical_range(1e-4, 1e2, "outside the supported range 1e-4..100 m"), false)         \
+  X(g, 9.81, "m s-2", "gravitational acceleration", ::slipsweep::kPositive,                          \
+    ::slipsweep::physical_range(1e-3, 1e3, "outside the supported range 1e-3..1000 m s-2"), false)    \
+  X(k, 20000.0, "N m-1", "leg stiffness", ::slipsweep::kPositive,                                    \
+    ::slipsweep::physical_range(1e-4, 1e9, "outside the supported range 1e-4..1e9 N m-1"), false)     \
+  X(c, 0.0, "N s m-1", "leg damping coefficient", ::slipsweep::kNonneg,                              \
+    ::slipsweep::physical_range(0.0, 1e9, "outside the supported range 0..1e9 N s m-1"), true)        \
+  X(tau, 0.0, "N m", "hip torque during stance", ::slipsweep::kAny,                                  \
+    ::slipsweep::physical_range(-1e9, 1e9, "outside the supported range -1e9..1e9 N m"), true)        \
   X(gamma_td, 22.0 * std::numbers::pi / 180.0, "rad", "touchdown leg angle from vertical",           \
     (::slipsweep::Rule{::slipsweep::RuleKind::abs_below, 0.5 * std::numbers::pi, 0,                  \
                        "must satisfy |gamma_td| < pi/2 (90 deg)"}),                                  \
-    false)                                                                                           \
-  X(energy, 1860.0, "J", "system energy", ::slipsweep::kAny, false)                                  \
-  X(apex_height, 1.0, "m", "start apex height", ::slipsweep::kPositive, false)
+    ::slipsweep::kAny, false)                                                                        \
+  X(energy, 1860.0, "J", "system energy", ::slipsweep::kAny,                                         \
+    ::slipsweep::physical_range(-1e15, 1e15, "outside the supported range -1e15..1e15 J"), false)     \
+  X(apex_height, 1.0, "m", "start apex height", ::slipsweep::kPositive,                              \
+    ::slipsweep::physical_range(1e-6, 1e4, "outside the supported range 1e-6..1e4 m"), false)
 
 /// Physical parameters of one run (SI units; see SLIPSWEEP_PARAMS).
 struct ModelParams {
@@ -115,12 +129,13 @@ struct ParamInfo {
   double ModelParams::*member;  ///< where it lives
   double default_value;        ///< ModelParams default
   Rule rule;                   ///< validation of the SI value
+  Rule range;                  ///< the physical range this model supports (SI), checked after rule
   bool optional;               ///< may be left out of a sweep (then default_value)
 };
 
 inline constexpr std::array kParams{
-#define SLIPSWEEP_INFO_ROW(name, def, units, long_name, rule, optional) \
-  ParamInfo{Param::name, #name, units, long_name, &ModelParams::name, def, rule, optional},
+#define SLIPSWEEP_INFO_ROW(name, def, units, long_name, rule, range, optional) \
+  ParamInfo{Param::name, #name, units, long_name, &ModelParams::name, def, rule, range, optional},
     SLIPSWEEP_PARAMS(SLIPSWEEP_INFO_ROW)
 #undef SLIPSWEEP_INFO_ROW
 };
@@ -167,8 +182,8 @@ inline constexpr std::array kParamForms{
     ParamForm{"alpha0_deg", Param::gamma_td, "degree",
               "angle of attack: touchdown leg angle from the ground (degrees)", -std::numbers::pi, 180.0,
               0.5 * std::numbers::pi, Rule{RuleKind::between, 0.0, 180.0, "must satisfy 0 < alpha0_deg < 180"}},
-    ParamForm{"speed", Param::energy, "m s-1", "forward speed at the start apex", 1.0, 1.0, 0.0, kNonneg,
-              Conversion::speed},
+    ParamForm{"speed", Param::energy, "m s-1", "forward speed at the start apex", 1.0, 1.0, 0.0,
+              Rule{RuleKind::in_range, 0.0, 1e4, "must be >= 0 and at most 1e4 m s-1"}, Conversion::speed},
 };
 
 /// The form named `name`: a parameter's own name (identity form) or a row of kParamForms;
@@ -297,9 +312,17 @@ inline constexpr double kMaxTimeoutSteps = 9007199254740992.0;  // 2^53
 /// ceil(stance_timeout_periods * half_period / dt), saturated to [0, 2^64 - 1] (NaN gives the maximum).
 std::uint64_t timeout_steps(const IntegratorOptions& o, double half_period);
 
+/// "" when the SI value `v` of a parameter satisfies its rule and lies in its physical range;
+/// else "<name> = <v>: <rule or range text>".
+std::string param_violation(const ParamInfo& info, double v);
 /// Throws InputError naming the first bad value ("k = -3: must be > 0").
 void validate(const ModelParams& p);
-/// Throws OptionError naming the first bad option.
+/// Smallest event_tol [s] for a step dt [s]: 4 ulp(dt). The event bisection halves a bracket
+/// inside [0, dt]; doubles there are spaced at most ulp(dt) apart, so a narrower bracket
+/// cannot be reached and the bisection would never end.
+double min_event_tol(double dt);
+/// Throws OptionError naming the first bad option (the table rules, then event_tol < dt and
+/// event_tol >= min_event_tol(dt)).
 void validate(const RunOptions& o);
 /// Throws OptionError (at integrator.dt) when a stance timeout for the longest spring
 /// half-period `max_half_period` [s] would exceed kMaxTimeoutSteps steps.

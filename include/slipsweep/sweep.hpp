@@ -71,6 +71,9 @@ struct Sweep {
   /// line to print on stderr: angles in gamma_td_deg that look like radians or like an angle
   /// of attack.
   std::vector<std::string> warnings;
+  /// Facts about valid input that a reader of the sweep may not expect, for `validate`'s
+  /// summary (the energy of a sweep given by its start speed differs between cells).
+  std::vector<std::string> notes;
   RunOptions options;                ///< integrator and classify options, defaults filled in
   FixedPointOptions fixed_points;    ///< the "fixed_points" block, defaults filled in
   std::string output;                ///< output path as given (relative to the current directory)
@@ -96,10 +99,22 @@ struct Sweep {
   std::size_t nearest_cell(const std::vector<std::pair<std::string, double>>& at) const;
 };
 
+/// The most errors one InputError of parse_sweep lists (one line each); more are counted.
+inline constexpr std::size_t kMaxReportedErrors = 20;
+/// JSON nesting deeper than this is refused while parsing (a sweep needs 4 levels).
+inline constexpr std::size_t kMaxJsonDepth = 64;
+/// Largest sweep file [bytes]: 16 MiB.
+inline constexpr std::uint64_t kMaxSweepFileBytes = std::uint64_t{16} << 20;
+
 /// Parse and validate a sweep. `source` names the file in error messages.
-/// Throws InputError with "<source>: <json path>: <what>" on any bad input.
+/// Throws InputError on bad input: one line "<source>: <json path>: <what>" per error, every
+/// error of the text (up to kMaxReportedErrors lines, then a count of the others); a syntax
+/// error or nesting deeper than kMaxJsonDepth ends the parse with its one line.
 Sweep parse_sweep(const std::string& json_text, const std::string& source);
-/// Read, parse and validate a sweep file.
+/// The text of a sweep file: a regular file or a pipe of at most kMaxSweepFileBytes; anything
+/// else (a directory, a device, a larger file) is refused with InputError naming `path`.
+std::string read_sweep_file(const std::string& path);
+/// Read (read_sweep_file), parse and validate a sweep file.
 Sweep load_sweep(const std::string& path);
 
 /// Bytes of output per cell: the sum of the field sizes of fields.hpp (before compression).
