@@ -15,10 +15,10 @@
 namespace slipsweep::detail {
 namespace {
 
-/// "%.3g" of a double.
-std::string g3(double v) {
+/// "%.<digits>g" of a double.
+std::string g3(double v, int digits = 3) {
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g", v);
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
   return buf;
 }
 
@@ -173,7 +173,7 @@ std::string speed_energy_note(const Sweep& s) {
   const double e_lo = m->first * g->first * y0->first + 0.5 * m->first * v->first * v->first;
   const double e_hi = m->second * g->second * y0->second + 0.5 * m->second * v->second * v->second;
   return "speed is the forward speed at the start apex, so with " + swept +
-         " swept the energy E = m g y0 + m v^2/2 differs between cells: " + g3(e_lo) + " to " + g3(e_hi) +
+         " swept the energy E = m g y0 + m v^2/2 differs between cells: " + g3(e_lo, 4) + " to " + g3(e_hi, 4) +
          " J (give energy instead of speed to hold it fixed)";
 }
 

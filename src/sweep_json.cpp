@@ -168,13 +168,17 @@ bool read_block(Reader& rd, const json& root, Block& block, json& norm) {
   return ok;
 }
 
-/// Read "integrator" and "classify" into `o` and the normalized `norm`; then the cross rules
-/// of validate(RunOptions). Returns whether all were valid.
+/// Read "integrator" and "classify" into `o` and the normalized `norm`. Returns whether
+/// every option satisfied its table rule.
 bool read_options(Reader& rd, const json& root, RunOptions& o, json& norm) {
   const bool integrator_ok = read_block(rd, root, o.integrator, norm);
   const bool classify_ok = read_block(rd, root, o.classify, norm);
-  if (!integrator_ok || !classify_ok) return false;
-  return rd.attempt([&] {
+  return integrator_ok && classify_ok;
+}
+
+/// The cross rules of validate(RunOptions) (event_tol against dt).
+void check_option_pairs(Reader& rd, const RunOptions& o) {
+  rd.attempt([&] {
     try {
       validate(o);
     } catch (const OptionError& e) {
@@ -386,7 +390,11 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
   const bool options_ok = read_options(rd, root, s.options, norm);
   read_fixed_point_options(rd, root, s.fixed_points, norm);
   if (root.contains("output")) rd.attempt([&] { s.output = rd.string(root["output"], "output"); });
-  if (!model_ok || !axes_ok || !options_ok) rd.report();  // the grid checks need all of these
+  if (!options_ok) rd.report();  // the cross rules need valid options
+  if (!model_ok || !axes_ok) {    // and the grid checks a valid grid
+    check_option_pairs(rd, s.options);
+    rd.report();
+  }
 
   for (const Fixed& f : fixed)
     if (const std::string w = detail::angle_warning(f.key, {f.value}); !w.empty())
@@ -431,6 +439,7 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
     }
   });
   if (const std::string bad = detail::step_size_error(s); !bad.empty()) rd.add("integrator.dt", bad);
+  check_option_pairs(rd, s.options);  // after the step's own checks: a bad dt explains a bad event_tol
   rd.report();
   if (const std::string w = detail::step_size_warning(s); !w.empty()) s.warnings.push_back(source + ": integrator.dt: " + w);
   for (const std::string& w : detail::start_warnings(s)) s.warnings.push_back(source + ": " + (s.axes.empty() ? "model" : "axes") + ": " + w);

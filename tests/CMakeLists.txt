@@ -6,6 +6,7 @@ add_executable(slipsweep_tests
   test_engine.cpp
   test_h5_output.cpp
   test_sweep_json.cpp
+  test_sweep_inputs.cpp
   test_batch.cpp
   test_classify.cpp
   test_fields_doc.cpp

@@ -208,8 +208,8 @@ TEST_CASE("sweep json: integrator and classify rules", "[sweep_json]") {
   require_error(doc(model(), R"("integrator": {"event_tol": -2})"), "integrator.event_tol", {"event_tol = -2", "must be > 0"});
   require_error(doc(model(), R"("integrator": {"dt": 0.001, "event_tol": 0.002})"), "integrator.event_tol",
                 {"event_tol = 0.002", "must be < dt"});
-  require_error(doc(model(), R"("integrator": {"dt": 0.5, "event_tol": 0.5})"), "integrator.event_tol",
-                {"event_tol = 0.5", "must be < dt"});
+  require_error(doc(model(), R"("integrator": {"dt": 0.005, "event_tol": 0.005})"), "integrator.event_tol",
+                {"event_tol = 0.005", "must be < dt"});
   require_error(doc(model(), R"("integrator": {"stance_timeout_periods": 0})"), "integrator.stance_timeout_periods",
                 {"stance_timeout_periods = 0"});
   require_error(doc(model(), R"("classify": {"max_strides": 0})"), "classify.max_strides", {"max_strides = 0", "must be >= 1"});
