@@ -134,7 +134,8 @@ std::vector<std::string> start_warnings(const Sweep& s) {
   const auto behind = static_cast<std::uint64_t>(std::count_if(gamma.begin(), gamma.end(), [](double g) { return g < 0; }));
   if (behind > 0)
     out.push_back("warning: " + std::to_string(behind * l0.size() * y0.size() * others) + of +
-                  "have gamma_td < 0 (alpha0 > 90 deg: the foot lands behind the hip); they fall in the first stride");
+                  "have gamma_td < 0 (alpha0 > 90 deg): the foot lands behind the hip, the leg past vertical "
+                  "(alpha0 is measured from the ground ahead of the body)");
 
   // start apex y0 <= l0 cos(gamma_td): count the y0 at or below each touchdown height
   constexpr std::size_t kMaxPairs = std::size_t{1} << 24;  // (l0, gamma_td) pairs counted

@@ -49,9 +49,9 @@ std::string step_size_error(const Sweep& s);
 /// "warning: dt = ... is coarse ..." when dt exceeds T/kCoarseStepsPerStance, else "".
 std::string step_size_warning(const Sweep& s);
 
-/// Warnings with the count of cells that fall in the first stride whatever the dynamics:
-/// gamma_td < 0 (alpha0 > 90 deg, the leg touches down behind the hip) and a start apex at or
-/// below the touchdown height l0 cos(gamma_td).
+/// Warnings with the count of cells whose start is likely a mistake: gamma_td < 0 (alpha0 >
+/// 90 deg, the leg touches down behind the hip), and a start apex at or below the touchdown
+/// height l0 cos(gamma_td) (the run falls in the first stride).
 std::vector<std::string> start_warnings(const Sweep& s);
 
 /// For a sweep that gives `speed` (the forward speed at the start apex) and sweeps m, g or

@@ -90,6 +90,13 @@ if(SLIPSWEEP_PYTHON)
   set_tests_properties(shard_cli PROPERTIES SKIP_RETURN_CODE 77 LABELS python TIMEOUT 900)
 endif()
 
+# Hostile and mistaken sweep files on every command that reads one.
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME cli_inputs COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_inputs.py
+           $<TARGET_FILE:slipsweep>)
+  set_tests_properties(cli_inputs PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS python)
+endif()
+
 # The stability atlas end to end (slipsweep fixedpoints, xarray, plot_stability.py).
 if(SLIPSWEEP_PYTHON)
   add_test(NAME fixedpoints_cli COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_fixedpoints_cli.py
