@@ -56,7 +56,7 @@ def default_fill(dtype):
 class Field:
     """One field dataset of a result file, described by its attributes."""
 
-    def __init__(self, dset):
+    def __init__(self, dset, path=None):
         self.dset = dset
         self.name = h5.dataset_name(dset)
         self.dtype = dset.dtype
@@ -72,9 +72,12 @@ class Field:
                 values = [int(v) for v in values] if values is not None else None
             except (TypeError, ValueError):
                 values = None
-            # CF: flag_values[i] is the value of flag_meanings[i]; without them, 0..n-1
-            self.flag_values = (values if values is not None and len(values) == len(self.categories)
-                                else list(range(len(self.categories))))
+            # CF: flag_values[i] is the value of flag_meanings[i]; without them, 0..n-1. Names
+            # and values that do not pair up would put a wrong name on some cells: refused.
+            if values is not None and len(values) != len(self.categories):
+                raise InputError(f"{path or 'the file'}: '{self.name}' has {len(self.categories)} names in "
+                                 f"flag_meanings but {len(values)} flag_values; they must pair up")
+            self.flag_values = values if values is not None else list(range(len(self.categories)))
 
     @property
     def categorical(self):
@@ -161,7 +164,7 @@ class Result:
         self.shape = key[0]
         self.fields = {}
         for d in datasets:
-            fld = Field(d)
+            fld = Field(d, path)
             self.fields[fld.name] = fld
         self.axes = []
         for i, (n, scale) in enumerate(zip(self.shape, scales)):

@@ -485,6 +485,14 @@ class BasinTests(Case):
                    contains=".jpg")
         self.fails(BASIN, self.grid, "-o", self.path("nodir/x.png"), contains="does not exist")
         self.fails(BASIN, self.grid, out=None, contains="-o")  # argparse: one line too
+        # flag names and values that do not pair up (fewer names than values, or more)
+        for names, values in ((REASONS[:-1], range(len(REASONS))), (REASONS, range(len(REASONS) - 1))):
+            unpaired = self.path("unpaired.h5")
+            write_result(unpaired, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME,
+                         reasons=list(names), reason_values=list(values))
+            self.fails(BASIN, unpaired, "-o", out, "--field", "reason", out=out,
+                       contains=["unpaired.h5", "'reason'", f"{len(names)} names in flag_meanings",
+                                 f"{len(values)} flag_values"])
 
     def test_help(self):
         for script in (BASIN, TRAJECTORY, RETURNMAP):
