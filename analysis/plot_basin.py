@@ -95,7 +95,8 @@ def build_parser():
                    help="fix axis P at the coordinate nearest to V (in the axis units); "
                         "repeat or separate by commas; with --angle-of-attack also alpha0=V")
     p.add_argument("--facet", metavar="P", default=None,
-                   help=f"one panel per value of axis P (at most {MAX_PANELS})")
+                   help=f"one panel per value of axis P; of an axis with more than {MAX_PANELS} "
+                        "values every n-th value, at most 16 panels (the title says which)")
     p.add_argument("--angle-of-attack", action="store_true",
                    help="show a gamma_td_deg / gamma_td axis as the angle of attack from the "
                         "ground, alpha0 = 90 deg - gamma_td")
@@ -160,10 +161,6 @@ def select(args, result):
         facet, _ = resolve_axis(result, args.facet.strip(), "--facet")
         if facet in fixed:
             raise InputError(f"--facet {args.facet}: that axis is also fixed with --at")
-        n = len(result.axes[facet])
-        if n > MAX_PANELS:
-            raise InputError(f"--facet {args.facet}: axis has {n} values, at most {MAX_PANELS} "
-                             f"panels; fix it with --at {result.axes[facet].name}=VALUE instead")
     free = [i for i in range(ndim) if i not in fixed and i != facet]
     if len(free) > 2:  # single-valued axes need no --at
         for i in list(free):
@@ -411,11 +408,18 @@ def plot(args, fmt, result):
         sort = (xa.order,)
     fa = PlotAxis(result.axes[facet], args.angle_of_attack) if facet is not None else None
 
+    def panel_index(p):
+        """File index along the facet axis of panel p."""
+        return fa.order[shown[p]]
+
     def panel_data(arr, p):
-        a = arr[fa.order[p]] if fa is not None else arr
+        a = arr[panel_index(p)] if fa is not None else arr
         return a[sort]
 
-    n_panels = len(fa.values) if fa is not None else 1
+    # at most MAX_PANELS panels: every step-th value of a longer facet axis
+    facet_step = math.ceil(len(fa.values) / MAX_PANELS) if fa is not None else 1
+    shown = list(range(0, len(fa.values), facet_step)) if fa is not None else [0]
+    n_panels = len(shown)
     stats = {"file": result.path, "field": field.name,
              "type": "categorical" if field.categorical else "numeric",
              "shape": list(result.shape),
@@ -426,6 +430,7 @@ def plot(args, fmt, result):
                         "requested": f["requested"], "requested_as": f["requested_as"]}
                        for i, f in sorted(fixed.items())],
              "facet": fa.axis.name if fa is not None else None,
+             "facet_step": facet_step if fa is not None else None,
              "labels": {"x": xa.label, "y": ya.label if ya is not None else None,
                         "field": field.label()},
              "cells": int(data.size)}
@@ -453,7 +458,7 @@ def plot(args, fmt, result):
             codes = panel_data(all_codes, p)
             draw_categorical(ax, field, codes, xa, ya)
             if fa is not None:
-                panels.append({"value": float(fa.axis.values[fa.order[p]]),
+                panels.append({"value": float(fa.axis.values[panel_index(p)]),
                                "counts": categorical_counts(field, codes)})
         if panels:
             stats["panels"] = panels
@@ -512,30 +517,42 @@ def plot(args, fmt, result):
             panel_axes[0].legend(handles=handles, loc="lower left", bbox_to_anchor=(0.0, 1.0),
                                  ncol=2, fontsize=7, frameon=False, borderaxespad=0.2)
 
-    # labels
+    # labels: one x and one y label for all panels (per-panel labels of a grid overlap)
+    y_label = ya.label if ya is not None else (None if field.categorical else field.label())
+    titles = []
     for p, ax in enumerate(panel_axes):
-        r, col = divmod(p, ncols)
-        last_in_col = p + ncols >= n_panels
-        if last_in_col:
-            ax.set_xlabel(xa.label, fontsize=9)
+        if p + ncols >= n_panels:  # the lowest panel of its column shows the tick labels
             ax.xaxis.set_tick_params(labelbottom=True)
-        if col == 0:
-            if ya is not None:
-                ax.set_ylabel(ya.label, fontsize=9)
-            elif not field.categorical:
-                ax.set_ylabel(field.label(), fontsize=9)
         if fa is not None:
-            ax.set_title(f"{fa.name} = {fig_out.format_value(fa.display(fa.order[p]), fa.units)}",
-                         fontsize=9)
+            titles.append(f"{fa.name} = {fig_out.format_value(fa.display(panel_index(p)), fa.units)}")
+            ax.set_title(titles[-1], fontsize=9)
+        else:
+            ax.set_xlabel(xa.label, fontsize=9)
+            if y_label:
+                ax.set_ylabel(y_label, fontsize=9)
         ax.tick_params(labelsize=8)
+    if fa is not None:
+        fig.supxlabel(xa.label, fontsize=9)
+        if y_label:
+            fig.supylabel(y_label, fontsize=9)
+        stats["panel_titles"] = titles
+    stats["xlabels_drawn"] = sum(1 for ax in panel_axes if ax.get_xlabel()) + (1 if fa is not None else 0)
 
     title = args.title if args.title is not None else \
         title_text(result, field, fixed, flag is not None)
+    if fa is not None and facet_step > 1 and args.title is None:
+        title += (f"\npanels: every {facet_step}{ordinal_suffix(facet_step)} of the {len(fa.values)} values "
+                  f"of {fa.name} (at most {MAX_PANELS} panels)")
     fig_out.suptitle(fig, title)
     if args.stats_json:
         fig_out.write_json(args.stats_json, stats)
     fig_out.save_figure(fig, args, fmt)
     return 0
+
+
+def ordinal_suffix(n):
+    """'nd' for 2, 'rd' for 3, 'th' for 4 and 11-13, ..."""
+    return "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
 
 
 def title_text(result, field, fixed, periodic_only=False):

@@ -107,11 +107,18 @@ def json_float(v):
     return v if math.isfinite(v) else None
 
 
+UNIT_WORDS = {"degree": ("(degrees)", "(degree)"), "rad": ("(radians)", "(radian)")}
+
+
 def label(long_name, name, units):
-    """Axis label: 'leg stiffness k [N m-1]'; no brackets for dimensionless ('1') units."""
+    """Axis label: 'leg stiffness k [N m-1]'; no brackets for dimensionless ('1') units. A
+    long name that ends in its unit in words ('... (degrees)') drops it: the brackets say it."""
     text = long_name or name or ""
+    for word in UNIT_WORDS.get(units, ()):
+        if text.endswith(" " + word):
+            text = text[: -len(word) - 1]
     if name and long_name and name not in long_name.split():
-        text = f"{long_name} {name}"
+        text = f"{text} {name}"
     return f"{text} [{units}]" if units and units != "1" else text
 
 

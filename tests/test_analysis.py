@@ -384,6 +384,17 @@ class BasinTests(Case):
                        ".partial", "--list-fields"):
             self.assertIn(needle, text)
 
+    def test_axis_label_says_its_unit_once(self):
+        """An alpha0_deg axis (long_name '... (degrees)', units degree): the unit once."""
+        path = self.path("alpha.h5")
+        write_result(path, [("k", GRID_K), ("alpha0_deg", [66.0, 68.0, 70.0, 72.0])], GRID_OUTCOME,
+                     coords={"alpha0_deg": ("degree", "angle of attack: touchdown leg angle from the ground (degrees)")})
+        js = self.path("alpha.json")
+        self.ok(BASIN, path, "-o", self.path("alpha.png"), "--stats-json", js)
+        x = self.stats(js)["labels"]["x"]
+        self.assertEqual(x, "angle of attack: touchdown leg angle from the ground alpha0_deg [degree]")
+        self.assertEqual(x.count("degree"), 1)
+
     def test_angle_of_attack_and_transpose(self):
         js = self.path("aoa.json")
         self.ok(BASIN, self.grid, "-o", self.path("aoa.png"), "--angle-of-attack",
@@ -421,6 +432,9 @@ class BasinTests(Case):
                 "--figsize", "10", "8", "--dpi", "80", "--stats-json", js, size=(800, 640))
         st = self.stats(js)
         self.assertEqual(st["facet"], "energy")
+        self.assertEqual(st["facet_step"], 1)
+        self.assertEqual(st["panel_titles"], [f"energy = {e:g} J" for e in self.e3])  # with units
+        self.assertEqual(st["xlabels_drawn"], 1)  # shared by the panels: no overlapping labels
         self.assertEqual(st["counts"], counts_of(self.cube, OUTCOMES))
         self.assertEqual(len(st["panels"]), 5)
         for j, panel in enumerate(st["panels"]):
@@ -453,9 +467,26 @@ class BasinTests(Case):
         self.ok(BASIN, self.wide_path, "-o", self.path("wide.png"), "--stats-json", js)
         with h5py.File(self.wide_path, "r") as f:
             self.assertEqual(self.stats(js)["counts"], counts_of(f["outcome"][()], OUTCOMES))
-        out = self.path("wide_facet.png")
-        self.fails(BASIN, self.wide_path, "-o", out, "--facet", "k", out=out,
-                   contains=["20 values", "16"])
+        # a 20-value facet axis: every 2nd value, 10 panels, each titled with its value and units
+        js = self.path("wide_facet.json")
+        self.ok(BASIN, self.wide_path, "-o", self.path("wide_facet.png"), "--facet", "k", "--stats-json", js)
+        st = self.stats(js)
+        k = np.geomspace(5e3, 8e4, 20)
+        self.assertEqual(st["facet_step"], 2)
+        self.assertEqual([p["value"] for p in st["panels"]], [float(v) for v in k[0::2]])
+        self.assertEqual(len(st["panel_titles"]), 10)
+        for title, v in zip(st["panel_titles"], k[0::2]):
+            self.assertTrue(title.startswith("k = ") and title.endswith(" N m-1"), title)
+            self.assertAlmostEqual(float(title[4:-6]), v, delta=v * 1e-5)
+        # a 17-value axis: every 2nd, 9 panels
+        seventeen = self.path("seventeen.h5")
+        write_result(seventeen, [("k", np.linspace(5e3, 5.8e4, 17)), ("gamma_td_deg", [20.0, 22.0])],
+                     np.zeros((17, 2), dtype=np.uint8))
+        js = self.path("seventeen.json")
+        self.ok(BASIN, seventeen, "-o", self.path("seventeen.png"), "--facet", "k", "--stats-json", js)
+        st = self.stats(js)
+        self.assertEqual((st["facet_step"], len(st["panels"])), (2, 9))
+        self.assertEqual(st["xlabels_drawn"], 1)  # one shared x label, not one per column
 
     def test_bad_input(self):
         out = self.path("bad.png")

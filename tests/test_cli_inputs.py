@@ -91,10 +91,13 @@ class Inputs(testlib.TempDirCase):
 
         writer = threading.Thread(target=feed, daemon=True)
         writer.start()
+        killer = threading.Timer(TIMEOUT, p.kill)  # a reader that never stops fails, not hangs
+        killer.start()
         try:
             err = p.stderr.read()
-            code = p.wait(timeout=TIMEOUT)
+            code = p.wait()
         finally:
+            killer.cancel()
             p.kill()
         self.assertEqual(code, 2, err)
         self.assertEqual(len(err.decode().strip().splitlines()), 1, err)
