@@ -49,7 +49,8 @@ def build_parser():
     cli.add_output_arguments(p, DEFAULT_FIGSIZE)
     p.add_argument("--at", action="append", default=[], metavar="P=V",
                    help="fix an axis at its grid value nearest to V (repeat, or separate by commas)")
-    p.add_argument("--facet", metavar="P", default=None, help="one panel per value of axis P")
+    p.add_argument("--facet", metavar="P", default=None, help=f"one panel per value of axis P; of an axis with more than {MAX_PANELS} "
+                   "values every n-th value (the title says which)")
     p.add_argument("--unstable-radius", action="store_true",
                    help="colour cells with only unstable fixed points by their smallest spectral radius "
                         "(1 to 10, log scale, a second colour bar) instead of one grey: shows ridges of "
@@ -148,8 +149,6 @@ def main():
         facet = atlas.axis_index(args.facet.strip())
         if facet in fixed:
             raise InputError(f"--facet {args.facet}: that axis is also fixed with --at")
-        if len(atlas.axes[facet][1]) > MAX_PANELS:
-            raise InputError(f"--facet {args.facet}: more than {MAX_PANELS} values; fix it with --at")
     free = [i for i in range(len(atlas.axes)) if i not in fixed and i != facet and len(atlas.axes[i][1]) > 1]
     single = [i for i in range(len(atlas.axes)) if i not in fixed and i != facet and len(atlas.axes[i][1]) == 1]
     for i in single:
@@ -163,7 +162,10 @@ def main():
     rho, has_stable, only_unstable, none = classes(atlas.stable, atlas.radius, atlas.count)
     weakest = np.where(atlas.stable == 0, atlas.radius, np.inf).min(axis=-1)  # least unstable
     weakest = np.where(only_unstable & np.isfinite(weakest), weakest, np.nan)
-    panels = range(len(atlas.axes[facet][1])) if facet is not None else [None]
+    # at most MAX_PANELS panels: every step-th value of a longer facet axis
+    facet_step = math.ceil(len(atlas.axes[facet][1]) / MAX_PANELS) if facet is not None else 1
+    panels = range(0, len(atlas.axes[facet][1]), facet_step) if facet is not None else [None]
+    titles = []
     import matplotlib.colors as mcolors
     import matplotlib.patches as mpatches
     fig = fig_out.new_figure(args, DEFAULT_FIGSIZE)
@@ -217,7 +219,10 @@ def main():
         ax.tick_params(labelsize=7)
         if facet is not None:
             fv, fl = display_axis(atlas.axes[facet], args.angle_of_attack)
-            ax.set_title(f"{atlas.axes[facet][0]} = {fv[p]:g}", fontsize=8)
+            aoa = args.angle_of_attack and atlas.axes[facet][0] in GAMMA_AXES
+            name, units = ("alpha0", "degree") if aoa else (atlas.axes[facet][0], atlas.axes[facet][2])
+            titles.append(f"{name} = {fig_out.format_value(float(fv[p]), units)}")
+            ax.set_title(titles[-1], fontsize=8)
     for ax in axs[n:]:
         ax.set_visible(False)
     cbar = fig.colorbar(mesh, ax=list(axs[:n]), shrink=0.85)
@@ -240,11 +245,16 @@ def main():
                            if len(atlas.axes[i][1]) > 1)
     title = args.title if args.title is not None else \
         f"{atlas.title}: fixed points of the apex map" + (f"\n{fixed_text}" if fixed_text else "")
+    if facet_step > 1 and args.title is None:
+        title += (f"\npanels: every {facet_step}th value of the {len(atlas.axes[facet][1])} of "
+                  f"{atlas.axes[facet][0]} (at most {MAX_PANELS} panels)")
     fig_out.suptitle(fig, title)
     if args.stats_json:
         fig_out.write_json(args.stats_json, {"cells_with_stable_fixed_point": totals["stable"],
                                              "cells_with_only_unstable_fixed_points": totals["only_unstable"],
-                                             "cells_without_fixed_point": totals["none"]})
+                                             "cells_without_fixed_point": totals["none"],
+                                             "facet_step": facet_step if facet is not None else None,
+                                             "panel_titles": titles})
     fig_out.save_figure(fig, args, fmt)
     return 0
 

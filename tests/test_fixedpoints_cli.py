@@ -127,6 +127,24 @@ class FixedPointsCommand(testlib.TempDirCase):
         r = testlib.run([testlib.PYTHON, os.path.join(ANALYSIS, "plot_stability.py"), self.sweep, "-o", out])
         self.assert_input_error(r, "not an HDF5 file")
 
+    def test_plot_stability_facets(self):
+        """Panels titled with their value and units; a 17-value facet axis shows every 2nd value."""
+        sweep = self.path("facets.json")
+        k = [15000 + 1000 * i for i in range(17)]
+        with open(sweep, "w") as f:
+            json.dump(dict(SWEEP, name="facets", model=dict(SWEEP["model"], apex_height=1.0), axes=[{"param": "k", "values": k},
+                                                       {"param": "gamma_td_deg", "values": [21, 22, 23]}]), f)
+        atlas = self.path("facets.h5")
+        self.assert_ok(testlib.slipsweep("fixedpoints", sweep, "-o", atlas, "--quiet"))
+        out, stats = self.path("facets.png"), self.path("facets.json.stats")
+        r = testlib.run([testlib.PYTHON, os.path.join(ANALYSIS, "plot_stability.py"), atlas, "-o", out,
+                         "--facet", "k", "--stats-json", stats])
+        self.assert_ok(r)
+        with open(stats) as f:
+            st = json.load(f)
+        self.assertEqual(st["facet_step"], 2)
+        self.assertEqual(st["panel_titles"], [f"k = {v} N m-1" for v in k[0::2]])
+
 
 # 400 cells (7 chunks of 60, 40) at dt 1e-4: about a second at one thread with the batched strides,
 # several chunks to interrupt between (signals wait a quarter of the one-thread run).
