@@ -145,6 +145,8 @@ def main():
     if isinstance(ymx, float) and lo <= ymx <= hi:
         ax.axvline(ymx, color="0.3", lw=0.8, ls="-.", label=f"$y_{{max}}$ = E/(m g) = {ymx:.3f} m")
     first_s = first_u = True
+    mid = 0.5 * (lo + hi)
+    labels = []
     for fp in fps:
         y, s = fp["apex_height"], fp["slope"]
         if fp["stable"]:
@@ -155,10 +157,13 @@ def main():
             ax.plot([y], [y], "o", ms=9, mfc="white", mec=UNSTABLE_COLOR, mew=1.8, zorder=6,
                     label="unstable fixed point" if first_u else None)
             first_u = False
-        ax.annotate(f"$y^*$ = {y:.4f} m\nslope {s:.3f}", (y, y), xytext=(12, -26),
-                    textcoords="offset points", fontsize=8,
-                    arrowprops={"arrowstyle": "-", "color": "0.4", "lw": 0.6},
-                    bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "0.7", "lw": 0.5})
+        # the label toward the middle of the plot, so that it stays inside the axes (off the ticks)
+        toward = 1 if y < mid else -1
+        labels.append(ax.annotate(f"$y^*$ = {y:.4f} m\nslope {s:.3f}", (y, y), xytext=(16 * toward, 28 * toward),
+                                  textcoords="offset points", fontsize=8, ha="left" if toward > 0 else "right",
+                                  va="bottom" if toward > 0 else "top",
+                                  arrowprops={"arrowstyle": "-", "color": "0.4", "lw": 0.6},
+                                  bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "0.7", "lw": 0.5}))
     ax.set_xlim(lo, hi)
     ax.set_ylim(lo, hi)
     ax.set_aspect("equal", adjustable="box")
@@ -167,6 +172,29 @@ def main():
     ax.tick_params(labelsize=8)
     ax.grid(True, color="0.92", lw=0.6)
     ax.legend(loc="upper left", fontsize=7.5, framealpha=0.9)
+    # a zoom around the first stable fixed point, which the whole feasible range squeezes
+    # next to the touchdown height (a corner of the plot)
+    stable = [fp for fp in fps if fp["stable"]]
+    zoom = None
+    if stable:
+        ys = stable[0]["apex_height"]
+        w = 0.06 * (hi - lo)
+        zoom = [ys - w, ys + w]
+        ins = ax.inset_axes([0.6, 0.07, 0.36, 0.36])
+        ins.plot(zoom, zoom, color="0.45", lw=0.8, ls="--")
+        ins.plot(y_in, y_out, "-", color=MAP_COLOR, lw=1.2)
+        ins.plot(y_in[finite], y_out[finite], "o", color=MAP_COLOR, ms=2)
+        ins.plot([ys], [ys], "o", ms=7, color=STABLE_COLOR, mec="black", mew=0.8)
+        ins.set_xlim(*zoom)
+        ins.set_ylim(*zoom)
+        ins.set_aspect("equal", adjustable="box")
+        ins.tick_params(labelsize=6)
+        ins.set_title("near the stable fixed point", fontsize=7)
+        ax.indicate_inset_zoom(ins, edgecolor="0.5")
+    fig.draw_without_rendering()  # the laid-out label boxes, for the stats
+    box = ax.get_window_extent()
+    inside = [box.contains(b.x0, b.y0) and box.contains(b.x1, b.y1)
+              for b in (label.get_window_extent() for label in labels)]
     if args.title is not None:
         title = args.title
     else:
@@ -180,7 +208,8 @@ def main():
     if args.stats_json:
         fig_out.write_json(args.stats_json, [
             {"apex_height": fp["apex_height"], "slope": fig_out.json_float(fp["slope"]),
-             "stable": fp["stable"]} for fp in fps])
+             "stable": fp["stable"], "label_inside_axes": inside[i],
+             "zoom": zoom if stable and fp is stable[0] else None} for i, fp in enumerate(fps)])
     fig_out.save_figure(fig, args, fmt)
     return 0
 

@@ -30,6 +30,18 @@ LEG_COLOR = "#333333"
 STANCE_SHADE = "#fdd9c4"
 
 
+END_COLOR = "#c51b2a"
+# why a run ended, in words, by reason (docs/model.md, "Classification of a run")
+END_REASONS = {
+    "flight_ground": "the body reached the ground in flight",
+    "stance_ground": "the body reached the ground in stance",
+    "backward": "no forward speed left at an apex",
+    "budget": "the stride budget ran out",
+    "unbounded": "the apex rose above max_apex_height",
+    "stance_timeout": "the stance did not end",
+    "no_start": "the energy is too low for the start apex",
+}
+
 def build_parser():
     p = cli.ArgumentParser(
         prog=os.path.basename(sys.argv[0]),
@@ -68,11 +80,13 @@ def main():
         raise InputError(f"--strides {args.strides}: must be >= 1")
     trace = load_trace(args.trace)
     cols, attrs = trace.cols, trace.attrs
+    cut = False  # whether the plot stops before the run's end
     if args.strides is not None:
         st = cols["phase"] == 1
         td = np.flatnonzero(st[1:] & ~st[:-1]) + 1
         if len(td) > args.strides:  # cut just before the touchdown of stride N+1
             cols = {k: v[:td[args.strides]] for k, v in cols.items()}
+            cut = True
     t, x, y = cols["t"], cols["x"], cols["y"]
     phase = cols["phase"]
     stance = phase == 1
@@ -158,6 +172,18 @@ def main():
         ytd = l0 * math.cos(gtd)
         ax.axhline(ytd, color="0.5", lw=0.8, ls=":", zorder=2,
                    label=f"touchdown height $l_0\\cos\\gamma_{{td}}$ = {ytd:.3f} m")
+    # where and why a run that is not periodic ended: its last sample
+    outcome, reason = attrs.get("outcome"), attrs.get("reason")
+    end = None
+    if isinstance(outcome, str) and outcome and outcome != "periodic" and n and not cut:
+        why = END_REASONS.get(reason, reason) if isinstance(reason, str) else ""
+        text = f"{outcome}" + (f": {why}" if why else "")
+        ax.plot([x[-1]], [y[-1]], "X", color=END_COLOR, mec="black", mew=0.6, ms=10, zorder=8,
+                label=f"end of the run ({outcome})")
+        ax.annotate(text, (x[-1], y[-1]), xytext=(-10, 12), textcoords="offset points", ha="right",
+                    fontsize=7.5, color=END_COLOR, zorder=8,
+                    bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": END_COLOR, "lw": 0.5})
+        end = {"t": float(t[-1]), "x": float(x[-1]), "y": float(y[-1]), "text": text}
     ax.axhspan(ybottom - 10.0 * (ytop - ybottom), 0.0, color="0.88", zorder=0)
     ax.set_ylim(ybottom, ytop)
     ax.set_xlim(xleft, xright)
@@ -181,6 +207,8 @@ def main():
     m_, g_ = attrs.get("m"), attrs.get("g")
     if isinstance(m_, float) and isinstance(g_, float):
         axf.axhline(m_ * g_, color="0.4", lw=0.8, ls="--", label=f"body weight m g = {m_ * g_:.0f} N")
+    if end is not None:
+        axf.axvline(end["t"], color=END_COLOR, lw=1.0, label=f"end: {reason}")
     axf.fill_between([], [], color=STANCE_SHADE, label="stance")  # legend entry only
     axf.set_xlim(t[0], t[-1])
     axf.set_xlabel(column_label(trace, "t", "time", "s"), fontsize=9)
@@ -192,7 +220,6 @@ def main():
     if args.title is not None:
         title = args.title
     else:
-        outcome, reason = attrs.get("outcome"), attrs.get("reason")
         head = "trace"
         if isinstance(outcome, str) and outcome:
             head += f": {outcome}"
@@ -210,7 +237,7 @@ def main():
             "touchdown_t": [float(t[i]) for i in touchdowns],
             "liftoff_t": [float(t[i]) for i in liftoffs],
             "apex_heights": [float(y[j]) for j in apexes],
-            "outcome": attrs.get("outcome"), "reason": attrs.get("reason")})
+            "outcome": attrs.get("outcome"), "reason": attrs.get("reason"), "end": end})
     fig_out.save_figure(fig, args, fmt)
     return 0
 

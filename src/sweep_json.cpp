@@ -237,9 +237,6 @@ void read_fixed_point_options(Reader& rd, const json& root, FixedPointOptions& f
   norm["fixed_points"] = out;
 }
 
-/// The file stem, or "sweep" when it is not a plain file name.
-std::string default_name(const std::string& source);
-
 /// "" when `name` can name a file in results/; else what is wrong with it.
 std::string name_problem(const std::string& name) {
   const std::string rule = "must be a plain file name (no '/' or '\\', not '.' or '..', no control characters): "
@@ -252,6 +249,7 @@ std::string name_problem(const std::string& name) {
   return "";
 }
 
+/// The file stem, or "sweep" when it is not a plain file name.
 std::string default_name(const std::string& source) {
   const std::string stem = std::filesystem::path(source).stem().string();
   return stem.empty() || !name_problem(stem).empty() ? "sweep" : stem;
@@ -454,13 +452,10 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source) {
 
 std::string describe_difference(const std::string& file_json, const std::string& sweep_json) {
   auto parse = [](const std::string& text, const char* which) {
-    try {
-      json j = parse_text(text, Reader{std::string("the ") + which + "'s sweep JSON", {}, 0});
-      if (j.is_object()) j.erase("output"), j.erase("description");
-      return j;
-    } catch (const InputError& e) {
-      throw InputError(std::string("the ") + which + "'s sweep JSON is not valid JSON: " + e.what());
-    }
+    // errors: "the file's sweep JSON: (root): invalid JSON at byte ..."
+    json j = parse_text(text, Reader{std::string("the ") + which + "'s sweep JSON", {}, 0});
+    if (j.is_object()) j.erase("output"), j.erase("description");
+    return j;
   };
   return first_difference(parse(file_json, "file"), parse(sweep_json, "sweep"), "");
 }

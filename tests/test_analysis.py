@@ -196,7 +196,7 @@ def ballistic_trace(n_strides=2, dt=1e-3):
 TRACE_COLS = ["t", "x", "y", "vx", "vy", "phase", "leg_length", "grf_x", "grf_y", "foot_x"]
 
 
-def write_trace_h5(path, table):
+def write_trace_h5(path, table, outcome="periodic", reason="periodic"):
     with h5py.File(path, "w") as f:
         for j, name in enumerate(TRACE_COLS):
             data = table[:, j].astype(np.uint8) if name == "phase" else table[:, j]
@@ -204,8 +204,8 @@ def write_trace_h5(path, table):
         f.attrs["kind"] = "slipsweep trace"
         for key, value in MODEL.items():
             f.attrs[key] = np.float64(value)
-        f.attrs["outcome"] = "periodic"
-        f.attrs["reason"] = "periodic"
+        f.attrs["outcome"] = outcome
+        f.attrs["reason"] = reason
 
 
 def write_trace_csv(path, table):
@@ -674,6 +674,19 @@ class TrajectoryTests(Case):
                 "--figsize", "8", "6", "--dpi", "75", size=(600, 450))
         self.check_stats(js)
 
+    def test_a_fall_is_marked_where_and_why(self):
+        table = ballistic_trace(1)
+        path, js = self.path("fall.h5"), self.path("fall.json")
+        write_trace_h5(path, table, outcome="fall", reason="stance_ground")
+        self.ok(TRAJECTORY, path, "-o", self.path("fall.png"), "--stats-json", js)
+        end = self.stats(js)["end"]
+        self.assertEqual((end["t"], end["x"], end["y"]), tuple(float(v) for v in table[-1, :3]))
+        self.assertEqual(end["text"], "fall: the body reached the ground in stance")
+        # a periodic run has no end marker
+        js2 = self.path("periodic.json")
+        self.ok(TRAJECTORY, self.h5, "-o", self.path("periodic.png"), "--stats-json", js2)
+        self.assertIsNone(self.stats(js2)["end"])
+
     def test_bad_input(self):
         out = self.path("bad_trace.png")
         junk = self.path("junk.csv")
@@ -710,6 +723,12 @@ class ReturnMapTests(Case):
         self.assertAlmostEqual(fps[0]["apex_height"], 0.937, delta=1e-3)
         self.assertAlmostEqual(fps[0]["slope"], 0.5, delta=0.05)
         self.assertIs(fps[0]["stable"], True)
+        # near the touchdown height the point sits in a corner: its label points inward and
+        # stays inside the axes, and a zoom centred on it shows it
+        self.assertIs(fps[0]["label_inside_axes"], True)
+        lo, hi = fps[0]["zoom"]
+        self.assertAlmostEqual(0.5 * (lo + hi), fps[0]["apex_height"], delta=1e-9)
+        self.assertLess(hi - lo, 0.2 * (1.05 - 0.90))
 
     def test_stable_and_unstable(self):
         # y_out = y + 2 (y - 0.94)(y - 1.0): fixed points 0.94 (slope 0.88) and 1.0 (slope 1.12),
