@@ -115,7 +115,8 @@ class Cli(unittest.TestCase):
         self.assert_input_error(run("run", os.path.join(self.dir, "missing.json")), "missing.json")
 
     def test_mutated_sweeps_never_crash(self):
-        """Seeded random edits of a valid sweep: each is accepted (0) or refused with one line (2)."""
+        """Seeded random edits of a valid sweep: each is accepted (0) or refused (2) with one
+        line per error (at most 20 and a count), each naming the file."""
         import random
         rng = random.Random(1214)
         base = json.dumps(sweep_doc())
@@ -135,8 +136,11 @@ class Cli(unittest.TestCase):
             r = run("validate", path)
             self.assertIn(r.returncode, (0, 2), (r.returncode, r.stderr, "".join(text)))
             if r.returncode == 2:
-                self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
-                self.assertIn(path, r.stderr)
+                lines = r.stderr.strip().splitlines()
+                self.assertTrue(1 <= len(lines) <= 21, r.stderr)
+                self.assertTrue(lines[0].startswith("slipsweep: error: " + path + ": "), r.stderr)
+                for line in lines[1:]:
+                    self.assertTrue(line.startswith(path + ": "), r.stderr)
 
     def test_existing_output_needs_force(self):
         path = self.write_sweep(sweep_doc())

@@ -125,14 +125,15 @@ def bad_arguments(cluster, workdir, binary, sweep_path):
     t0 = time.monotonic()
     bad_sweep = os.path.join(workdir, "bad.json")
     with open(bad_sweep, "w") as f:
-        f.write('{"name": "bad", "model": {"m": -80}}')
+        f.write('{"name": "bad", "model": {"m": -80, "l0": 1, "g": 9.81, "k": 20000, "gamma_td_deg": 22, '
+                '"energy": 1860, "apex_height": 1}}')  # one error: m
     out = ["--output", os.path.join(workdir, "bad", "x.h5"), "--slipsweep", binary]
     cases = [([sweep_path, "--shards", "0", *out], "'0'"),
              ([sweep_path, "--shards", "4", "--only", "4", *out], "task 4"),
              ([sweep_path, "--shards", "4", "--cpus-per-task", "two", *out], "'two'"),
              ([sweep_path, "--shards", "4", "--nodes", "2", *out], "--nodes"),
              ([os.path.join(workdir, "nope.json"), "--shards", "4", *out], "nope.json"),
-             ([bad_sweep, "--shards", "4", *out], "model"),
+             ([bad_sweep, "--shards", "4", *out], "model.m"),
              ([sweep_path, "--shards", "4", "--slipsweep", os.path.join(workdir, "nobin")], "nobin")]
     for argv, needle in cases:
         r = cluster.run(SUBMIT, *argv, check=False)
