@@ -2,6 +2,8 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <sstream>
 #include <vector>
@@ -15,6 +17,17 @@ std::string fmt(double v) {
   if (std::isnan(v)) return "nan";
   char buf[32];
   return std::string(buf, std::to_chars(buf, buf + sizeof buf, v).ptr);
+}
+
+/// `v` > 0 to 3 significant digits, rounded up ("5.43e-20" for 5.421e-20): a lower bound
+/// that the value shown satisfies.
+std::string rounded_up(double v) {
+  const double scale = std::pow(10.0, std::floor(std::log10(v)) - 2);
+  for (double shown = std::ceil(v / scale) * scale;; shown += scale) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3g", shown);
+    if (std::strtod(buf, nullptr) >= v) return buf;
+  }
 }
 
 /// Every accepted input name: identity forms of kParams, then kParamForms.
@@ -77,13 +90,10 @@ void validate(const RunOptions& o) {
   const IntegratorOptions& i = o.integrator;
   if (!(i.event_tol < i.dt))
     throw OptionError(block_name(&i), "event_tol", "event_tol = " + fmt(i.event_tol) + ": must be < dt");
-  if (const double floor = min_event_tol(i.dt); !(i.event_tol >= floor)) {
-    std::ostringstream s;
-    s.precision(3);
-    s << "event_tol = " << fmt(i.event_tol) << ": must be >= " << floor << " s, 4 ulp of dt = " << fmt(i.dt)
-      << " s (the event bisection cannot narrow its bracket below the spacing of doubles near dt)";
-    throw OptionError(block_name(&i), "event_tol", s.str());
-  }
+  if (const double floor = min_event_tol(i.dt); !(i.event_tol >= floor))
+    throw OptionError(block_name(&i), "event_tol",
+                      "event_tol = " + fmt(i.event_tol) + ": must be >= " + rounded_up(floor) + " s, 4 ulp of dt = " +
+                          fmt(i.dt) + " s (the event bisection cannot narrow its bracket below the spacing of doubles near dt)");
   validate_block(o.classify);
 }
 

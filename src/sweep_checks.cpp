@@ -9,6 +9,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <utility>
 
@@ -20,6 +21,16 @@ std::string g3(double v, int digits = 3) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.*g", digits, v);
   return buf;
+}
+
+/// `v` > 0 to 3 significant digits, rounded down: an upper bound that the value shown satisfies.
+std::string rounded_down(double v) {
+  const double scale = std::pow(10.0, std::floor(std::log10(v)) - 2);
+  for (double shown = std::floor(v / scale) * scale;; shown -= scale) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3g", shown);
+    if (std::strtod(buf, nullptr) <= v) return buf;
+  }
 }
 
 /// The axis that sets `p`, or nullptr when it is fixed.
@@ -108,7 +119,7 @@ std::string step_size_error(const Sweep& s) {
   const auto st = shortest_stance(s);
   const double dt = s.options.integrator.dt;
   if (!st || !(dt > st->half_period / kMinStepsPerStance)) return "";
-  return "dt = " + shortest(dt) + ": more than T/20 = " + g3(st->half_period / kMinStepsPerStance) + " s, with " +
+  return "dt = " + shortest(dt) + ": more than T/20 = " + rounded_down(st->half_period / kMinStepsPerStance) + " s, with " +
          describe(*st) + "; RK4 needs at least 20 steps per stance";
 }
 
@@ -118,7 +129,7 @@ std::string step_size_warning(const Sweep& s) {
   if (!st || !(dt > st->half_period / kCoarseStepsPerStance)) return "";
   return "warning: dt = " + shortest(dt) + " is coarse: " + g3(st->half_period / dt) + " steps per stance, with " +
          describe(*st) + "; results depend on dt more than below T/100 = " +
-         g3(st->half_period / kCoarseStepsPerStance) + " s";
+         rounded_down(st->half_period / kCoarseStepsPerStance) + " s";
 }
 
 std::vector<std::string> start_warnings(const Sweep& s) {

@@ -119,7 +119,10 @@ class Inputs(testlib.TempDirCase):
         dt = 1e-4
         floor = 4 * math.ulp(dt)  # the spacing of doubles just above dt, four times
         path = self.write("tol.json", sweep(integrator={"dt": dt, "event_tol": 1e-21}))
-        self.assert_refused_everywhere(path, "integrator.event_tol", "event_tol = 1e-21", f"{floor:.3g}")
+        self.assert_refused_everywhere(path, "integrator.event_tol", "event_tol = 1e-21", "4 ulp of dt")
+        line = testlib.slipsweep("validate", path, timeout=TIMEOUT).stderr
+        shown = float(line.split("must be >= ")[1].split()[0])  # the floor, 3 digits, rounded up
+        self.assertTrue(floor <= shown <= 1.01 * floor, line)
         # at the floor the bisection ends: one cell runs to its end
         path = self.write("floor.json", sweep(integrator={"dt": dt, "event_tol": floor}))
         r = testlib.slipsweep("run", path, "-o", self.path("floor.h5"), "--quiet", timeout=120)
@@ -132,7 +135,10 @@ class Inputs(testlib.TempDirCase):
         for dt in (1e12, 2.5, 0.02):
             with self.subTest(dt=dt):
                 path = self.write("dt.json", sweep(integrator={"dt": dt, "event_tol": dt * 1e-6}))
-                self.assert_refused_everywhere(path, "integrator.dt", f"T/20 = {T / 20:.3g} s", f"= {T:.3g} s")
+                self.assert_refused_everywhere(path, "integrator.dt", "more than T/20 = ", f"= {T:.3g} s")
+                line = testlib.slipsweep("validate", path, timeout=TIMEOUT).stderr
+                shown = float(line.split("T/20 = ")[1].split()[0])  # T/20, 3 digits, rounded down
+                self.assertTrue(0.99 * T / 20 <= shown <= T / 20, line)
         r = testlib.slipsweep("validate", self.write("dt.json", sweep(integrator={"dt": T / 50})), timeout=TIMEOUT)
         self.assert_ok(r)
         self.assertIn("integrator.dt: warning: dt = ", r.stderr)

@@ -10,6 +10,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
@@ -65,6 +66,12 @@ long long count_in(const std::vector<std::string>& warnings, const std::string& 
       return std::stoll(w.substr(at + 9));
     }
   return -1;
+}
+
+/// The number that follows `prefix` in `text` (NaN when absent).
+double number_after(const std::string& text, const std::string& prefix) {
+  const auto at = text.find(prefix);
+  return at == std::string::npos ? std::nan("") : std::strtod(text.c_str() + at + prefix.size(), nullptr);
 }
 
 }  // namespace
@@ -154,10 +161,16 @@ TEST_CASE("sweep inputs: event_tol is at least 4 ulp of dt", "[sweep_inputs]") {
     const std::string msg = error_of(with_tol(floor * 0.99));
     CHECK_THAT(msg, StartsWith("t.json: integrator.event_tol: event_tol = "));
     CHECK_THAT(msg, Contains("4 ulp of dt"));
+    // the bound shown (3 digits) is the floor rounded up: a value it allows is allowed
+    const double shown = number_after(msg, "must be >= ");
+    CHECK(shown >= floor);
+    CHECK(shown <= floor * 1.01);
+    CHECK(error_of(with_tol(shown)) == "(no error)");
     CHECK(error_of(with_tol(floor)) == "(no error)");
   }
   // the example that hung the bisection
-  CHECK_THAT(error_of(doc(R"("integrator": {"event_tol": 1e-21})")), Contains("event_tol = 1e-21: must be >= 5.42e-20 s"));
+  // 4 ulp(1e-4) = 4 * 2^-66 = 5.421e-20 s, shown rounded up
+  CHECK_THAT(error_of(doc(R"("integrator": {"event_tol": 1e-21})")), Contains("event_tol = 1e-21: must be >= 5.43e-20 s"));
 }
 
 TEST_CASE("sweep inputs: dt small against the shortest stance pi sqrt(m/k)", "[sweep_inputs]") {
@@ -170,12 +183,15 @@ TEST_CASE("sweep inputs: dt small against the shortest stance pi sqrt(m/k)", "[s
     std::snprintf(buf, sizeof buf, R"("integrator": {"dt": %.17g})", dt);
     return doc(axes + ", " + buf, model);
   };
-  char t20[32], t[32];
-  std::snprintf(t20, sizeof t20, "%.3g", T / 20);
+  char t[32];
   std::snprintf(t, sizeof t, "%.3g", T);
   const std::string msg = error_of(sweep_with(T / 20 * 1.001));
   CHECK_THAT(msg, StartsWith("t.json: integrator.dt: dt = "));
-  CHECK_THAT(msg, Contains(std::string("more than T/20 = ") + t20 + " s"));
+  // the bound shown (3 digits) is T/20 rounded down: a dt it allows is allowed
+  const double shown = number_after(msg, "more than T/20 = ");
+  CHECK(shown <= T / 20);
+  CHECK(shown >= T / 20 * 0.99);
+  CHECK(error_of(sweep_with(shown)).find("more than T/20") == std::string::npos);
   CHECK_THAT(msg, Contains(std::string("T = pi sqrt(m/k) = ") + t + " s"));
   CHECK_THAT(msg, Contains("(m = 60 kg, k = 50000 N m-1)"));
   for (const double absurd : {2.5, 1e12}) CHECK_THAT(error_of(sweep_with(absurd)), StartsWith("t.json: integrator.dt: dt = "));
