@@ -16,7 +16,7 @@ namespace {
 std::string fmt(double v) {
   if (std::isnan(v)) return "nan";
   char buf[32];
-  return std::string(buf, std::to_chars(buf, buf + sizeof buf, v).ptr);
+  return std::string(buf, std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general).ptr);
 }
 
 /// `v` > 0 to 3 significant digits, rounded up ("5.43e-20" for 5.421e-20): a lower bound

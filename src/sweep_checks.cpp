@@ -77,7 +77,7 @@ std::string describe(const ShortestStance& st) {
 std::string shortest(double v) {
   if (std::isnan(v)) return "nan";
   char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general);
   return std::string(buf, r.ptr);
 }
 

@@ -215,7 +215,7 @@ TEST_CASE("sweep inputs: parameters beyond their physical range are refused", "[
   // an axis value, in another form of the parameter: speed 1e5 m/s
   CHECK_THAT(error_of(doc(R"("axes": [{"param": "speed", "values": [5, 1e5]}])",
                           R"({"m": 80, "l0": 1, "g": 9.81, "k": 20000, "gamma_td_deg": 22, "apex_height": 1})")),
-             StartsWith("t.json: axes[0].values[1]: speed = 1e+05: must be >= 0 and at most 1e4 m s-1"));
+             StartsWith("t.json: axes[0].values[1]: speed = 100000: must be >= 0 and at most 1e4 m s-1"));
   // every range holds the default parameters, and the rule is still checked first
   for (const ParamInfo& info : kParams) CHECK(param_violation(info, info.default_value).empty());
   CHECK(param_violation(param_info(Param::k), -3) == "k = -3: must be > 0");
