@@ -136,7 +136,7 @@ class Result:
             self.sweep = json.loads(text)
             if not isinstance(self.sweep, dict):
                 raise ValueError("not an object")
-        except ValueError:
+        except (ValueError, RecursionError):  # RecursionError: nested too deep
             raise InputError(f"{path}: not a slipsweep result file "
                              "(its 'sweep' attribute is not a JSON object)") from None
         model = self.sweep.get("model", {})

@@ -516,6 +516,12 @@ class BasinTests(Case):
                    contains=".jpg")
         self.fails(BASIN, self.grid, "-o", self.path("nodir/x.png"), contains="does not exist")
         self.fails(BASIN, self.grid, out=None, contains="-o")  # argparse: one line too
+        # a 'sweep' attribute nested 100000 levels deep: refused, not a RecursionError
+        deep = self.path("deep_sweep.h5")
+        write_result(deep, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME)
+        with h5py.File(deep, "a") as f:
+            f.attrs["sweep"] = "[" * 100000 + "]" * 100000
+        self.fails(BASIN, deep, "-o", out, out=out, contains=["deep_sweep.h5", "not a JSON object"])
         # flag names and values that do not pair up (fewer names than values, or more)
         for names, values in ((REASONS[:-1], range(len(REASONS))), (REASONS, range(len(REASONS) - 1))):
             unpaired = self.path("unpaired.h5")
