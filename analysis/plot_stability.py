@@ -246,7 +246,8 @@ def main():
     title = args.title if args.title is not None else \
         f"{atlas.title}: fixed points of the apex map" + (f"\n{fixed_text}" if fixed_text else "")
     if facet_step > 1 and args.title is None:
-        title += (f"\npanels: every {facet_step}th value of the {len(atlas.axes[facet][1])} of "
+        nth = f"{facet_step}{'nd' if facet_step == 2 else 'rd' if facet_step == 3 else 'th'}"
+        title += (f"\npanels: every {nth} of the {len(atlas.axes[facet][1])} values of "
                   f"{atlas.axes[facet][0]} (at most {MAX_PANELS} panels)")
     fig_out.suptitle(fig, title)
     if args.stats_json:
