@@ -6,6 +6,7 @@ add_executable(slipsweep_tests
   test_engine.cpp
   test_h5_output.cpp
   test_sweep_json.cpp
+  test_sweep_inputs.cpp
   test_batch.cpp
   test_classify.cpp
   test_fields_doc.cpp
@@ -95,6 +96,13 @@ endif()
 if(SLIPSWEEP_PYTHON)
   add_test(NAME safety COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_safety.py $<TARGET_FILE:slipsweep>)
   set_tests_properties(safety PROPERTIES SKIP_RETURN_CODE 77 LABELS python TIMEOUT 900)
+endif()
+
+# Hostile and mistaken sweep files on every command that reads one.
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME cli_inputs COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_inputs.py
+           $<TARGET_FILE:slipsweep>)
+  set_tests_properties(cli_inputs PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS python)
 endif()
 
 # The stability atlas end to end (slipsweep fixedpoints, xarray, plot_stability.py).

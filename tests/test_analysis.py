@@ -196,7 +196,7 @@ def ballistic_trace(n_strides=2, dt=1e-3):
 TRACE_COLS = ["t", "x", "y", "vx", "vy", "phase", "leg_length", "grf_x", "grf_y", "foot_x"]
 
 
-def write_trace_h5(path, table):
+def write_trace_h5(path, table, outcome="periodic", reason="periodic"):
     with h5py.File(path, "w") as f:
         for j, name in enumerate(TRACE_COLS):
             data = table[:, j].astype(np.uint8) if name == "phase" else table[:, j]
@@ -204,8 +204,8 @@ def write_trace_h5(path, table):
         f.attrs["kind"] = "slipsweep trace"
         for key, value in MODEL.items():
             f.attrs[key] = np.float64(value)
-        f.attrs["outcome"] = "periodic"
-        f.attrs["reason"] = "periodic"
+        f.attrs["outcome"] = outcome
+        f.attrs["reason"] = reason
 
 
 def write_trace_csv(path, table):
@@ -384,6 +384,17 @@ class BasinTests(Case):
                        ".partial", "--list-fields"):
             self.assertIn(needle, text)
 
+    def test_axis_label_says_its_unit_once(self):
+        """An alpha0_deg axis (long_name '... (degrees)', units degree): the unit once."""
+        path = self.path("alpha.h5")
+        write_result(path, [("k", GRID_K), ("alpha0_deg", [66.0, 68.0, 70.0, 72.0])], GRID_OUTCOME,
+                     coords={"alpha0_deg": ("degree", "angle of attack: touchdown leg angle from the ground (degrees)")})
+        js = self.path("alpha.json")
+        self.ok(BASIN, path, "-o", self.path("alpha.png"), "--stats-json", js)
+        x = self.stats(js)["labels"]["x"]
+        self.assertEqual(x, "angle of attack: touchdown leg angle from the ground alpha0_deg [degree]")
+        self.assertEqual(x.count("degree"), 1)
+
     def test_angle_of_attack_and_transpose(self):
         js = self.path("aoa.json")
         self.ok(BASIN, self.grid, "-o", self.path("aoa.png"), "--angle-of-attack",
@@ -421,6 +432,9 @@ class BasinTests(Case):
                 "--figsize", "10", "8", "--dpi", "80", "--stats-json", js, size=(800, 640))
         st = self.stats(js)
         self.assertEqual(st["facet"], "energy")
+        self.assertEqual(st["facet_step"], 1)
+        self.assertEqual(st["panel_titles"], [f"energy = {e:g} J" for e in self.e3])  # with units
+        self.assertEqual(st["xlabels_drawn"], 1)  # shared by the panels: no overlapping labels
         self.assertEqual(st["counts"], counts_of(self.cube, OUTCOMES))
         self.assertEqual(len(st["panels"]), 5)
         for j, panel in enumerate(st["panels"]):
@@ -453,9 +467,26 @@ class BasinTests(Case):
         self.ok(BASIN, self.wide_path, "-o", self.path("wide.png"), "--stats-json", js)
         with h5py.File(self.wide_path, "r") as f:
             self.assertEqual(self.stats(js)["counts"], counts_of(f["outcome"][()], OUTCOMES))
-        out = self.path("wide_facet.png")
-        self.fails(BASIN, self.wide_path, "-o", out, "--facet", "k", out=out,
-                   contains=["20 values", "16"])
+        # a 20-value facet axis: every 2nd value, 10 panels, each titled with its value and units
+        js = self.path("wide_facet.json")
+        self.ok(BASIN, self.wide_path, "-o", self.path("wide_facet.png"), "--facet", "k", "--stats-json", js)
+        st = self.stats(js)
+        k = np.geomspace(5e3, 8e4, 20)
+        self.assertEqual(st["facet_step"], 2)
+        self.assertEqual([p["value"] for p in st["panels"]], [float(v) for v in k[0::2]])
+        self.assertEqual(len(st["panel_titles"]), 10)
+        for title, v in zip(st["panel_titles"], k[0::2]):
+            self.assertTrue(title.startswith("k = ") and title.endswith(" N m-1"), title)
+            self.assertAlmostEqual(float(title[4:-6]), v, delta=v * 1e-5)
+        # a 17-value axis: every 2nd, 9 panels
+        seventeen = self.path("seventeen.h5")
+        write_result(seventeen, [("k", np.linspace(5e3, 5.8e4, 17)), ("gamma_td_deg", [20.0, 22.0])],
+                     np.zeros((17, 2), dtype=np.uint8))
+        js = self.path("seventeen.json")
+        self.ok(BASIN, seventeen, "-o", self.path("seventeen.png"), "--facet", "k", "--stats-json", js)
+        st = self.stats(js)
+        self.assertEqual((st["facet_step"], len(st["panels"])), (2, 9))
+        self.assertEqual(st["xlabels_drawn"], 1)  # one shared x label, not one per column
 
     def test_bad_input(self):
         out = self.path("bad.png")
@@ -485,6 +516,20 @@ class BasinTests(Case):
                    contains=".jpg")
         self.fails(BASIN, self.grid, "-o", self.path("nodir/x.png"), contains="does not exist")
         self.fails(BASIN, self.grid, out=None, contains="-o")  # argparse: one line too
+        # a 'sweep' attribute nested 100000 levels deep: refused, not a RecursionError
+        deep = self.path("deep_sweep.h5")
+        write_result(deep, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME)
+        with h5py.File(deep, "a") as f:
+            f.attrs["sweep"] = "[" * 100000 + "]" * 100000
+        self.fails(BASIN, deep, "-o", out, out=out, contains=["deep_sweep.h5", "not a JSON object"])
+        # flag names and values that do not pair up (fewer names than values, or more)
+        for names, values in ((REASONS[:-1], range(len(REASONS))), (REASONS, range(len(REASONS) - 1))):
+            unpaired = self.path("unpaired.h5")
+            write_result(unpaired, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME,
+                         reasons=list(names), reason_values=list(values))
+            self.fails(BASIN, unpaired, "-o", out, "--field", "reason", out=out,
+                       contains=["unpaired.h5", "'reason'", f"{len(names)} names in flag_meanings",
+                                 f"{len(values)} flag_values"])
 
     def test_help(self):
         for script in (BASIN, TRAJECTORY, RETURNMAP):
@@ -635,6 +680,19 @@ class TrajectoryTests(Case):
                 "--figsize", "8", "6", "--dpi", "75", size=(600, 450))
         self.check_stats(js)
 
+    def test_a_fall_is_marked_where_and_why(self):
+        table = ballistic_trace(1)
+        path, js = self.path("fall.h5"), self.path("fall.json")
+        write_trace_h5(path, table, outcome="fall", reason="stance_ground")
+        self.ok(TRAJECTORY, path, "-o", self.path("fall.png"), "--stats-json", js)
+        end = self.stats(js)["end"]
+        self.assertEqual((end["t"], end["x"], end["y"]), tuple(float(v) for v in table[-1, :3]))
+        self.assertEqual(end["text"], "fall: the body reached the ground in stance")
+        # a periodic run has no end marker
+        js2 = self.path("periodic.json")
+        self.ok(TRAJECTORY, self.h5, "-o", self.path("periodic.png"), "--stats-json", js2)
+        self.assertIsNone(self.stats(js2)["end"])
+
     def test_bad_input(self):
         out = self.path("bad_trace.png")
         junk = self.path("junk.csv")
@@ -671,6 +729,12 @@ class ReturnMapTests(Case):
         self.assertAlmostEqual(fps[0]["apex_height"], 0.937, delta=1e-3)
         self.assertAlmostEqual(fps[0]["slope"], 0.5, delta=0.05)
         self.assertIs(fps[0]["stable"], True)
+        # near the touchdown height the point sits in a corner: its label points inward and
+        # stays inside the axes, and a zoom centred on it shows it
+        self.assertIs(fps[0]["label_inside_axes"], True)
+        lo, hi = fps[0]["zoom"]
+        self.assertAlmostEqual(0.5 * (lo + hi), fps[0]["apex_height"], delta=1e-9)
+        self.assertLess(hi - lo, 0.2 * (1.05 - 0.90))
 
     def test_stable_and_unstable(self):
         # y_out = y + 2 (y - 0.94)(y - 1.0): fixed points 0.94 (slope 0.88) and 1.0 (slope 1.12),
