@@ -99,8 +99,8 @@ class RunJobs {
   /// A stance of job `id` ended (`end` is the liftoff state for kind liftoff): true when the
   /// run goes on with another stance, false when it finished.
   bool stance_ended(int /*lane*/, std::size_t id, RunTracker& run, StanceEndKind kind,
-                    const StanceState<double>& end) {
-    if (kind == StanceEndKind::liftoff && run.on_liftoff(end)) return true;
+                    const StanceState<double>& end, const StanceSummary& stance) {
+    if (kind == StanceEndKind::liftoff && run.on_liftoff(end, stance)) return true;
     if (kind != StanceEndKind::liftoff) run.on_stance_failure(kind);
     queue_.done(id, run.result());
     return false;
@@ -125,7 +125,8 @@ class StrideJobs {
     }
     return false;
   }
-  bool stance_ended(int lane, std::size_t id, RunTracker& run, StanceEndKind kind, const StanceState<double>& end) {
+  bool stance_ended(int lane, std::size_t id, RunTracker& run, StanceEndKind kind, const StanceState<double>& end,
+                    const StanceSummary& /*stance*/) {
     StrideOutcome out;
     out.steps = run.result().steps;
     if (kind == StanceEndKind::liftoff) {
@@ -170,6 +171,9 @@ class Batch {
     const double dt = options_.integrator.dt;
     const LaneRhs<Passive> f{coeffs_};
     const StanceState<Lanes> start = state_;
+    // The gait samples: the step's start is the touchdown state or an accepted step end.
+    min_leg_sq_ = min_leg_sq_.min(leg_length_sq(start));
+    if constexpr (!Passive) max_grf_sq_ = max_grf_sq_.max(ground_reaction_sq(coeffs_, start));
     state_ = rk4_step_from_k1(f, start, k1_, dt);
     steps_ += 1.0;
     stance_steps_ += 1.0;
@@ -191,19 +195,21 @@ class Batch {
       if (!active_[l]) continue;
       const bool loaded = loaded_[l];
       if (!std::isfinite(sum[l])) {
-        end_stance(l, StanceEndKind::nonfinite, {});
+        end_stance(l, StanceEndKind::nonfinite, {}, {});
         changed = true;
       } else if (event_holds(state_.y[l], grf_y[l], loaded)) {
         const EventLocation ev = locate_event_lookahead(lane_coeffs(coeffs_, l), lane_state(start, l),
                                                         lane_state(state_, l), loaded, dt,
                                                         options_.integrator.event_tol);
         steps_[l] += ev.steps;
-        end_stance(l, ev.ground ? StanceEndKind::ground : StanceEndKind::liftoff, ev.state);
+        StanceSummary stance{(stance_steps_[l] - 1.0) * dt, min_leg_sq_[l], max_grf_sq_[l]};
+        stance.add(lane_coeffs(coeffs_, l), runs_[l].passive(), stance.time + ev.s, ev.state);
+        end_stance(l, ev.ground ? StanceEndKind::ground : StanceEndKind::liftoff, ev.state, stance);
         changed = true;
       } else {
         if (grf_y[l] > 0.0) loaded_[l] = true;
         if (stance_steps_[l] >= timeout_steps_[l]) {
-          end_stance(l, StanceEndKind::timeout, {});
+          end_stance(l, StanceEndKind::timeout, {}, {});
           changed = true;
         }
       }
@@ -220,11 +226,11 @@ class Batch {
   }
 
   /// A stance of lane l ended: the next stance of the same job, or the next job.
-  void end_stance(int l, StanceEndKind kind, const StanceState<double>& end) {
+  void end_stance(int l, StanceEndKind kind, const StanceState<double>& end, const StanceSummary& stance) {
     RunTracker& run = runs_[l];
     run.add_steps(static_cast<std::uint64_t>(steps_[l]));
     steps_[l] = 0.0;
-    if (jobs_.stance_ended(l, job_[l], run, kind, end)) {
+    if (jobs_.stance_ended(l, job_[l], run, kind, end, stance)) {
       begin_stance(l);
       return;
     }
@@ -236,6 +242,8 @@ class Batch {
     loaded_[l] = runs_[l].loaded_at_touchdown();
     steps_[l] = 0.0;  // an idle lane's count ran on while it rested
     stance_steps_[l] = 0.0;
+    min_leg_sq_[l] = std::numeric_limits<double>::infinity();
+    max_grf_sq_[l] = 0.0;
     timeout_steps_[l] = static_cast<double>(runs_[l].timeout_steps());
   }
 
@@ -279,6 +287,8 @@ class Batch {
   Lanes steps_ = Lanes::Zero();          // RK4 steps of the current stance, bisection included
   Lanes stance_steps_ = Lanes::Zero();   // full steps of the current stance
   Lanes timeout_steps_ = Lanes::Zero();  // stance_timeout in steps
+  Lanes min_leg_sq_ = Lanes::Zero();     // StanceSummary::min_leg_sq of the current stance
+  Lanes max_grf_sq_ = Lanes::Zero();     // StanceSummary::max_grf_sq (damped or torqued lanes)
   std::array<bool, kLanes> loaded_{};   // the leg has loaded in this stance (GRF_y > 0 seen)
   int unloaded_ = 0;                     // active lanes not loaded yet: they need attention
   std::array<bool, kLanes> active_{};

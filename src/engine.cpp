@@ -1,6 +1,8 @@
 #include "slipsweep/engine.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace slipsweep {
 
@@ -15,6 +17,8 @@ EventLocation locate_event(const StanceCoeffs<double>& p, const StanceState<doub
 
 bool RunTracker::start(const ModelParams& p, const RunOptions& o) {
   coeffs_ = stance_coeffs(p);
+  params_ = p;
+  passive_ = is_passive(coeffs_);
   classify_ = o.classify;
   g_ = p.g;
   l0_ = p.l0;
@@ -103,10 +107,34 @@ bool RunTracker::converging(std::uint32_t n, std::uint32_t p, Apex& limit) const
   return true;
 }
 
-bool RunTracker::on_liftoff(const StanceState<double>& lo) {
+bool RunTracker::on_liftoff(const StanceState<double>& lo, const StanceSummary& stance) {
+  const Apex from = current_;
   ++apex_index_;
   current_ = apex_after_liftoff(lo, g_);
-  return check_apex(current_);
+  if (check_apex(current_)) return true;
+  if (result_.outcome == Outcome::periodic) set_gait(result_, params_, from, x_td_, y_td_, stance, lo);
+  return false;
+}
+
+void set_gait(RunResult& r, const ModelParams& p, const Apex& from, double x_td, double y_td,
+              const StanceSummary& stance, const StanceState<double>& lo) {
+  // Flight in closed form: apex to touchdown, liftoff to the next apex (its vertex; at the
+  // liftoff itself when the vertex lies before it, as in trace).
+  const double t_fall = std::sqrt(2.0 * (from.height - y_td) / p.g);
+  const double t_rise = std::max(0.0, lo.vy / p.g);
+  r.stance_time = stance.time;
+  r.flight_time = t_fall + t_rise;
+  const double stride_time = r.stance_time + r.flight_time;
+  r.duty_factor = r.stance_time / stride_time;
+  // Forward distance: the falling flight, the stance (x' relative to the foot), the rising flight.
+  r.stride_length = from.speed * t_fall + (lo.x - x_td) + lo.vx * t_rise;
+  r.average_speed = r.stride_length / stride_time;
+  const double l_min = std::sqrt(stance.min_leg_sq);
+  r.max_leg_compression = p.l0 - l_min;
+  // The peak force: the spring's k (l0 - l_min) for a passive leg, else the largest |GRF| sampled.
+  const double peak = is_passive(stance_coeffs(p)) ? p.k * (p.l0 - l_min) : std::sqrt(stance.max_grf_sq);
+  r.peak_grf = peak / (p.m * p.g);
+  r.liftoff_angle = std::atan2(lo.x, lo.y) * (180.0 / std::numbers::pi);
 }
 
 bool RunTracker::check_apex(const Apex& a) {
@@ -162,15 +190,18 @@ RunResult simulate(const ModelParams& p, const RunOptions& o) {
   for (;;) {
     std::uint64_t steps = 0;
     StanceState<double> end{};
-    const StanceEndKind kind = integrate_stance(run.coeffs(), run.touchdown(), run.loaded_at_touchdown(),
-                                                o.integrator, run.timeout_steps(), steps, end,
-                                                [](double, const StanceState<double>&) {});
+    const StanceState<double> td = run.touchdown();
+    StanceSummary stance;
+    stance.add(run.coeffs(), run.passive(), 0.0, td);
+    const StanceEndKind kind = integrate_stance(
+        run.coeffs(), td, run.loaded_at_touchdown(), o.integrator, run.timeout_steps(), steps, end,
+        [&](double t, const StanceState<double>& s) { stance.add(run.coeffs(), run.passive(), t, s); });
     run.add_steps(steps);
     if (kind != StanceEndKind::liftoff) {
       run.on_stance_failure(kind);
       return run.result();
     }
-    if (!run.on_liftoff(end)) return run.result();
+    if (!run.on_liftoff(end, stance)) return run.result();
   }
 }
 

@@ -109,10 +109,13 @@ Trace trace_run(const ModelParams& p, const RunOptions& o, const TraceOptions& o
       std::uint64_t steps = 0;
       double t_stance = 0.0;
       StanceState<double> end{};
+      StanceSummary summary;  // as simulate() takes it: the run's gait quantities
+      summary.add(coeffs, run.passive(), 0.0, td);
       const StanceEndKind kind = integrate_stance(coeffs, td, run.loaded_at_touchdown(), o.integrator,
                                                   run.timeout_steps(), steps, end,
                                                   [&](double ts, const StanceState<double>& s) {
                                                     t_stance = ts;
+                                                    summary.add(coeffs, run.passive(), ts, s);
                                                     if (sample) rec.stance(coeffs, t_td + ts, foot, s);
                                                   });
       run.add_steps(steps);
@@ -120,7 +123,7 @@ Trace trace_run(const ModelParams& p, const RunOptions& o, const TraceOptions& o
         run.on_stance_failure(kind);
         break;
       }
-      const bool go_on = run.on_liftoff(end);
+      const bool go_on = run.on_liftoff(end, summary);
       // Ascending flight from liftoff to the apex (the vertex may lie before liftoff).
       const double t_lo = t_td + t_stance;
       const double t_rise = std::max(0.0, end.vy / p.g);

@@ -16,10 +16,12 @@
 /// The predicate is the OR of both events, so the earlier event wins; when both hold at the
 /// final state, ground contact wins. Each re-taken step counts as one RK4 step.
 
+#include <algorithm>
 #include <array>
 #include <utility>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 #include "slipsweep/model.hpp"
 #include "slipsweep/fields.hpp"
@@ -115,6 +117,27 @@ inline Apex apex_after_liftoff(const StanceState<double>& lo, double g) {
   return {lo.y + lo.vy * lo.vy / (2.0 * g), lo.vx};
 }
 
+/// What the gait quantities need of one stance, taken over its samples: the touchdown state,
+/// every accepted RK4 step end and the event state (both engines sample the same states).
+struct StanceSummary {
+  double time = 0.0;                                         ///< touchdown to the event [s]
+  double min_leg_sq = std::numeric_limits<double>::infinity(); ///< smallest x'^2 + y^2 [m^2]
+  double max_grf_sq = 0.0;  ///< largest |GRF|^2 [N^2]; tracked for damped or torqued cells only
+  /// Take the sample `s` at time t [s] from touchdown; `passive`: c = tau = 0 (the peak force is
+  /// then k (l0 - l_min), and |GRF| is not needed).
+  void add(const StanceCoeffs<double>& p, bool passive, double t, const StanceState<double>& s) {
+    time = t;
+    min_leg_sq = std::min(min_leg_sq, leg_length_sq(s));
+    if (!passive) max_grf_sq = std::max(max_grf_sq, ground_reaction_sq(p, s));
+  }
+};
+
+/// The quantities of one stride, apex to apex (docs/model.md, "Gait quantities"), written into
+/// the gait fields of `r`: from the apex `from` it starts at, the touchdown offset x_td [m]
+/// and height y_td [m], its stance and the liftoff state `lo`.
+void set_gait(RunResult& r, const ModelParams& p, const Apex& from, double x_td, double y_td,
+              const StanceSummary& stance, const StanceState<double>& lo);
+
 /// The state machine of one run, shared by the scalar and the batch engine: it owns the
 /// apex history and the classification; the engines only integrate stances.
 class RunTracker {
@@ -126,8 +149,11 @@ class RunTracker {
   StanceState<double> touchdown() const;
   /// Whether the leg is loaded at touchdown (ground_reaction_y > 0 at the touchdown position).
   bool loaded_at_touchdown() const { return loaded_td_; }
-  /// Feed a liftoff state; returns false when the run ended at the apex it gives.
-  bool on_liftoff(const StanceState<double>& lo);
+  /// Whether the cell is passive (c = tau = 0): the StanceSummary::add argument.
+  bool passive() const { return passive_; }
+  /// Feed a liftoff state and the summary of its stance; returns false when the run ended at
+  /// the apex it gives (a periodic end stores the gait quantities of this stride).
+  bool on_liftoff(const StanceState<double>& lo, const StanceSummary& stance);
   /// End the run for a stance that ended otherwise than by liftoff.
   void on_stance_failure(StanceEndKind kind);
   /// Count RK4 steps.
@@ -158,6 +184,8 @@ class RunTracker {
   bool check_apex(const Apex& a);  // fall / unbounded / periodic / converging / budget; false if ended
 
   StanceCoeffs<double> coeffs_{};
+  ModelParams params_{};
+  bool passive_ = true;
   ClassifyOptions classify_{};
   double y_td_ = 0, x_td_ = 0, g_ = 0, l0_ = 0;
   double max_apex_ = 0, speed_scale_ = 0;

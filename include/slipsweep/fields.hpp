@@ -2,13 +2,14 @@
 /// @file fields.hpp
 /// The single table of result fields. RunResult's members, the stored types, the HDF5
 /// datasets and their CF attributes, the per-field writers and readers, the output size per
-/// cell, the README table (checked by tests/test_fields_doc.cpp) and analysis/ all follow
+/// cell, the table of docs/file-format.md (checked by tests/test_fields_doc.cpp) and analysis/ all follow
 /// SLIPSWEEP_RESULT_FIELDS: add a field there and nowhere else.
 
 #include <array>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <span>
 #include <string_view>
 #include <type_traits>
@@ -23,6 +24,10 @@ enum class FieldType : std::uint8_t { u8, u32, u64, f64 };
 /// No CF flags (a plain quantity).
 inline constexpr std::array<std::string_view, 0> kNoFlags{};
 
+/// Initial value of the gait fields, which hold the last stride of a run that ended periodic
+/// (reason periodic or converging) and are NaN for every other run.
+inline constexpr double kNotPeriodic = std::numeric_limits<double>::quiet_NaN();
+
 // X(name, C++ member type, initial value, stored type, units (UDUNITS, "1" = dimensionless),
 //   long_name, CF flag names (flag k means names[k]) or kNoFlags). Order = dataset and checksum order.
 #define SLIPSWEEP_RESULT_FIELDS(X)                                                                              \
@@ -33,11 +38,29 @@ inline constexpr std::array<std::string_view, 0> kNoFlags{};
   X(apex_height, double, 0.0, f64, "m", "apex height of the periodic orbit, or of the last apex reached",       \
     kNoFlags)                                                                                                   \
   X(apex_speed, double, 0.0, f64, "m s-1", "forward speed at that apex", kNoFlags)                              \
-  X(steps, std::uint64_t, 0, u64, "1", "RK4 steps taken, event bisection included", kNoFlags)
+  X(steps, std::uint64_t, 0, u64, "1", "RK4 steps taken, event bisection included", kNoFlags)                    \
+  X(peak_grf, double, kNotPeriodic, f64, "1",                                                                  \
+    "peak ground reaction force of the last stride, in body weights m g (NaN unless periodic)", kNoFlags)       \
+  X(stance_time, double, kNotPeriodic, f64, "s", "stance time of the last stride (NaN unless periodic)", kNoFlags) \
+  X(flight_time, double, kNotPeriodic, f64, "s",                                                               \
+    "flight time of the last stride, apex to touchdown plus liftoff to apex (NaN unless periodic)", kNoFlags)   \
+  X(duty_factor, double, kNotPeriodic, f64, "1",                                                               \
+    "stance time over stride time (stance + flight) of the last stride (NaN unless periodic)", kNoFlags)        \
+  X(stride_length, double, kNotPeriodic, f64, "m",                                                             \
+    "forward distance from apex to apex of the last stride (NaN unless periodic)", kNoFlags)                    \
+  X(max_leg_compression, double, kNotPeriodic, f64, "m",                                                       \
+    "l0 minus the smallest leg length in the stance of the last stride (NaN unless periodic)", kNoFlags)        \
+  X(liftoff_angle, double, kNotPeriodic, f64, "degree",                                                        \
+    "leg angle from the vertical at the liftoff of the last stride, foot behind (NaN unless periodic)",         \
+    kNoFlags)                                                                                                   \
+  X(average_speed, double, kNotPeriodic, f64, "m s-1",                                                         \
+    "stride length over stride time of the last stride (NaN unless periodic)", kNoFlags)
 
 /// The result of one run: one cell of a sweep, one member per row of SLIPSWEEP_RESULT_FIELDS
 /// (strides: number of the stride in which the run ended, stride 1 starting at the start apex;
-/// apex_height [m] and apex_speed [m/s]: the periodic apex, or the last apex reached).
+/// apex_height [m] and apex_speed [m/s]: the periodic apex, or the last apex reached; the gait
+/// fields peak_grf .. average_speed: the stride that ended at the apex of a periodic run,
+/// docs/model.md "Gait quantities").
 struct RunResult {
 #define SLIPSWEEP_FIELD_MEMBER(name, ctype, init, stored, units, long_name, flags) ctype name = init;
   SLIPSWEEP_RESULT_FIELDS(SLIPSWEEP_FIELD_MEMBER)
@@ -56,7 +79,7 @@ template <FieldType T> using stored_t = typename StoredType<T>::type;
 constexpr std::size_t field_bytes(FieldType t) {
   return t == FieldType::u8 ? 1 : t == FieldType::u32 ? 4 : 8;
 }
-/// NumPy / HDF5-style name of a stored type ("uint8", ..., "float64"), as in the README.
+/// NumPy / HDF5-style name of a stored type ("uint8", ..., "float64"), as in docs/file-format.md.
 constexpr std::string_view field_type_name(FieldType t) {
   return t == FieldType::u8    ? "uint8"
          : t == FieldType::u32 ? "uint32"
@@ -130,7 +153,7 @@ inline bool identical(const RunResult& a, const RunResult& b) {
   return same;
 }
 
-/// Stored bytes of one cell: the sum over the fields (31 today).
+/// Stored bytes of one cell: the sum over the fields.
 inline constexpr std::size_t kResultBytesPerCell = [] {
   std::size_t n = 0;
   for (const FieldInfo& f : kFields) n += field_bytes(f.type);

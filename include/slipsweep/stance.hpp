@@ -120,6 +120,13 @@ inline StanceState<double> stance_state(double x, double y, double vx, double vy
 /// Leg length sqrt(x'^2 + y^2) [m] of a stance state (from the position, not from u).
 inline double leg_length(const StanceState<double>& s) { return std::sqrt(s.x * s.x + s.y * s.y); }
 
+/// Squared leg length x'^2 + y^2 [m^2] from the position, rounded alike in both engines (the
+/// gait quantities track its minimum over a stance).
+template <class T>
+SLIPSWEEP_INLINE T leg_length_sq(const StanceState<T>& s) {
+  return fused(s.x, s.x, T(s.y * s.y));
+}
+
 /// Per-run constants of the stance equations (one value per lane for T = lane type).
 template <class T>
 struct StanceCoeffs {
@@ -163,6 +170,14 @@ SLIPSWEEP_INLINE GroundReaction<T> ground_reaction(const StanceCoeffs<T>& p, con
   const T torque_per_l2 = p.tau * u2;                    // tau/l^2 [N/m]
   const T torque_x = torque_per_l2 * s.y, minus_torque_y = -torque_per_l2 * s.x;
   return {fused(axial_per_l, s.x, torque_x), fused(axial_per_l, s.y, minus_torque_y)};
+}
+
+/// Squared magnitude |GRF|^2 [N^2] of the ground reaction force (the gait quantities track its
+/// maximum over a stance of a damped or torqued cell).
+template <class T>
+SLIPSWEEP_INLINE T ground_reaction_sq(const StanceCoeffs<T>& p, const StanceState<T>& s) {
+  const GroundReaction<T> f = ground_reaction(p, s);
+  return fused(f.x, f.x, T(f.y * f.y));
 }
 
 /// Vertical ground reaction force [N], the liftoff predicate's quantity.
