@@ -28,7 +28,7 @@ std::vector<std::string> table_rows(const std::string& mark) {
 }
 }  // namespace
 
-TEST_CASE("README field table matches the field list", "[fields]") {
+TEST_CASE("the field table of docs/file-format.md matches the field list", "[fields]") {
   const std::vector<std::string> rows = table_rows("fields-table");
   REQUIRE(rows.size() == kFields.size());
   for (std::size_t i = 0; i < kFields.size(); ++i) {

@@ -134,6 +134,22 @@ std::vector<T> num_attr(hid_t obj, const char* name, hid_t mem_type, hid_t expec
 }
 
 /// Every field of every cell: the synthetic value where `written`, the missing value elsewhere.
+/// The HDF5 native and file (little-endian) types of a stored type.
+hid_t native_type_of(FieldType t) {
+  return t == FieldType::u8 ? H5T_NATIVE_UINT8 : t == FieldType::u32 ? H5T_NATIVE_UINT32
+                           : t == FieldType::u64 ? H5T_NATIVE_UINT64 : H5T_NATIVE_DOUBLE;
+}
+hid_t file_type_of(FieldType t) {
+  return t == FieldType::u8 ? H5T_STD_U8LE : t == FieldType::u32 ? H5T_STD_U32LE
+                           : t == FieldType::u64 ? H5T_STD_U64LE : H5T_IEEE_F64LE;
+}
+/// The documented missing value of a stored type: NaN, or the type's maximum.
+template <class T>
+T missing_value() {
+  if constexpr (std::is_floating_point_v<T>) return std::numeric_limits<T>::quiet_NaN();
+  else return std::numeric_limits<T>::max();
+}
+
 void check_values(hid_t f, const std::vector<bool>& written) {
   const std::size_t n = written.size();
   const auto outcome = read_all<std::uint8_t>(f, "outcome", H5T_NATIVE_UINT8);
@@ -145,6 +161,21 @@ void check_values(hid_t f, const std::vector<bool>& written) {
   const auto steps = read_all<std::uint64_t>(f, "steps", H5T_NATIVE_UINT64);
   REQUIRE(outcome.size() == n);
   REQUIRE(steps.size() == n);
+  // Every field of the table (the named ones again, and those added later): its stored value,
+  // or the type's missing value (NaN, the maximum) in a cell not written.
+  std::size_t index = 0;
+  for_each_field([&](const FieldInfo& info, auto access) {
+    using Stored = typename decltype(access)::Stored;
+    INFO("field " << info.name);
+    REQUIRE(info.name == kFields[index++].name);
+    const auto values = read_all<Stored>(f, std::string(info.name).c_str(), native_type_of(info.type));
+    REQUIRE(values.size() == n);
+    for (std::size_t i = 0; i < n; ++i) {
+      INFO("flat cell " << i);
+      const Stored want = written[i] ? access.get(synthetic(i)) : missing_value<Stored>();
+      CHECK(std::memcmp(&values[i], &want, sizeof want) == 0);
+    }
+  });
   for (std::size_t i = 0; i < n; ++i) {
     INFO("flat cell " << i << (written[i] ? " (written)" : " (not written)"));
     if (written[i]) {
@@ -175,24 +206,20 @@ std::vector<std::uint64_t> checksums(hid_t f) {
 }
 
 /// 64-bit FNV-1a of the little-endian bytes the synthetic cells [begin, end) store, field by
-/// field (outcome, reason, period u8; strides u32; apex_height, apex_speed f64; steps u64).
+/// field in table order (each value's bytes from its integer bits, least significant first).
 std::uint64_t expected_checksum(std::size_t begin, std::size_t end) {
   std::uint64_t h = 14695981039346656037ull;
-  const auto bytes = [&](std::uint64_t v, int size) {
-    for (int b = 0; b < size; ++b) h = (h ^ ((v >> (8 * b)) & 0xFF)) * 1099511628211ull;
+  const auto bytes = [&](std::uint64_t v, std::size_t size) {
+    for (std::size_t b = 0; b < size; ++b) h = (h ^ ((v >> (8 * b)) & 0xFF)) * 1099511628211ull;
   };
-  const auto bits = [](double d) {
-    std::uint64_t u;
-    std::memcpy(&u, &d, 8);
-    return u;
-  };
-  for (std::size_t f = begin; f < end; ++f) bytes(outcome_at(f), 1);
-  for (std::size_t f = begin; f < end; ++f) bytes(reason_at(f), 1);
-  for (std::size_t f = begin; f < end; ++f) bytes(period_at(f), 1);
-  for (std::size_t f = begin; f < end; ++f) bytes(strides_at(f), 4);
-  for (std::size_t f = begin; f < end; ++f) bytes(bits(height_at(f)), 8);
-  for (std::size_t f = begin; f < end; ++f) bytes(bits(speed_at(f)), 8);
-  for (std::size_t f = begin; f < end; ++f) bytes(steps_at(f), 8);
+  for_each_field([&](const FieldInfo& info, auto access) {
+    for (std::size_t f = begin; f < end; ++f) {
+      const auto v = access.get(synthetic(f));
+      std::uint64_t u = 0;
+      std::memcpy(&u, &v, sizeof v);
+      bytes(u, field_bytes(info.type));
+    }
+  });
   return h;
 }
 
@@ -300,16 +327,21 @@ TEST_CASE("h5: a finished 3 x 5 sweep has the documented layout and every value"
   CHECK(str_attr(g, "long_name") == "touchdown leg angle from vertical (degrees)");
 
   // Fields: type, shape, chunks, filters, fill value, attributes, attached scales.
-  const hid_t file_types[7] = {H5T_STD_U8LE,   H5T_STD_U8LE,   H5T_STD_U8LE, H5T_STD_U32LE,
-                               H5T_IEEE_F64LE, H5T_IEEE_F64LE, H5T_STD_U64LE};
-  const char* names[7] = {"outcome", "reason", "period", "strides", "apex_height", "apex_speed", "steps"};
-  REQUIRE(kFields.size() == 7);
+  // The fields of the first files keep their names, types and order (new fields are appended).
+  const FieldType first_types[7] = {FieldType::u8,  FieldType::u8,  FieldType::u8, FieldType::u32,
+                                    FieldType::f64, FieldType::f64, FieldType::u64};
+  const char* first_names[7] = {"outcome", "reason", "period", "strides", "apex_height", "apex_speed", "steps"};
+  REQUIRE(kFields.size() >= 7);
   for (std::size_t i = 0; i < 7; ++i) {
-    INFO("field " << names[i]);
-    REQUIRE(kFields[i].name == names[i]);
-    Id ds = dset(f, names[i]);
+    CHECK(kFields[i].name == first_names[i]);
+    CHECK(kFields[i].type == first_types[i]);
+  }
+  for (std::size_t i = 0; i < kFields.size(); ++i) {
+    const std::string name(kFields[i].name);
+    INFO("field " << name);
+    Id ds = dset(f, name.c_str());
     Id t(H5Dget_type(ds), H5Tclose);
-    CHECK(H5Tequal(t, file_types[i]) > 0);
+    CHECK(H5Tequal(t, file_type_of(kFields[i].type)) > 0);
     CHECK(dims_of(ds) == std::vector<hsize_t>{3, 5});
     Id dcpl(H5Dget_create_plist(ds), H5Pclose);
     REQUIRE(H5Pget_layout(dcpl) == H5D_CHUNKED);
@@ -331,19 +363,19 @@ TEST_CASE("h5: a finished 3 x 5 sweep has the documented layout and every value"
     CHECK(H5DSis_attached(ds, g, 1) > 0);
     CHECK(H5DSis_attached(ds, k, 1) == 0);
     // The fill value of the dataset and the _FillValue attribute, in the dataset's own type.
-    if (i < 3) {
+    if (kFields[i].type == FieldType::u8) {
       std::uint8_t fill = 0;
       REQUIRE(H5Pget_fill_value(dcpl, H5T_NATIVE_UINT8, &fill) >= 0);
       CHECK(fill == 255);
       CHECK(num_attr<std::uint8_t>(ds, "_FillValue", H5T_NATIVE_UINT8, H5T_STD_U8LE) ==
             std::vector<std::uint8_t>{255});
-    } else if (i == 3) {
+    } else if (kFields[i].type == FieldType::u32) {
       std::uint32_t fill = 0;
       REQUIRE(H5Pget_fill_value(dcpl, H5T_NATIVE_UINT32, &fill) >= 0);
       CHECK(fill == 4294967295u);
       CHECK(num_attr<std::uint32_t>(ds, "_FillValue", H5T_NATIVE_UINT32, H5T_STD_U32LE) ==
             std::vector<std::uint32_t>{4294967295u});
-    } else if (i == 6) {
+    } else if (kFields[i].type == FieldType::u64) {
       std::uint64_t fill = 0;
       REQUIRE(H5Pget_fill_value(dcpl, H5T_NATIVE_UINT64, &fill) >= 0);
       CHECK(fill == 18446744073709551615ull);
@@ -936,8 +968,10 @@ TEST_CASE("h5: while another process writes, status reads it and resume is refus
 // --- the field table ---------------------------------------------------------------------------
 
 TEST_CASE("h5: the field table drives sizes and CF flags (names from outcome.hpp)", "[h5][fields]") {
-  // 3 uint8 + uint32 + 2 float64 + uint64, counted by hand.
-  CHECK(kResultBytesPerCell == 3 * 1 + 4 + 2 * 8 + 8);
+  // The first seven fields: 3 uint8 + uint32 + 2 float64 + uint64, counted by hand.
+  std::size_t first_bytes = 0;
+  for (std::size_t i = 0; i < 7; ++i) first_bytes += field_bytes(kFields[i].type);
+  CHECK(first_bytes == 3 * 1 + 4 + 2 * 8 + 8);
   CHECK(output_bytes_per_cell() == kResultBytesPerCell);
   std::size_t visited = 0, bytes = 0;
   for_each_field([&](const FieldInfo& info, auto access) {

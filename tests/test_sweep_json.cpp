@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "slipsweep/fields.hpp"
 #include "slipsweep/sweep.hpp"
 
 using namespace slipsweep;
@@ -534,22 +535,26 @@ TEST_CASE("sweep json: describe_difference", "[sweep_json]") {
 // ---- output size --------------------------------------------------------------------------
 
 TEST_CASE("sweep json: output size estimate and free space check", "[sweep_json]") {
-  // fields.hpp: outcome, reason, period u8 (3 x 1) + strides u32 (4) + apex_height, apex_speed f64 (2 x 8) + steps u64 (8)
-  CHECK(output_bytes_per_cell() == 31);
+  // The stored bytes of one cell, summed over the fields of fields.hpp.
+  std::uint64_t per_cell = 0;
+  for (const FieldInfo& f : kFields) per_cell += field_bytes(f.type);
+  CHECK(output_bytes_per_cell() == per_cell);
   const Sweep s = parse_sweep(doc(model({{"k", "DROP"}, {"gamma_td_deg", "DROP"}}),
                                   R"("axes": [{"param": "k", "linspace": [5000, 50000, 64]}, {"param": "gamma_td_deg", "linspace": [10, 40, 64]}])"),
                               "t.json");
-  CHECK(estimated_output_bytes(s) == 64u * 64u * 31u);
+  CHECK(estimated_output_bytes(s) == 64u * 64u * per_cell);
   const std::string deep = (std::filesystem::temp_directory_path() / "slipsweep-no-such-dir/a/b/out.h5").string();
   CHECK_NOTHROW(check_output_fits(s, deep));
 
-  // 2^40 cells x 31 B = 34084860461056 B: about 34085 GB
+  // 2^40 cells x per_cell B, in GB rounded to the nearest (31 B per cell: 34084860461056 B, about 34085 GB)
   Sweep huge;
   huge.axes = {values_axis("k", Param::k, std::vector<double>(std::size_t{1} << 20, 1.0)),
                values_axis("energy", Param::energy, std::vector<double>(std::size_t{1} << 20, 1.0))};
-  CHECK(estimated_output_bytes(huge) == 34084860461056u);
-  CHECK_THROWS_WITH(check_output_fits(huge, deep), StartsWith(deep + ": the output needs about 34085 GB but only ") &&
-                                                        Contains("GB are free"));
+  CHECK(estimated_output_bytes(huge) == (std::uint64_t{1} << 40) * per_cell);
+  const std::string huge_gb = std::to_string(std::llround(double(std::uint64_t{1} << 40) * double(per_cell) / 1e9));
+  CHECK_THROWS_WITH(check_output_fits(huge, deep),
+                    StartsWith(deep + ": the output needs about " + huge_gb + " GB but only ") &&
+                        Contains("GB are free"));
   // The atlas's 181 B per cell (3 fixed points kept): 2^40 x 181 B, about 199012 GB; a grid of
   // 2^20 cells x 2^44 B per cell saturates instead of wrapping round.
   CHECK_THROWS_WITH(check_output_fits(huge, deep, 181), StartsWith(deep + ": the output needs about 199012 GB"));

@@ -3,7 +3,8 @@
 // file-protocol tests (test_h5_output.cpp, test_shard.cpp), and writing them unit by unit.
 // The basin values are also those of tests/xarray_open.py:
 //   reason = f % 9, outcome = class of that reason, period = f % 5, strides = 1000 + 3 f,
-//   apex_height = 0.5 + 0.001 f, apex_speed = -2 + 0.25 f, steps = 2^40 + 7 f.
+//   apex_height = 0.5 + 0.001 f, apex_speed = -2 + 0.25 f, steps = 2^40 + 7 f;
+// every further field i of fields.hpp (from the gait fields on): extra_at<T>(i, f).
 // The atlas values: synthetic_fixed_points().
 
 #include <cmath>
@@ -13,6 +14,7 @@
 #include <iterator>
 #include <limits>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "slipsweep/atlas.hpp"
@@ -30,9 +32,25 @@ inline double height_at(std::size_t f) { return 0.5 + 0.001 * double(f); }
 inline double speed_at(std::size_t f) { return -2.0 + 0.25 * double(f); }
 inline std::uint64_t steps_at(std::size_t f) { return (std::uint64_t{1} << 40) + 7 * f; }  // > 2^32
 
+/// Fields 0 .. kNamedFields - 1 of fields.hpp have the formulas above; each later field i of
+/// stored type T holds extra_at<T>(i, f), so that a field added to the table gets a value of its
+/// own without an edit here: i + 0.001 f (float64), 1000 i + f (integers).
+inline constexpr std::size_t kNamedFields = 7;
+template <class T>
+T extra_at(std::size_t field, std::size_t f) {
+  if constexpr (std::is_floating_point_v<T>) return static_cast<T>(double(field) + 0.001 * double(f));
+  else return static_cast<T>(1000 * field + f);
+}
+
 /// The synthetic basin result of cell `f`.
 inline RunResult synthetic(std::size_t f) {
   RunResult r;
+  std::size_t field = 0;
+  for_each_field([&](const FieldInfo&, auto access) {
+    using Stored = typename decltype(access)::Stored;
+    if (field >= kNamedFields) access.set(r, extra_at<Stored>(field, f));
+    ++field;
+  });
   r.reason = static_cast<Reason>(reason_at(f));
   r.outcome = static_cast<Outcome>(outcome_at(f));
   r.period = period_at(f);
