@@ -17,7 +17,13 @@
 using namespace slipsweep;
 
 namespace {
-void require_same_as_scalar(const Sweep& sweep) {
+/// Periodic cells with gait quantities, of passive and of damped or torqued cells.
+struct GaitCounts {
+  std::size_t passive = 0, general = 0;
+};
+
+GaitCounts require_same_as_scalar(const Sweep& sweep) {
+  std::size_t gait_passive = 0, gait_general = 0;
   const std::size_t n = sweep.cell_count();
   std::vector<RunResult> batch(n);
   run_cells_batch(sweep, 0, n, batch.data());
@@ -34,24 +40,35 @@ void require_same_as_scalar(const Sweep& sweep) {
     // The same arithmetic in every lane: bit-identical apexes (NaN included).
     REQUIRE(std::memcmp(&b.apex_height, &scalar.apex_height, sizeof(double)) == 0);
     REQUIRE(std::memcmp(&b.apex_speed, &scalar.apex_speed, sizeof(double)) == 0);
+    // Every other field too, the gait quantities included, bit for bit.
+    for_each_field([&](const FieldInfo& info, auto access) {
+      INFO("field " << info.name);
+      const auto x = access.get(b), y = access.get(scalar);
+      REQUIRE(std::memcmp(&x, &y, sizeof x) == 0);
+    });
     ++counts[static_cast<std::size_t>(b.outcome)];
+    const ModelParams p = sweep.cell_params(i);
+    if (b.outcome == Outcome::periodic && std::isfinite(b.peak_grf) && b.stance_time > 0)
+      ++(p.c == 0.0 && p.tau == 0.0 ? gait_passive : gait_general);
   }
   // The sweep exercises several classes, so lanes end and refill at different times.
   INFO("periodic " << counts[0] << ", fall " << counts[1] << ", diverging " << counts[2]);
   CHECK(std::count_if(counts.begin(), counts.end(), [](std::size_t c) { return c > 0; }) >= 2);
+  return {gait_passive, gait_general};
 }
 }  // namespace
 
 TEST_CASE("batch engine equals the scalar engine on the passive plane", "[batch]") {
   Sweep sweep = test::passive_plane(12, 11);
   sweep.options.classify.max_strides = 40;
-  require_same_as_scalar(sweep);
+  CHECK(require_same_as_scalar(sweep).passive > 0);
 }
 
 TEST_CASE("batch engine equals the scalar engine with damper and hip torque", "[batch]") {
   Sweep sweep = test::damped_torque_cube(4, 5, 4);
   sweep.options.classify.max_strides = 30;
-  require_same_as_scalar(sweep);
+  // Periodic damped or torqued cells: their peak force is the largest sampled |GRF|.
+  CHECK(require_same_as_scalar(sweep).general > 0);
 }
 
 TEST_CASE("per-cell results do not depend on the thread count", "[batch]") {
