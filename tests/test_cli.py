@@ -18,7 +18,7 @@ h5py, np = testlib.require("h5py", "numpy")
 
 BIN = None
 SOURCE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-FIELDS = ["outcome", "reason", "period", "strides", "apex_height", "apex_speed", "steps"]
+FIELDS = [name for name, _, _ in testlib.result_fields()]
 
 
 def sweep_doc(**extra):

@@ -44,6 +44,23 @@ ARGS = {}  # the positional arguments given to main(), by name
 _slipsweep_path = None
 
 
+def result_fields():
+    """The basin result fields as [(name, stored type, units)] in table order, read from the
+    field table of docs/file-format.md (tests/test_fields_doc.cpp checks it against
+    include/slipsweep/fields.hpp), so that no test lists the fields by hand."""
+    rows, inside = [], False
+    with open(os.path.join(ROOT, "docs", "file-format.md"), encoding="utf-8") as doc:
+        for line in doc.read().splitlines():
+            if line == "<!-- fields-table -->":
+                inside = True
+            elif line == "<!-- /fields-table -->":
+                inside = False
+            elif inside and line.startswith("| `"):
+                cells = [c.strip() for c in line.strip("|").split("|")]
+                rows.append((cells[0].strip("`"), cells[1], cells[2]))
+    return rows
+
+
 def require(*packages):
     """Import the named packages and return the module (one name) or the modules (several);
     re-execute with /usr/bin/python3 or skip (exit 77) when one is missing."""

@@ -9,7 +9,10 @@ k = 15000, 20000, 25000 N/m x gamma_td_deg = 18, 20, 22, 24, 26 degree in chunks
 cell (k index 1, gamma index 4) was never computed. Written cells hold a known function of the
 flat C-order index f (the same table as the C++ test):
     reason = f % 9, outcome = class of that reason, period = f % 5, strides = 1000 + 3 f,
-    apex_height = 0.5 + 0.001 f, apex_speed = -2 + 0.25 f, steps = 2^40 + 7 f.
+    apex_height = 0.5 + 0.001 f, apex_speed = -2 + 0.25 f, steps = 2^40 + 7 f,
+    every further field i of the table: i + 0.001 f (float64), 1000 i + f (integers).
+The fields, their types and units are read from the field table of docs/file-format.md (which
+tests/test_fields_doc.cpp checks against include/slipsweep/fields.hpp).
 
 Exit codes: 0 pass, 1 a check failed, 77 xarray or netCDF4 missing (ctest reports "skipped").
 """
@@ -26,15 +29,16 @@ K = [15000.0, 20000.0, 25000.0]
 GAMMA = [18.0, 20.0, 22.0, 24.0, 26.0]
 MISSING_FLAT = 9  # (1, 4)
 
-FIELDS = {  # name: (units, raw dtype, raw missing value)
-    "outcome": ("1", np.uint8, 255),
-    "reason": ("1", np.uint8, 255),
-    "period": ("1", np.uint8, 255),
-    "strides": ("1", np.uint32, 2**32 - 1),
-    "apex_height": ("m", np.float64, None),
-    "apex_speed": ("m s-1", np.float64, None),
-    "steps": ("1", np.uint64, 2**64 - 1),
+RAW = {  # stored type: (raw dtype, raw missing value; None: NaN)
+    "uint8": (np.uint8, 255),
+    "uint32": (np.uint32, 2**32 - 1),
+    "uint64": (np.uint64, 2**64 - 1),
+    "float64": (np.float64, None),
 }
+
+
+FIELDS = {name: (units,) + RAW[stored] for name, stored, units in testlib.result_fields()}
+NAMED = ["outcome", "reason", "period", "strides", "apex_height", "apex_speed", "steps"]
 
 failures = []
 
@@ -46,6 +50,9 @@ def check(cond, what):
 
 
 def expected(name, f):
+    if name not in NAMED:  # the synthetic value of every later field (tests/support/synthetic.hpp)
+        i = list(FIELDS).index(name)
+        return i + 0.001 * f if FIELDS[name][1] == np.float64 else 1000 * i + f
     return {
         "outcome": OUTCOME_OF_REASON[f % 9],
         "reason": f % 9,
@@ -81,6 +88,7 @@ def main(path):
     check(summary == {"cells": 14, "outcome_counts": counts, "rk4_steps": sum(expected("steps", f) for f in cells)},
           f"summary {summary}")
 
+    check(list(FIELDS)[:len(NAMED)] == NAMED, f"the first fields {list(FIELDS)[:len(NAMED)]}")
     check(set(ds.data_vars) == set(FIELDS), f"data variables {sorted(ds.data_vars)}")
     check(ds["outcome"].attrs.get("flag_meanings") == "periodic fall diverging invalid",
           f"outcome flag_meanings {ds['outcome'].attrs}")
