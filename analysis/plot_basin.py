@@ -58,8 +58,11 @@ FALLBACK_COLORS = ["#e6ab02", "#1b9e77", "#e7298a", "#a6761d", "#66a61e", "#7570
                    "#666666", "#a6cee3", "#fb9a99", "#d95f02"]
 # Fields that describe the periodic orbit: in cells that are not periodic they hold the last
 # apex before a fall (apex_height, apex_speed) or 0 (period), so they are masked there
-# unless --all-cells is given.
-PERIODIC_ORBIT_FIELDS = ("apex_height", "apex_speed", "period")
+# unless --all-cells is given. The gait fields (docs/model.md, "Gait quantities") are NaN
+# there: those cells are drawn as 'not periodic' too, not as cells without a value.
+GAIT_FIELDS = ("peak_grf", "stance_time", "flight_time", "duty_factor", "stride_length",
+               "max_leg_compression", "liftoff_angle", "average_speed")
+PERIODIC_ORBIT_FIELDS = ("apex_height", "apex_speed", "period") + GAIT_FIELDS
 GAMMA_AXES = ("gamma_td_deg", "gamma_td")
 ALPHA_LABEL = "angle of attack $\\alpha_0$ = 90° − $\\gamma_{td}$ [degree]"
 
@@ -393,12 +396,16 @@ def plot(args, fmt, result):
     # cells that are not periodic, for the fields of the periodic orbit (unless --all-cells)
     not_periodic = np.zeros(data.shape, dtype=bool)
     periodic_only = (not field.categorical and field.name in PERIODIC_ORBIT_FIELDS
-                     and not args.all_cells)
+                     and (not args.all_cells or field.name in GAIT_FIELDS))
     flag = result.periodic_flag() if periodic_only else None
     if flag is not None:
         pf, pv = flag
         pdata = np.transpose(np.asarray(pf.dset[idx]), [kept.index(i) for i in want])
-        not_periodic = (pdata != pv) & ~not_computed & ~no_value
+        if field.name in GAIT_FIELDS:  # NaN exactly where the run is not periodic
+            not_periodic = (pdata != pv) & ~not_computed
+            no_value &= ~not_periodic
+        else:
+            not_periodic = (pdata != pv) & ~not_computed & ~no_value
 
     # the plot axes: y = free[0], x = free[1] (or x = free[0] alone); sorted coordinates
     if len(free) == 2:

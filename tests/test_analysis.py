@@ -297,6 +297,13 @@ class BasinTests(Case):
         cls.grid = os.path.join(cls.tmp, "grid.h5")
         write_result(cls.grid, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME,
                      complete=False)
+        # A gait field: a value in the periodic cells, NaN in the others (docs/model.md).
+        cls.peak_grf = np.where(GRID_OUTCOME == 0, 2.5 + 0.1 * np.arange(GRID_OUTCOME.size).reshape(
+            GRID_OUTCOME.shape), np.nan)
+        cls.gait_grid = os.path.join(cls.tmp, "gait.h5")
+        write_result(cls.gait_grid, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME,
+                     extra=[("peak_grf", cls.peak_grf, "1", "peak ground reaction force",
+                             np.float64(np.nan))])
         cls.grid_fixed = os.path.join(cls.tmp, "grid_fixed_strings.h5")
         write_result(cls.grid_fixed, [("k", GRID_K), ("gamma_td_deg", GRID_G)], GRID_OUTCOME,
                      string_type="fixed")
@@ -375,6 +382,18 @@ class BasinTests(Case):
         self.assertNotEqual(float(values["apex_height"][periodic].min()),
                             float(values["apex_height"][computed].min()))
         self.ok(BASIN, self.grid, "-o", self.path("steps_log.png"), "--field", "steps", "--log")
+
+    def test_gait_field_masks_the_cells_that_are_not_periodic(self):
+        periodic = GRID_OUTCOME == 0
+        for extra in ([], ["--all-cells"]):  # NaN outside the periodic cells either way
+            js = self.path(f"peak_grf{len(extra)}.json")
+            self.ok(BASIN, self.gait_grid, "-o", self.path(f"peak_grf{len(extra)}.png"), "--field", "peak_grf",
+                    "--stats-json", js, *extra)
+            st = self.stats(js)
+            self.assertEqual(st["counts"], {"computed": 10, "no value": 0, "not computed": 2, "not periodic": 6})
+            self.assertEqual(st["cells_shown"], "periodic")
+            self.assertEqual((st["min"], st["max"]), (float(self.peak_grf[periodic].min()),
+                                                      float(self.peak_grf[periodic].max())))
 
     def test_help_explains_periodic_mask_and_partial(self):
         r = run_script(BASIN, "--help")

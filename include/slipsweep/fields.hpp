@@ -38,23 +38,23 @@ inline constexpr double kNotPeriodic = std::numeric_limits<double>::quiet_NaN();
   X(apex_height, double, 0.0, f64, "m", "apex height of the periodic orbit, or of the last apex reached",       \
     kNoFlags)                                                                                                   \
   X(apex_speed, double, 0.0, f64, "m s-1", "forward speed at that apex", kNoFlags)                              \
-  X(steps, std::uint64_t, 0, u64, "1", "RK4 steps taken, event bisection included", kNoFlags)                    \
-  X(peak_grf, double, kNotPeriodic, f64, "1",                                                                  \
-    "peak ground reaction force of the last stride, in body weights m g (NaN unless periodic)", kNoFlags)       \
-  X(stance_time, double, kNotPeriodic, f64, "s", "stance time of the last stride (NaN unless periodic)", kNoFlags) \
-  X(flight_time, double, kNotPeriodic, f64, "s",                                                               \
-    "flight time of the last stride, apex to touchdown plus liftoff to apex (NaN unless periodic)", kNoFlags)   \
-  X(duty_factor, double, kNotPeriodic, f64, "1",                                                               \
-    "stance time over stride time (stance + flight) of the last stride (NaN unless periodic)", kNoFlags)        \
-  X(stride_length, double, kNotPeriodic, f64, "m",                                                             \
-    "forward distance from apex to apex of the last stride (NaN unless periodic)", kNoFlags)                    \
-  X(max_leg_compression, double, kNotPeriodic, f64, "m",                                                       \
-    "l0 minus the smallest leg length in the stance of the last stride (NaN unless periodic)", kNoFlags)        \
-  X(liftoff_angle, double, kNotPeriodic, f64, "degree",                                                        \
-    "leg angle from the vertical at the liftoff of the last stride, foot behind (NaN unless periodic)",         \
-    kNoFlags)                                                                                                   \
-  X(average_speed, double, kNotPeriodic, f64, "m s-1",                                                         \
-    "stride length over stride time of the last stride (NaN unless periodic)", kNoFlags)
+  X(steps, std::uint64_t, 0, u64, "1", "RK4 steps taken, event bisection included", kNoFlags)                   \
+  X(peak_grf, double, kNotPeriodic, f64, "1",                                                                   \
+    "peak ground reaction force of the last stride, in body weights m g", kNoFlags)                             \
+  X(stance_time, double, kNotPeriodic, f64, "s",                                                                \
+    "stance time of the last stride", kNoFlags)                                                                 \
+  X(flight_time, double, kNotPeriodic, f64, "s",                                                                \
+    "flight time of the last stride, apex to touchdown plus liftoff to apex", kNoFlags)                         \
+  X(duty_factor, double, kNotPeriodic, f64, "1",                                                                \
+    "stance time over stride time (stance + flight) of the last stride", kNoFlags)                              \
+  X(stride_length, double, kNotPeriodic, f64, "m",                                                              \
+    "forward distance from apex to apex of the last stride", kNoFlags)                                          \
+  X(max_leg_compression, double, kNotPeriodic, f64, "m",                                                        \
+    "l0 minus the smallest leg length in the stance of the last stride", kNoFlags)                              \
+  X(liftoff_angle, double, kNotPeriodic, f64, "degree",                                                         \
+    "leg angle from the vertical at the liftoff of the last stride, foot behind", kNoFlags)                     \
+  X(average_speed, double, kNotPeriodic, f64, "m s-1",                                                          \
+    "stride length over stride time of the last stride", kNoFlags)
 
 /// The result of one run: one cell of a sweep, one member per row of SLIPSWEEP_RESULT_FIELDS
 /// (strides: number of the stride in which the run ended, stride 1 starting at the start apex;
