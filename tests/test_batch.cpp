@@ -67,8 +67,7 @@ TEST_CASE("batch engine equals the scalar engine on the passive plane", "[batch]
 TEST_CASE("batch engine equals the scalar engine with damper and hip torque", "[batch]") {
   Sweep sweep = test::damped_torque_cube(4, 5, 4);
   sweep.options.classify.max_strides = 30;
-  // Periodic damped or torqued cells: their peak force is the largest sampled |GRF|.
-  CHECK(require_same_as_scalar(sweep).general > 0);
+  require_same_as_scalar(sweep);  // no periodic cell here: tests/test_gait.cpp has damped gaits
 }
 
 TEST_CASE("per-cell results do not depend on the thread count", "[batch]") {
