@@ -120,9 +120,9 @@ inline Apex apex_after_liftoff(const StanceState<double>& lo, double g) {
 /// What the gait quantities need of one stance, taken over its samples: the touchdown state,
 /// every accepted RK4 step end and the event state (both engines sample the same states).
 struct StanceSummary {
-  double time = 0.0;                                         ///< touchdown to the event [s]
-  double min_leg_sq = std::numeric_limits<double>::infinity(); ///< smallest x'^2 + y^2 [m^2]
-  double max_grf_sq = 0.0;  ///< largest |GRF|^2 [N^2]; tracked for damped or torqued cells only
+  double time = 0.0;                                            ///< touchdown to the event [s]
+  double min_leg_sq = std::numeric_limits<double>::infinity();  ///< smallest x'^2 + y^2 [m^2]
+  double max_grf_sq = 0.0;  ///< largest |GRF|^2 [N^2], tracked for damped or torqued cells only
   /// Take the sample `s` at time t [s] from touchdown; `passive`: c = tau = 0 (the peak force is
   /// then k (l0 - l_min), and |GRF| is not needed).
   void add(const StanceCoeffs<double>& p, bool passive, double t, const StanceState<double>& s) {
