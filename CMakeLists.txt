@@ -56,6 +56,8 @@ add_library(slipsweep_core
   src/progress.cpp
   src/runner_parallel.cpp
   src/fixedpoints.cpp
+  src/search_1d.cpp
+  src/atlas.cpp
   src/records.cpp
   src/atlas_json.cpp
 )

@@ -15,12 +15,11 @@
 #include <utility>
 
 #include "slipsweep/batch.hpp"
+#include "fixedpoint_search.hpp"
 
 namespace slipsweep {
 
 namespace {
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
 std::string num(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.9g", v);
@@ -72,187 +71,13 @@ bool ApexMap::stride_at_energy(double y, Apex& next, std::uint64_t& steps) const
   return out.feasible;
 }
 
-// ---- the search as coroutines over rounds of strides ------------------------------------------
-//
-// The search of a cell is written as sequential code that asks for strides with co_await: one
-// stride, a round of independent strides, or a set of child searches (one per bracket or Newton
-// seed) that run side by side. A Scheduler per thread collects the strides every suspended search
-// asks for and hands them to an engine through the StrideQueue interface: the batch engine's lanes
-// (strides of many cells at once) or the scalar engine (one at a time). A stride's outcome is the
-// same bits on either engine and a search sees only its own outcomes, so a cell's result does not
-// depend on the engine, on the other cells in flight or on the order strides complete in.
+// ---- the scheduler ----------------------------------------------------------------------------
+
+namespace search {
 
 namespace {
-
-class Scheduler;
-struct Promise;
-using Handle = std::coroutine_handle<Promise>;
-
-/// A search coroutine; it starts suspended and is resumed by the Scheduler only.
-class [[nodiscard]] Task {
- public:
-  using promise_type = Promise;
-  explicit Task(Handle h) : h_(h) {}
-  Task(Task&& o) noexcept : h_(std::exchange(o.h_, {})) {}
-  Task& operator=(Task&& o) noexcept {
-    if (this != &o) {
-      if (h_) h_.destroy();
-      h_ = std::exchange(o.h_, {});
-    }
-    return *this;
-  }
-  ~Task() {
-    if (h_) h_.destroy();
-  }
-  Handle handle() const { return h_; }
-
- private:
-  Handle h_;
-};
-
-struct Promise {
-  Scheduler* scheduler = nullptr;  ///< set before the first resume
-  Promise* parent = nullptr;       ///< the search waiting for this one (nullptr: a cell's search)
-  std::size_t waiting = 0;         ///< strides or child searches still outstanding
-  std::exception_ptr error;
-
-  Task get_return_object() { return Task(Handle::from_promise(*this)); }
-  std::suspend_always initial_suspend() noexcept { return {}; }
-  struct Final {
-    bool await_ready() noexcept { return false; }
-    void await_suspend(Handle h) noexcept;
-    void await_resume() noexcept {}
-  };
-  Final final_suspend() noexcept { return {}; }
-  void return_void() {}
-  void unhandled_exception() { error = std::current_exception(); }
-};
-
-/// One stride asked for by a search: the start apex (in the cell's parameters) and its outcome.
-struct Evaluation {
-  ModelParams params;
-  StrideOutcome outcome;
-};
-
-/// The strides of every search in flight on one thread, served to an engine (StrideQueue),
-/// and the cells: taken from a FixedPointQueue when the lanes need work, returned to it when
-/// their search ends.
-class Scheduler final : public StrideQueue {
- public:
-  Scheduler(const RunOptions& o, const FixedPointOptions& f, FixedPointQueue& cells)
-      : options_(o), fp_options_(f), cells_(cells) {}
-
-  void request(Evaluation* e, Promise* p) { requests_.push_back({e, p}); }
-  void ready(Handle h) {
-    h.promise().scheduler = this;
-    ready_.push_back(h);
-  }
-  void cell_search_ended(Promise* p) { ended_.push_back(p); }
-
-  bool next(std::size_t& id, ModelParams& params) override {
-    for (;;) {
-      run_ready();
-      if (!requests_.empty()) break;
-      if (!start_cell()) return false;  // no stride asked for and no cell left
-    }
-    const Pending r = requests_.front();
-    requests_.pop_front();
-    if (free_.empty()) {
-      free_.push_back(flight_.size());
-      flight_.emplace_back();
-    }
-    id = free_.back();
-    free_.pop_back();
-    flight_[id] = r;
-    params = r.eval->params;
-    return true;
-  }
-
-  void done(std::size_t id, const StrideOutcome& outcome) override {
-    const Pending r = flight_[id];
-    free_.push_back(id);
-    r.eval->outcome = outcome;
-    if (--r.promise->waiting == 0) ready(Handle::from_promise(*r.promise));
-  }
-
- private:
-  struct Pending {
-    Evaluation* eval = nullptr;
-    Promise* promise = nullptr;
-  };
-  struct Cell {
-    std::size_t id;
-    ApexMap map;
-    FixedPointResult result;
-    Task task;
-  };
-
-  bool start_cell();
-  void run_ready();
-
-  const RunOptions& options_;
-  const FixedPointOptions& fp_options_;
-  FixedPointQueue& cells_;
-  std::deque<Pending> requests_;  // asked for, not handed to the engine yet
-  std::vector<Pending> flight_;   // in the engine, by id
-  std::vector<std::size_t> free_; // unused ids of flight_
-  std::deque<Handle> ready_;      // searches to resume
-  std::vector<Promise*> ended_;   // cell searches that reached their end
-  std::list<Cell> running_;       // cells whose search is in flight
-};
-
-void Promise::Final::await_suspend(Handle h) noexcept {
-  Promise& p = h.promise();
-  if (p.parent == nullptr) p.scheduler->cell_search_ended(&p);
-  else if (--p.parent->waiting == 0) p.scheduler->ready(Handle::from_promise(*p.parent));
-}
-
-/// co_await: one stride from `params` (skipped, infeasible, when `skip`).
-struct OneStride {
-  Scheduler& s;
-  Evaluation eval;
-  bool skip = false;
-  bool await_ready() const noexcept { return skip; }
-  void await_suspend(Handle h) {
-    h.promise().waiting = 1;
-    s.request(&eval, &h.promise());
-  }
-  StrideOutcome await_resume() const noexcept { return skip ? StrideOutcome{} : eval.outcome; }
-};
-
-/// co_await: a round of independent strides; their outcomes land in the evaluations.
-struct Round {
-  Scheduler& s;
-  std::vector<Evaluation>& evals;
-  bool await_ready() const noexcept { return evals.empty(); }
-  void await_suspend(Handle h) {
-    h.promise().waiting = evals.size();
-    for (Evaluation& e : evals) s.request(&e, &h.promise());
-  }
-  void await_resume() const noexcept {}
-};
-
-/// co_await: child searches, run side by side; resumes once all ended (rethrowing the first error).
-struct All {
-  Scheduler& s;
-  std::vector<Task>& tasks;
-  bool await_ready() const noexcept { return tasks.empty(); }
-  void await_suspend(Handle h) {
-    h.promise().waiting = tasks.size();
-    for (Task& t : tasks) {
-      t.handle().promise().parent = &h.promise();
-      s.ready(t.handle());
-    }
-  }
-  void await_resume() const {
-    for (const Task& t : tasks)
-      if (t.handle().promise().error) std::rethrow_exception(t.handle().promise().error);
-  }
-};
-
-OneStride stride_at(Scheduler& s, const ApexMap& map, double y) { return {s, {map.start_at_energy(y), {}}, false}; }
-
 Task search_cell(Scheduler& s, const ApexMap& map, const FixedPointOptions& f, FixedPointResult& res);
+}  // namespace
 
 void Scheduler::run_ready() {
   while (!ready_.empty()) {
@@ -297,117 +122,6 @@ void finish_point(FixedPoint& fp) {
   fp.stable = fp.spectral_radius < 1.0;
 }
 
-/// A sign change of g(y) = P_E(y) - y between two feasible samples, and the root found in it.
-struct Bracket {
-  double a, ga, b, gb;
-  bool found = false;
-  double root = 0;
-};
-
-/// Refine the root of g in [a, b] (g(a) g(b) < 0) to a bracket no wider than tol: regula falsi
-/// with the Illinois modification, and a bisection whenever a step fails to halve the bracket.
-/// Not found when g is not feasible inside the bracket or does not go to zero (a jump).
-Task refine_root(Scheduler& s, const ApexMap& map, Bracket& br, double tol, std::uint64_t& steps) {
-  double a = br.a, ga = br.ga, b = br.b, gb = br.gb;
-  int side = 0;  // which end was kept last (-1 a, +1 b): Illinois halves its value on repeats
-  double width = b - a;
-  for (int it = 0; it < 200 && b - a > tol; ++it) {
-    double m = (a * gb - b * ga) / (gb - ga);
-    if (!(m > a && m < b) || (b - a) > 0.5 * width) m = 0.5 * (a + b);  // safeguard: bisect
-    width = b - a;
-    const StrideOutcome o = co_await stride_at(s, map, m);
-    steps += o.steps;
-    if (!o.feasible) co_return;
-    const double gm = o.next.height - m;
-    if (gm == 0.0) {
-      br.found = true, br.root = m;
-      co_return;
-    }
-    if ((gm < 0) == (ga < 0)) {
-      a = m, ga = gm;
-      if (side == -1) gb *= 0.5;
-      side = -1;
-    } else {
-      b = m, gb = gm;
-      if (side == +1) ga *= 0.5;
-      side = +1;
-    }
-  }
-  const double root = 0.5 * (a + b);
-  const StrideOutcome o = co_await stride_at(s, map, root);
-  steps += o.steps;
-  // A jump of P_E (a change of the stance's event) brackets a sign change that is no root.
-  if (o.feasible && std::abs(o.next.height - root) <= 1e-6 * map.params().l0) br.found = true, br.root = root;
-}
-
-/// The multiplier P_E'(y*): central differences at h and h/2, Richardson-extrapolated (error
-/// O(h^4)); h = 4e-5 of the interval keeps the RK4 noise of the map (~1e-13 relative) below 1e-8
-/// in the slope while the h^4 term stays far below it, even 10 mm above the lower end where P_E
-/// bends fast (a plain central difference at this h is off by ~1e-6 there). h shrinks tenfold
-/// while one of the four strides is infeasible (a point outside the feasible set).
-Task slope_1d(Scheduler& s, const ApexMap& map, FixedPoint& fp, std::uint64_t& steps) {
-  const double h0 = 4e-5 * (map.y_upper() - map.y_touchdown()), y = fp.apex_height;
-  for (double h = h0; h > h0 * 1e-3; h *= 0.1) {
-    std::vector<Evaluation> ev(4);
-    const double at[4] = {y + h, y - h, y + 0.5 * h, y - 0.5 * h};
-    for (int i = 0; i < 4; ++i) ev[i].params = map.start_at_energy(at[i]);
-    co_await Round{s, ev};
-    bool ok = true;
-    for (const Evaluation& e : ev) steps += e.outcome.steps, ok = ok && e.outcome.feasible;
-    if (!ok) continue;
-    const double d1 = (ev[0].outcome.next.height - ev[1].outcome.next.height) / (2.0 * h);
-    const double d2 = (ev[2].outcome.next.height - ev[3].outcome.next.height) / h;
-    fp.multiplier[0] = {(4.0 * d2 - d1) / 3.0, 0.0};
-    co_return;
-  }
-}
-
-Task search_1d(Scheduler& s, const ApexMap& map, const FixedPointOptions& f, FixedPointResult& res) {
-  const double lo = map.y_touchdown(), hi = map.y_upper();
-  if (!(hi > lo)) co_return;
-  // Round 1: every sample of P_E.
-  const std::vector<double> ys = sample_heights(lo, hi, f);
-  std::vector<Evaluation> ev(ys.size());
-  for (std::size_t i = 0; i < ys.size(); ++i) ev[i].params = map.start_at_energy(ys[i]);
-  co_await Round{s, ev};
-  std::vector<double> gs(ys.size());
-  for (std::size_t i = 0; i < ys.size(); ++i) {
-    res.steps += ev[i].outcome.steps;
-    gs[i] = ev[i].outcome.next.height - ys[i];
-  }
-  const auto ok = [&](std::size_t i) { return ev[i].outcome.feasible; };
-
-  // Every sign change between consecutive feasible samples, refined side by side; a sample
-  // where g is exactly 0 is a root.
-  std::vector<Bracket> brackets;
-  brackets.reserve(ys.size());
-  for (std::size_t i = 0; i < ys.size(); ++i) {
-    if (!ok(i)) continue;
-    if (gs[i] == 0.0) brackets.push_back({ys[i], 0, ys[i], 0, true, ys[i]});
-    else if (i + 1 < ys.size() && ok(i + 1) && gs[i + 1] != 0.0 && (gs[i] < 0) != (gs[i + 1] < 0))
-      brackets.push_back({ys[i], gs[i], ys[i + 1], gs[i + 1]});
-  }
-  std::vector<Task> refine;
-  for (Bracket& br : brackets)
-    if (!br.found) refine.push_back(refine_root(s, map, br, f.root_tol, res.steps));
-  co_await All{s, refine};
-
-  for (const Bracket& br : brackets)
-    if (br.found) ++res.found;
-  for (const Bracket& br : brackets) {
-    if (!br.found) continue;
-    if (res.points.size() == f.max_fixed_points) break;
-    FixedPoint fp;
-    fp.apex_height = br.root;
-    fp.apex_speed = std::sqrt(2.0 * (map.params().energy / map.params().m - map.params().g * br.root));
-    fp.multiplier[0] = fp.multiplier[1] = {kNaN, 0.0};
-    res.points.push_back(fp);
-  }
-  std::vector<Task> slopes;
-  for (FixedPoint& fp : res.points) slopes.push_back(slope_1d(s, map, fp, res.steps));
-  co_await All{s, slopes};
-  for (FixedPoint& fp : res.points) finish_point(fp);
-}
 
 // ---- 2-D: the others ---------------------------------------------------------------------------
 
@@ -596,6 +310,8 @@ Task search_2d(Scheduler& s, const ApexMap& map, const FixedPointOptions& f, Fix
   co_await All{s, mults};
 }
 
+
+namespace {
 Task search_cell(Scheduler& s, const ApexMap& map, const FixedPointOptions& f, FixedPointResult& res) {
   return map.conservative() ? search_1d(s, map, f, res) : search_2d(s, map, f, res);
 }
@@ -620,23 +336,10 @@ class OneCell final : public FixedPointQueue {
 
 }  // namespace
 
-std::vector<double> sample_heights(double lo, double hi, const FixedPointOptions& f) {
-  std::vector<double> u;
-  u.reserve(f.samples + f.lower_samples + 2);
-  for (std::uint32_t i = 1; i < f.samples; ++i) u.push_back(double(i) / double(f.samples));
-  for (std::uint32_t j = 1; j <= f.lower_samples; ++j)
-    u.push_back(f.lower_fraction * double(j) / double(f.lower_samples + 1));
-  u.push_back(f.end_fraction);
-  u.push_back(1.0 - f.end_fraction);
-  std::sort(u.begin(), u.end());
-  std::vector<double> y;
-  y.reserve(u.size());
-  for (double v : u) {
-    const double h = lo + (hi - lo) * v;
-    if (h > lo && h < hi && (y.empty() || h > y.back())) y.push_back(h);
-  }
-  return y;
-}
+}  // namespace search
+
+using search::OneCell;
+using search::Scheduler;
 
 void find_fixed_points(const RunOptions& o, const FixedPointOptions& f, FixedPointQueue& cells, bool batched) {
   Scheduler scheduler(o, f, cells);
@@ -648,62 +351,6 @@ FixedPointResult find_fixed_points(const ModelParams& p, const RunOptions& o, co
   OneCell cell(p);
   find_fixed_points(o, f, cell, false);
   return cell.result;
-}
-
-}  // namespace slipsweep
-
-// ---- the atlas ------------------------------------------------------------------------------
-
-namespace slipsweep {
-
-Atlas::Atlas(std::size_t n, std::size_t k)
-    : cells(n), kept(k), count(n, 0), map_dimension(n, 0), steps(n, 0), height(n * k, kNaN), speed(n * k, kNaN),
-      radius(n * k, kNaN), stable(n * k, 255), mult_re(n * k * 2, kNaN), mult_im(n * k * 2, kNaN) {}
-
-void Atlas::set(std::size_t cell, const FixedPointResult& r) {
-  count[cell] = static_cast<std::uint8_t>(std::min<std::uint32_t>(r.found, 254));
-  map_dimension[cell] = r.two_dimensional ? 2 : 1;
-  steps[cell] = r.steps;
-  for (std::size_t i = 0; i < r.points.size() && i < kept; ++i) {
-    const FixedPoint& p = r.points[i];
-    const std::size_t at = cell * kept + i;
-    height[at] = p.apex_height;
-    speed[at] = p.apex_speed;
-    radius[at] = p.spectral_radius;
-    stable[at] = std::isnan(p.spectral_radius) ? 255 : (p.stable ? 1 : 0);
-    for (std::size_t m = 0; m < 2; ++m) {
-      mult_re[2 * at + m] = p.multiplier[m].real();
-      mult_im[2 * at + m] = std::isnan(p.multiplier[m].real()) ? kNaN : p.multiplier[m].imag();
-    }
-  }
-}
-
-AtlasSummary summarize(const Atlas& a) {
-  AtlasSummary s;
-  s.cells = a.cells;
-  for (std::size_t c = 0; c < a.cells; ++c) {
-    s.rk4_steps += a.steps[c];
-    (a.map_dimension[c] == 2 ? s.map_2d : s.map_1d)++;
-    bool any_stable = false;
-    for (std::size_t i = 0; i < a.kept; ++i) any_stable = any_stable || a.stable[c * a.kept + i] == 1;
-    if (any_stable) ++s.stable;
-    else if (a.count[c] > 0) ++s.only_unstable;
-    else ++s.none;
-  }
-  return s;
-}
-
-Sweep atlas_sweep(const Sweep& sweep, bool& dropped) {
-  Sweep s = sweep;
-  dropped = false;
-  for (std::size_t i = 0; i < s.axes.size(); ++i)
-    if (s.axes[i].param == Param::apex_height) {
-      s.base.apex_height = s.axes[i].values.front() * s.axes[i].to_si;
-      s.axes.erase(s.axes.begin() + static_cast<std::ptrdiff_t>(i));
-      dropped = true;
-      break;
-    }
-  return s;
 }
 
 }  // namespace slipsweep

@@ -136,7 +136,7 @@ constexpr const char* kAtlasConventions =
 
 // Field order of the atlas schema (= the member order of Atlas the codec copies).
 enum AtlasField : std::size_t {
-  kCount, kHeight, kSpeed, kMultRe, kMultIm, kRadius, kStable, kMapDim, kSteps, kAtlasFields
+  kCount, kHeight, kSpeed, kMultRe, kMultIm, kRadius, kStable, kMapDim, kUndecided, kSteps, kAtlasFields
 };
 
 template <class T>
@@ -173,6 +173,8 @@ RecordSchema atlas_schema(const Sweep& grid, bool dropped_apex_height) {
   field("fixed_point_stable", u8, "1", "stability of the fixed point", {fp}, {"unstable", "stable"});
   field("fixed_point_map_dimension", u8, "1",
         "dimension of the apex map searched: 1 (P_E at fixed energy) or 2 (P(y, vx))", {});
+  field("fixed_point_undecided", u8, "1",
+        "1: the 1-D search met a double root within tolerance (a fold) that it did not count", {});
   field("steps", u64, "1", "RK4 steps spent on the cell's fixed-point search", {});
   s.title_suffix = kAtlasTitleSuffix;
   s.model_conventions = kAtlasConventions;
@@ -206,6 +208,7 @@ Columns atlas_columns(std::span<const FixedPointResult> results, std::size_t kep
   copy_column(c.data[kRadius], a.radius);
   copy_column(c.data[kStable], a.stable);
   copy_column(c.data[kMapDim], a.map_dimension);
+  copy_column(c.data[kUndecided], a.undecided);
   copy_column(c.data[kSteps], a.steps);
   return c;
 }
@@ -221,6 +224,7 @@ Atlas atlas_of(const Columns& c, std::size_t kept) {
   copy_back(a.radius, c.data[kRadius]);
   copy_back(a.stable, c.data[kStable]);
   copy_back(a.map_dimension, c.data[kMapDim]);
+  copy_back(a.undecided, c.data[kUndecided]);
   copy_back(a.steps, c.data[kSteps]);
   return a;
 }

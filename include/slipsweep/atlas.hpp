@@ -17,6 +17,7 @@
 ///   fixed_point_spectral_radius       float64 grid x fixed_point
 ///   fixed_point_stable                uint8   grid x fixed_point      1 stable, 0 unstable, 255 none
 ///   fixed_point_map_dimension         uint8   grid                    1 (P_E) or 2 (P(y, vx))
+///   fixed_point_undecided             uint8   grid                    1: a double root not counted
 ///   steps                             uint64  grid                    RK4 steps spent on the cell
 ///   /progress                         done flags and checksums per chunk, as in basin files
 ///   root attributes: title, sweep, slipsweep_version, model_conventions, Conventions, kind
@@ -35,10 +36,10 @@ namespace slipsweep {
 
 /// The atlas of `cells` cells keeping `kept` fixed points each, C order: the per-field columns of
 /// the atlas schema (in its field order: count, height, speed, mult_re, mult_im, radius, stable,
-/// map_dimension, steps).
+/// map_dimension, undecided, steps).
 struct Atlas {
   std::size_t cells = 0, kept = 0;
-  std::vector<std::uint8_t> count, map_dimension;   // [cells]
+  std::vector<std::uint8_t> count, map_dimension, undecided;  // [cells]
   std::vector<std::uint64_t> steps;                 // [cells]
   std::vector<double> height, speed, radius;        // [cells * kept]
   std::vector<std::uint8_t> stable;                 // [cells * kept]

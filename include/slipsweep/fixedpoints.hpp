@@ -71,6 +71,9 @@ struct FixedPoint {
 struct FixedPointResult {
   bool two_dimensional = false;      ///< the 2-D map (c or tau nonzero) or the 1-D map P_E
   std::uint32_t found = 0;           ///< distinct fixed points found (may exceed points.size())
+  /// The 1-D search met a dip of |P_E(y) - y| to within 1e-12 l0 of zero without a sign change:
+  /// a double root (a fold) or a pair of fixed points closer than it can resolve, not counted.
+  bool undecided = false;
   std::vector<FixedPoint> points;    ///< ascending apex height, at most max_fixed_points
   std::uint64_t steps = 0;           ///< RK4 steps spent
 };

@@ -1,0 +1,66 @@
+// The stability atlas's cell records (atlas.hpp): one cell's fixed points as columns, totals,
+// and the atlas sweep.
+#include "slipsweep/atlas.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace slipsweep {
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+}  // namespace
+
+Atlas::Atlas(std::size_t n, std::size_t k)
+    : cells(n), kept(k), count(n, 0), map_dimension(n, 0), undecided(n, 0), steps(n, 0), height(n * k, kNaN), speed(n * k, kNaN),
+      radius(n * k, kNaN), stable(n * k, 255), mult_re(n * k * 2, kNaN), mult_im(n * k * 2, kNaN) {}
+
+void Atlas::set(std::size_t cell, const FixedPointResult& r) {
+  count[cell] = static_cast<std::uint8_t>(std::min<std::uint32_t>(r.found, 254));
+  map_dimension[cell] = r.two_dimensional ? 2 : 1;
+  undecided[cell] = r.undecided ? 1 : 0;
+  steps[cell] = r.steps;
+  for (std::size_t i = 0; i < r.points.size() && i < kept; ++i) {
+    const FixedPoint& p = r.points[i];
+    const std::size_t at = cell * kept + i;
+    height[at] = p.apex_height;
+    speed[at] = p.apex_speed;
+    radius[at] = p.spectral_radius;
+    stable[at] = std::isnan(p.spectral_radius) ? 255 : (p.stable ? 1 : 0);
+    for (std::size_t m = 0; m < 2; ++m) {
+      mult_re[2 * at + m] = p.multiplier[m].real();
+      mult_im[2 * at + m] = std::isnan(p.multiplier[m].real()) ? kNaN : p.multiplier[m].imag();
+    }
+  }
+}
+
+AtlasSummary summarize(const Atlas& a) {
+  AtlasSummary s;
+  s.cells = a.cells;
+  for (std::size_t c = 0; c < a.cells; ++c) {
+    s.rk4_steps += a.steps[c];
+    (a.map_dimension[c] == 2 ? s.map_2d : s.map_1d)++;
+    bool any_stable = false;
+    for (std::size_t i = 0; i < a.kept; ++i) any_stable = any_stable || a.stable[c * a.kept + i] == 1;
+    if (any_stable) ++s.stable;
+    else if (a.count[c] > 0) ++s.only_unstable;
+    else ++s.none;
+  }
+  return s;
+}
+
+Sweep atlas_sweep(const Sweep& sweep, bool& dropped) {
+  Sweep s = sweep;
+  dropped = false;
+  for (std::size_t i = 0; i < s.axes.size(); ++i)
+    if (s.axes[i].param == Param::apex_height) {
+      s.base.apex_height = s.axes[i].values.front() * s.axes[i].to_si;
+      s.axes.erase(s.axes.begin() + static_cast<std::ptrdiff_t>(i));
+      dropped = true;
+      break;
+    }
+  return s;
+}
+
+}  // namespace slipsweep

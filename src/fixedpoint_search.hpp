@@ -1,0 +1,206 @@
+#pragma once
+// The fixed-point search as C++20 coroutines over rounds of strides (internal to the library):
+// the Scheduler that feeds the strides of every search in flight on one thread to an engine,
+// and the awaitables a search uses. fixedpoints.cpp has the scheduler and the 2-D search,
+// search_1d.cpp the 1-D search.
+//
+// The search of a cell is written as sequential code that asks for strides with co_await: one
+// stride, a round of independent strides, or a set of child searches (one per bracket or Newton
+// seed) that run side by side. A Scheduler per thread collects the strides every suspended search
+// asks for and hands them to an engine through the StrideQueue interface: the batch engine's lanes
+// (strides of many cells at once) or the scalar engine (one at a time). A stride's outcome is the
+// same bits on either engine and a search sees only its own outcomes, so a cell's result does not
+// depend on the engine, on the other cells in flight or on the order strides complete in.
+
+#include <coroutine>
+#include <deque>
+#include <exception>
+#include <limits>
+#include <list>
+#include <utility>
+#include <vector>
+
+#include "slipsweep/batch.hpp"
+#include "slipsweep/fixedpoints.hpp"
+
+namespace slipsweep::search {
+
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+class Scheduler;
+struct Promise;
+using Handle = std::coroutine_handle<Promise>;
+
+/// A search coroutine; it starts suspended and is resumed by the Scheduler only.
+class [[nodiscard]] Task {
+ public:
+  using promise_type = Promise;
+  explicit Task(Handle h) : h_(h) {}
+  Task(Task&& o) noexcept : h_(std::exchange(o.h_, {})) {}
+  Task& operator=(Task&& o) noexcept {
+    if (this != &o) {
+      if (h_) h_.destroy();
+      h_ = std::exchange(o.h_, {});
+    }
+    return *this;
+  }
+  ~Task() {
+    if (h_) h_.destroy();
+  }
+  Handle handle() const { return h_; }
+
+ private:
+  Handle h_;
+};
+
+struct Promise {
+  Scheduler* scheduler = nullptr;  ///< set before the first resume
+  Promise* parent = nullptr;       ///< the search waiting for this one (nullptr: a cell's search)
+  std::size_t waiting = 0;         ///< strides or child searches still outstanding
+  std::exception_ptr error;
+
+  Task get_return_object() { return Task(Handle::from_promise(*this)); }
+  std::suspend_always initial_suspend() noexcept { return {}; }
+  struct Final {
+    bool await_ready() noexcept { return false; }
+    void await_suspend(Handle h) noexcept;
+    void await_resume() noexcept {}
+  };
+  Final final_suspend() noexcept { return {}; }
+  void return_void() {}
+  void unhandled_exception() { error = std::current_exception(); }
+};
+
+/// One stride asked for by a search: the start apex (in the cell's parameters) and its outcome.
+struct Evaluation {
+  ModelParams params;
+  StrideOutcome outcome;
+};
+
+/// The strides of every search in flight on one thread, served to an engine (StrideQueue),
+/// and the cells: taken from a FixedPointQueue when the lanes need work, returned to it when
+/// their search ends.
+class Scheduler final : public StrideQueue {
+ public:
+  Scheduler(const RunOptions& o, const FixedPointOptions& f, FixedPointQueue& cells)
+      : options_(o), fp_options_(f), cells_(cells) {}
+
+  void request(Evaluation* e, Promise* p) { requests_.push_back({e, p}); }
+  void ready(Handle h) {
+    h.promise().scheduler = this;
+    ready_.push_back(h);
+  }
+  void cell_search_ended(Promise* p) { ended_.push_back(p); }
+
+  bool next(std::size_t& id, ModelParams& params) override {
+    for (;;) {
+      run_ready();
+      if (!requests_.empty()) break;
+      if (!start_cell()) return false;  // no stride asked for and no cell left
+    }
+    const Pending r = requests_.front();
+    requests_.pop_front();
+    if (free_.empty()) {
+      free_.push_back(flight_.size());
+      flight_.emplace_back();
+    }
+    id = free_.back();
+    free_.pop_back();
+    flight_[id] = r;
+    params = r.eval->params;
+    return true;
+  }
+
+  void done(std::size_t id, const StrideOutcome& outcome) override {
+    const Pending r = flight_[id];
+    free_.push_back(id);
+    r.eval->outcome = outcome;
+    if (--r.promise->waiting == 0) ready(Handle::from_promise(*r.promise));
+  }
+
+ private:
+  struct Pending {
+    Evaluation* eval = nullptr;
+    Promise* promise = nullptr;
+  };
+  struct Cell {
+    std::size_t id;
+    ApexMap map;
+    FixedPointResult result;
+    Task task;
+  };
+
+  bool start_cell();
+  void run_ready();
+
+  const RunOptions& options_;
+  const FixedPointOptions& fp_options_;
+  FixedPointQueue& cells_;
+  std::deque<Pending> requests_;  // asked for, not handed to the engine yet
+  std::vector<Pending> flight_;   // in the engine, by id
+  std::vector<std::size_t> free_; // unused ids of flight_
+  std::deque<Handle> ready_;      // searches to resume
+  std::vector<Promise*> ended_;   // cell searches that reached their end
+  std::list<Cell> running_;       // cells whose search is in flight
+};
+
+inline void Promise::Final::await_suspend(Handle h) noexcept {
+  Promise& p = h.promise();
+  if (p.parent == nullptr) p.scheduler->cell_search_ended(&p);
+  else if (--p.parent->waiting == 0) p.scheduler->ready(Handle::from_promise(*p.parent));
+}
+
+/// co_await: one stride from `params` (skipped, infeasible, when `skip`).
+struct OneStride {
+  Scheduler& s;
+  Evaluation eval;
+  bool skip = false;
+  bool await_ready() const noexcept { return skip; }
+  void await_suspend(Handle h) {
+    h.promise().waiting = 1;
+    s.request(&eval, &h.promise());
+  }
+  StrideOutcome await_resume() const noexcept { return skip ? StrideOutcome{} : eval.outcome; }
+};
+
+/// co_await: a round of independent strides; their outcomes land in the evaluations.
+struct Round {
+  Scheduler& s;
+  std::vector<Evaluation>& evals;
+  bool await_ready() const noexcept { return evals.empty(); }
+  void await_suspend(Handle h) {
+    h.promise().waiting = evals.size();
+    for (Evaluation& e : evals) s.request(&e, &h.promise());
+  }
+  void await_resume() const noexcept {}
+};
+
+/// co_await: child searches, run side by side; resumes once all ended (rethrowing the first error).
+struct All {
+  Scheduler& s;
+  std::vector<Task>& tasks;
+  bool await_ready() const noexcept { return tasks.empty(); }
+  void await_suspend(Handle h) {
+    h.promise().waiting = tasks.size();
+    for (Task& t : tasks) {
+      t.handle().promise().parent = &h.promise();
+      s.ready(t.handle());
+    }
+  }
+  void await_resume() const {
+    for (const Task& t : tasks)
+      if (t.handle().promise().error) std::rethrow_exception(t.handle().promise().error);
+  }
+};
+
+
+inline OneStride stride_at(Scheduler& s, const ApexMap& map, double y) { return {s, {map.start_at_energy(y), {}}, false}; }
+
+/// Spectral radius and stability from the multipliers.
+void finish_point(FixedPoint& fp);
+
+/// The searches of one cell: 1-D (search_1d.cpp) and 2-D.
+Task search_1d(Scheduler& s, const ApexMap& map, const FixedPointOptions& f, FixedPointResult& res);
+Task search_2d(Scheduler& s, const ApexMap& map, const FixedPointOptions& f, FixedPointResult& res);
+
+}  // namespace slipsweep::search
