@@ -14,11 +14,12 @@
 ///    the (y, vx) box; roots are deduplicated and their multipliers are the eigenvalues of a
 ///    central-difference Jacobian DP (a complex pair is possible).
 ///
-/// What the 1-D sampling can miss: two fixed points closer than one sample spacing (1/samples of
-/// the interval, lower_fraction/lower_samples in its lowest part), a fixed point closer to an
-/// end of the interval than end_fraction, a tangency (a double root at a fold, no sign change),
-/// and a root in a feasible window narrower than the local spacing. The Newton search can miss a
-/// fixed point whose basin of Newton attraction holds none of the seeds.
+/// The 1-D search also evaluates P_E 1e-12 l0 inside the domain's ends, finds the ends of every
+/// feasible window by bisection on feasibility (1e-9 l0), and refines the dips of |P_E(y) - y|
+/// that may hide a pair of roots near a fold (FixedPointResult::undecided when it cannot decide).
+/// It can miss a root in a feasible window no sample falls into and two folds within one sample
+/// spacing (docs/atlas.md). The Newton search can miss a fixed point whose basin of Newton
+/// attraction holds none of the seeds.
 
 #include <complex>
 #include <cstdint>
