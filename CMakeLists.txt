@@ -58,6 +58,8 @@ add_library(slipsweep_core
   src/fixedpoints.cpp
   src/search_1d.cpp
   src/atlas.cpp
+  src/boundaries.cpp
+  src/h5_boundaries.cpp
   src/records.cpp
   src/atlas_json.cpp
 )

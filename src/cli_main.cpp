@@ -24,6 +24,7 @@
 #include "progress.hpp"
 #include "slipsweep/atlas.hpp"
 #include "slipsweep/batch.hpp"
+#include "slipsweep/boundaries.hpp"
 #include "slipsweep/fixedpoints.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/runner.hpp"
@@ -526,6 +527,29 @@ int cmd_returnmap(const std::string& sweep_path, const std::string& at, const st
   return 0;
 }
 
+/// Stability boundaries along the sweep's last axis (boundaries.hpp), written to `out` (CSV or
+/// HDF5 by extension; default: the sweep's output with _boundaries.h5 for .h5).
+int cmd_boundaries(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force) {
+  const Sweep sweep = load(sweep_path);
+  if (out.empty()) {
+    out = sweep.output;
+    const std::size_t dot = out.rfind(".h5");
+    out = (dot == std::string::npos ? out : out.substr(0, dot)) + "_boundaries.h5";
+  }
+  if (!force && std::filesystem::exists(out))
+    throw InputError("-o " + out + ": exists; give --force to overwrite it");
+  BoundaryOptions options;
+  options.threads = threads;
+  options.quiet = quiet;
+  const BoundaryResult r = find_boundaries(sweep, options);
+  write_boundaries(out, r, sweep.normalized_json);
+  std::size_t count = 0;
+  for (const RowBoundaries& row : r.rows) count += row.boundaries.size();
+  std::printf("%s: wrote %s (%zu boundaries in %zu rows)\n", sweep.name.c_str(), out.c_str(), count, r.rows.size());
+  for (std::size_t i = 0; i < r.rows.size(); ++i) std::printf("%s\n", describe_row(r, i).c_str());
+  return 0;
+}
+
 /// The atlas of the file's units not yet done (of its shard), streamed like a basin run
 /// (stream_units); `session` gets the totals of the cells computed in this run.
 SweepSummary run_atlas(const Sweep& grid, ResultFile& file, int threads, bool quiet, double checkpoint_seconds,
@@ -730,6 +754,14 @@ int main(int argc, char** argv) {
   fixedpoints->add_option("-o,--output", out, "Output HDF5 file (default: the sweep's output with _fixedpoints before .h5)");
   add_streaming_options(fixedpoints, "slipsweep merge --fixedpoints");
 
+  auto* boundaries = app.add_subcommand(
+      "boundaries", "Locate flip, fold and graze boundaries of the stable fixed points along the sweep's last axis");
+  boundaries->add_option("sweep", sweep_path, "Sweep JSON file")->required();
+  boundaries->add_option("-o,--output", out, "Output .h5 or .csv (default: the sweep's output with _boundaries.h5)");
+  boundaries->add_option("--threads", threads, "Threads, one row each (default: all cores)")->check(CLI::Range(1, 4096));
+  boundaries->add_flag("--quiet", quiet, "No progress line");
+  boundaries->add_flag("--force", force, "Overwrite an existing output");
+
   auto* benchcmd = app.add_subcommand("bench", "Throughput benchmark: kernel ceiling, scalar vs batch, threads");
   benchcmd->add_option("--sweep", bench.sweep_path,
                        "Workload (default: sweeps/bench.json of the source tree the binary was built from)");
@@ -765,6 +797,7 @@ int main(int argc, char** argv) {
     if (*fixedpoints)
       return cmd_fixedpoints(sweep_path, out, threads, quiet, force, resume, checkpoint_seconds, grace_seconds,
                              shard_text);
+    if (*boundaries) return cmd_boundaries(sweep_path, out, threads, quiet, force);
     if (*benchcmd) return run_bench(bench);
   } catch (const InputError& e) {
     std::cerr << "slipsweep: error: " << e.what() << "\n";

@@ -1,0 +1,92 @@
+#pragma once
+/// @file boundaries.hpp
+/// Stability boundaries along a sweep's last axis (`slipsweep boundaries`): fixed-point
+/// branches of the apex map followed by pseudo-arclength continuation in (fixed point,
+/// parameter), seeded from the atlas search at the axis' grid values, with the multiplier
+/// monitored along every branch; where the set of stable fixed points changes, the point is
+/// located to 1e-10 of the axis span:
+///  - flip: the multiplier crosses -1 (located on lambda(p) + 1 = 0 along the branch);
+///  - fold: it crosses +1 where a stable and an unstable fixed point meet (located as the zero
+///    of the extremum of g(y) = P_E(y) - y between them, not by bisection on existence);
+///  - graze: a stable fixed point reaches touchdown height l0 cos gamma_td (the end of P_E's
+///    domain), located as the zero of g at the domain's end;
+///  - end: a stable branch that ends otherwise inside the range (P_E not smooth or not
+///    feasible there), at its last point.
+/// Every combination of the other axes is a row; a row of the 1-D map P_E (c = tau = 0) only:
+/// rows of the 2-D map P(y, vx) are refused. Each row runs on one thread with the scalar
+/// engine; a row's result does not depend on the thread count.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "slipsweep/sweep.hpp"
+
+namespace slipsweep {
+
+enum class BoundaryKind : std::uint8_t { flip, fold, graze, neimark_sacker, end, range };
+/// "flip", "fold", "graze", "neimark_sacker", "end", "range" (an end of the axis' range).
+const char* boundary_kind_name(BoundaryKind k);
+
+/// One value of the last axis where the set of stable fixed points changes.
+struct Boundary {
+  double value = 0;             ///< the last axis' value, in its units
+  BoundaryKind kind = BoundaryKind::end;
+  double apex_height = 0;       ///< the fixed point there [m]
+  double apex_speed = 0;        ///< [m/s]
+  double multiplier_real = 0;   ///< the critical multiplier (P_E'(y*))
+  double multiplier_imag = 0;
+  bool stable_above = false;    ///< the fixed point is stable above `value` (else below)
+};
+
+/// A point of a fixed-point branch.
+struct BranchPoint {
+  double param = 0;        ///< the last axis' value
+  double apex_height = 0;  ///< y* [m]
+  double apex_speed = 0;   ///< vx* [m/s]
+  double multiplier = 0;   ///< P_E'(y*)
+  bool stable = false;
+};
+
+/// An interval of the last axis over which a stable fixed point exists, with its end kinds.
+struct StableInterval {
+  double lo = 0, hi = 0;
+  BoundaryKind lo_kind = BoundaryKind::range, hi_kind = BoundaryKind::range;
+};
+
+/// The boundaries of one row.
+struct RowBoundaries {
+  std::vector<double> row_values;         ///< the other axes' values (axis units), in axis order
+  std::vector<Boundary> boundaries;       ///< ascending value
+  std::vector<std::vector<BranchPoint>> branches;
+  std::vector<StableInterval> stable;     ///< the union of the stable segments, ascending
+  std::uint64_t strides = 0;              ///< strides spent by the continuation
+};
+
+struct BoundaryOptions {
+  int threads = 0;     ///< 0: all cores
+  bool quiet = false;  ///< no progress line
+};
+
+struct BoundaryResult {
+  std::string param;                   ///< the last axis' name
+  std::string units;                   ///< its units
+  double lo = 0, hi = 0;               ///< its range
+  std::vector<std::string> row_params; ///< the other axes' names
+  std::vector<RowBoundaries> rows;     ///< in the grid's C order
+};
+
+/// The boundaries of every row of `sweep` (an apex_height axis is dropped as in the atlas).
+/// Throws InputError when the sweep has no axis, its last axis is apex_height or has fewer than
+/// two values, or a row is not conservative (c or tau nonzero).
+BoundaryResult find_boundaries(const Sweep& sweep, const BoundaryOptions& options);
+
+/// "k = 20000: stable for gamma_td_deg in [21.1464, 23.6945] (flip .. fold)", one line per row.
+std::string describe_row(const BoundaryResult& r, std::size_t row);
+
+/// Write the boundaries (one record per boundary: the other axes' values, param, value, kind,
+/// apex_height, apex_speed, multiplier_real, multiplier_imag, stable_side) as CSV or HDF5 by
+/// the extension of `path` (HDF5 also the branches); through `path.partial` and a rename.
+void write_boundaries(const std::string& path, const BoundaryResult& r, const std::string& sweep_json);
+
+}  // namespace slipsweep
