@@ -81,7 +81,7 @@ struct Node {
 class Tracer {
  public:
   Tracer(RowMap& map, double lo, double hi) : m_(map), lo_(lo), hi_(hi), span_(hi - lo) {
-    ys_ = 0.01 * map.l0();
+    ys_ = 0.1 * map.l0();
     hy_ = 1e-6 * map.l0();
     hp_ = 1e-7 * span_;
   }
@@ -276,7 +276,7 @@ class RowSolver {
     double v;
     if (std::isnan(p) || !mval(p, v)) return false;
     e = {BoundaryKind::fold, p, at, t_.multiplier(at, p), !max_fold};
-    return true;
+    return p >= lo_ && p <= hi_ && std::abs(e.multiplier - 1.0) < 1e-3;  // a fold inside the range
   }
 
   /// Graze after the last node n of a branch traced along dir: the zero of g at touchdown height.
@@ -308,8 +308,10 @@ class RowSolver {
   std::vector<Item> trace(const Node& s, double dir) {
     std::vector<Item> items;
     Node n = s;
-    double ds = 0.004, d = dir;
-    const double ds_max = 0.01;
+    n.ty *= dir, n.tp *= dir;  // every node's tangent points along the way
+    double ds = 0.005;
+    const double d = 1.0;
+    const double ds_max = 0.02;
     for (int k = 0; k < 3000; ++k) {
       Node x;
       int it = 0;
@@ -329,6 +331,7 @@ class RowSolver {
         Node z;
         z.p = pe;
         if (t_.root_at(pe, n.y + w * (x.y - n.y), n.gy + w * (x.gy - n.gy), z.y) && t_.derivatives(z)) {
+          if (z.ty * n.ty + z.tp * n.tp < 0) z.ty = -z.ty, z.tp = -z.tp;
           events(n, z, items);
           items.push_back({false, z, {}});
         }
@@ -338,7 +341,6 @@ class RowSolver {
       events(n, x, items);
       items.push_back({false, x, {}});
       n = x;
-      d = 1.0;  // x's tangent points along the way
       if (it <= 3) ds = std::min(ds * 1.5, ds_max);
     }
     items.push_back({true, {}, {BoundaryKind::end, n.p, n.y, n.lambda(), false}});
