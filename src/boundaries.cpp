@@ -101,14 +101,19 @@ class Tracer {
     return std::isfinite(norm) && norm > 0;
   }
 
-  /// The multiplier P_E'(y) at a fixed point, Richardson-extrapolated central differences.
+  /// The multiplier P_E'(y) at a fixed point: central differences at h and h/2, Richardson-
+  /// extrapolated, in s = sqrt(y - l0 cos gamma_td) (the touchdown speed is linear in s, so
+  /// P_E is smooth in s while its slope in y grows like 1/s near touchdown height), then
+  /// P_E'(y) = dP/ds / (2 s).
   double multiplier(double y, double p) {
-    double h = std::min(4e-5 * m_.l0(), 0.25 * (y - m_.y_touchdown(p)));
-    for (; h > 1e-9 * m_.l0(); h *= 0.1) {
+    const double y_td = m_.y_touchdown(p), s0 = std::sqrt(y - y_td);
+    const auto at = [&](double s, double& v) { return m_.g(y_td + s * s, p, v) && (v += y_td + s * s - y, true); };
+    for (double h = std::min(1e-4 * std::sqrt(m_.l0()), 0.25 * s0); h > 1e-9; h *= 0.1) {
       double a, b, c, d;
-      if (m_.g(y + h, p, a) && m_.g(y - h, p, b) && m_.g(y + 0.5 * h, p, c) && m_.g(y - 0.5 * h, p, d)) {
+      if (at(s0 + h, a) && at(s0 - h, b) && at(s0 + 0.5 * h, c) && at(s0 - 0.5 * h, d)) {
+        // a..d are P_E - y(s0): differences of P_E
         const double d1 = (a - b) / (2 * h), d2 = (c - d) / h;
-        return (4.0 * d2 - d1) / 3.0 + 1.0;
+        return (4.0 * d2 - d1) / 3.0 / (2.0 * s0);
       }
     }
     return kNaN;
