@@ -536,6 +536,9 @@ int cmd_boundaries(const std::string& sweep_path, std::string out, int threads, 
     const std::size_t dot = out.rfind(".h5");
     out = (dot == std::string::npos ? out : out.substr(0, dot)) + "_boundaries.h5";
   }
+  const auto ends = [&](const char* tail) { return out.size() >= std::strlen(tail) && out.ends_with(tail); };
+  if (!ends(".h5") && !ends(".hdf5") && !ends(".csv"))
+    throw InputError("-o " + out + ": unknown extension (use .h5, .hdf5 or .csv)");
   if (!force && std::filesystem::exists(out))
     throw InputError("-o " + out + ": exists; give --force to overwrite it");
   BoundaryOptions options;

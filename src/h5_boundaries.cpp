@@ -107,11 +107,11 @@ void write_h5(const std::string& tmp, const std::string& path, const BoundaryRes
     const hid_t fid = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
     if (fid < 0) throw RuntimeError("cannot create the file: " + h5::reason());
     h5::Obj file(fid, H5Fclose);
-    h5::write_attr_cstring(fid, "kind", "slipsweep boundaries");
-    h5::write_attr_cstring(fid, "sweep", sweep_json);
-    h5::write_attr_cstring(fid, "slipsweep_version", SLIPSWEEP_VERSION);
-    h5::write_attr_cstring(fid, "param", r.param);
-    h5::write_attr_cstring(fid, "param_units", r.units);
+    h5::write_attr_string(fid, "kind", "slipsweep boundaries");
+    h5::write_attr_string(fid, "sweep", sweep_json);
+    h5::write_attr_string(fid, "slipsweep_version", SLIPSWEEP_VERSION);
+    h5::write_attr_string(fid, "param", r.param);
+    h5::write_attr_string(fid, "param_units", r.units);
     for (std::size_t i = 0; i < c.names.size(); ++i) {
       if (c.names[i] == "param" || c.names[i] == "kind" || c.names[i] == "stable_side") {
         dataset_text(fid, c.names[i], c.texts[i]);

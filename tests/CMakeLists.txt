@@ -97,3 +97,10 @@ if(SLIPSWEEP_PYTHON)
            $<TARGET_FILE:slipsweep>)
   set_tests_properties(fixedpoints_cli PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS python)
 endif()
+
+# Stability boundaries end to end (slipsweep boundaries: CSV, HDF5, refusals).
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME boundaries_cli COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_boundaries_cli.py
+           $<TARGET_FILE:slipsweep>)
+  set_tests_properties(boundaries_cli PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS python)
+endif()

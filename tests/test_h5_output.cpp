@@ -1390,7 +1390,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 /// 0.9 + 0.001 f + 0.1 i, speed 5 - 0.01 f, multiplier m = re -+ 0.1 i j, re = 0.5 - 0.2 i - 0.3 (f % 3),
 /// the second NaN (real and imaginary) on the 1-D map (even f).
 struct AtlasCell {
-  std::uint8_t count, map_dimension;
+  std::uint8_t count, map_dimension, undecided;
   std::uint64_t steps;
   double height[3], speed[3], radius[3], re[3][2], im[3][2];
   std::uint8_t stable[3];
@@ -1400,6 +1400,7 @@ AtlasCell atlas_cell(std::size_t f) {
   c.count = static_cast<std::uint8_t>(f % 5);
   c.map_dimension = f % 2 == 1 ? 2 : 1;
   c.steps = (std::uint64_t{1} << 40) + 11 * f;
+  c.undecided = f % 4 == 2 ? 1 : 0;
   for (int i = 0; i < 3; ++i) {
     const bool there = i < c.count;
     const double re = 0.5 - 0.2 * i - 0.3 * double(f % 3);
@@ -1438,6 +1439,7 @@ std::uint64_t expected_atlas_checksum(std::size_t begin, std::size_t end) {
   for (const AtlasCell& c : cells) for (double x : c.radius) d(x);
   for (const AtlasCell& c : cells) for (std::uint8_t s : c.stable) put(s, 1);
   for (const AtlasCell& c : cells) put(c.map_dimension, 1);
+  for (const AtlasCell& c : cells) put(c.undecided, 1);
   for (const AtlasCell& c : cells) put(c.steps, 8);
   return h;
 }
@@ -1494,6 +1496,7 @@ TEST_CASE("h5: an atlas file: trailing dimensions, index scales, values, checksu
   const auto count = read_all<std::uint8_t>(f, "fixed_point_count", H5T_NATIVE_UINT8);
   const auto dim = read_all<std::uint8_t>(f, "fixed_point_map_dimension", H5T_NATIVE_UINT8);
   const auto steps = read_all<std::uint64_t>(f, "steps", H5T_NATIVE_UINT64);
+  const auto undecided = read_all<std::uint8_t>(f, "fixed_point_undecided", H5T_NATIVE_UINT8);
   const auto height = read_all<double>(f, "fixed_point_apex_height", H5T_NATIVE_DOUBLE);
   const auto speed = read_all<double>(f, "fixed_point_apex_speed", H5T_NATIVE_DOUBLE);
   const auto radius = read_all<double>(f, "fixed_point_spectral_radius", H5T_NATIVE_DOUBLE);
@@ -1506,6 +1509,7 @@ TEST_CASE("h5: an atlas file: trailing dimensions, index scales, values, checksu
     if (c >= 5 && c < 9) {  // unit 2: missing everywhere
       CHECK(count[c] == 255);
       CHECK(dim[c] == 255);
+      CHECK(undecided[c] == 255);
       CHECK(steps[c] == 18446744073709551615ull);
       for (std::size_t i = 0; i < 3; ++i) CHECK((std::isnan(height[3 * c + i]) && stable[3 * c + i] == 255));
       continue;
@@ -1513,6 +1517,7 @@ TEST_CASE("h5: an atlas file: trailing dimensions, index scales, values, checksu
     const AtlasCell e = atlas_cell(c);
     CHECK(count[c] == e.count);
     CHECK(dim[c] == e.map_dimension);
+    CHECK(undecided[c] == e.undecided);
     CHECK(steps[c] == e.steps);
     bool any_stable = false;
     for (std::size_t i = 0; i < 3; ++i) {

@@ -54,12 +54,13 @@ inline void write_unit(ResultFile& file, std::size_t unit) {
 /// The synthetic fixed points of cell `f`: found = f % 5 distinct fixed points (more than
 /// max_fixed_points = 3 for f % 5 = 4), map 2-D for odd f; fixed point i at apex height
 /// 0.9 + 0.001 f + 0.1 i, speed 5 - 0.01 f, multipliers (0.5 - 0.2 i) +- 0.1 i j (the second NaN
-/// on the 1-D map), spectral radius their modulus, stable when it is < 1; steps 2^40 + 11 f.
+/// on the 1-D map), spectral radius their modulus, stable when it is < 1; steps 2^40 + 11 f; undecided for f % 4 = 2.
 inline FixedPointResult synthetic_fixed_points(std::size_t f) {
   FixedPointResult r;
   r.two_dimensional = f % 2 == 1;
   r.found = static_cast<std::uint32_t>(f % 5);
   r.steps = (std::uint64_t{1} << 40) + 11 * f;
+  r.undecided = f % 4 == 2;
   for (std::uint32_t i = 0; i < r.found && i < 3; ++i) {
     FixedPoint p;
     p.apex_height = 0.9 + 0.001 * double(f) + 0.1 * i;

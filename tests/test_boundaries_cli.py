@@ -1,0 +1,97 @@
+#!/usr/bin/env python3
+"""`slipsweep boundaries` end to end: the CSV's exact columns and the report line, the HDF5
+file (1-D datasets along `boundary`, the branches, the sweep and version as attributes) with
+the same records, the same file at 1 and 2 threads, an existing output refused without
+--force, and bad input (exit 2, one line, no output).
+
+Usage: test_boundaries_cli.py SLIPSWEEP_BINARY
+"""
+
+import csv
+import json
+import os
+
+import testlib
+
+np, h5py = testlib.require("numpy", "h5py")
+
+SWEEP = {
+    "name": "bnd_small",
+    "model": {"m": 80, "l0": 1.0, "g": 9.81, "c": 0, "tau": 0, "energy": 1784.8, "apex_height": 1.0},
+    "axes": [{"param": "k", "values": [20000, 30000]},
+             {"param": "gamma_td_deg", "linspace": [10, 40, 31]}],
+}
+COLUMNS = ["k", "param", "value", "kind", "apex_height", "apex_speed", "multiplier_real", "multiplier_imag",
+           "stable_side"]
+
+
+class BoundariesCommand(testlib.TempDirCase):
+    @classmethod
+    def setUpClass(cls):
+        super().setUpClass()
+        cls.sweep = os.path.join(cls.dir, "bnd.json")
+        with open(cls.sweep, "w") as f:
+            json.dump(dict(SWEEP, output=os.path.join(cls.dir, "bnd.h5")), f)
+        cls.csv = testlib.slipsweep("boundaries", cls.sweep, "-o", os.path.join(cls.dir, "b.csv"), "--quiet",
+                                    "--threads", 1)
+        cls.h5 = testlib.slipsweep("boundaries", cls.sweep, "--quiet", "--threads", 2)
+
+    def test_csv_columns_and_report(self):
+        self.assert_ok(self.csv)
+        self.assertIn("k = 20000: stable for gamma_td_deg in [21.1464, 23.6945] (flip .. fold)", self.csv.stdout)
+        self.assertIn("k = 30000: stable for gamma_td_deg in [17.1223, 19.4662] (flip .. fold)", self.csv.stdout)
+        with open(self.path("b.csv")) as f:
+            rows = list(csv.reader(f))
+        self.assertEqual(rows[0], COLUMNS)
+        self.assertEqual([(r[0], r[1], r[3], r[8]) for r in rows[1:]],
+                         [("20000", "gamma_td_deg", "flip", "above"), ("20000", "gamma_td_deg", "fold", "below"),
+                          ("30000", "gamma_td_deg", "flip", "above"), ("30000", "gamma_td_deg", "fold", "below")])
+        # a flip has multiplier -1, a fold +1
+        self.assertAlmostEqual(float(rows[1][6]), -1.0, places=6)
+        self.assertAlmostEqual(float(rows[2][6]), 1.0, places=5)
+
+    def test_h5_same_records_and_attributes(self):
+        self.assert_ok(self.h5)
+        path = self.path("bnd_boundaries.h5")
+        with open(self.path("b.csv")) as f:
+            rows = list(csv.reader(f))[1:]
+        with h5py.File(path, "r") as f:
+            text = lambda v: v.decode() if isinstance(v, bytes) else v
+            self.assertEqual(text(f.attrs["kind"]), "slipsweep boundaries")
+            self.assertEqual(json.loads(text(f.attrs["sweep"]))["axes"][1]["param"], "gamma_td_deg")
+            self.assertTrue(text(f.attrs["slipsweep_version"]))
+            for name in COLUMNS:
+                self.assertEqual(f[name].shape, (len(rows),), name)
+            # the same bits at 1 and 2 threads (CSV %.17g round-trips)
+            np.testing.assert_array_equal(f["value"][()], [float(r[2]) for r in rows])
+            self.assertEqual([k.decode() for k in f["kind"][()]], [r[3] for r in rows])
+            b = f["branches"]
+            self.assertGreater(len(b["param"]), 10)
+            stable = b["stable"][()] == 1
+            p = b["param"][()][(b["row"][()] == 0) & stable]
+            self.assertGreaterEqual(p.min(), float(rows[0][2]) - 1e-9)
+            self.assertLessEqual(p.max(), float(rows[1][2]) + 1e-9)
+
+    def test_existing_output_refused_without_force(self):
+        out = self.path("exists.csv")
+        with open(out, "w") as f:
+            f.write("keep\n")
+        self.assert_input_error(testlib.slipsweep("boundaries", self.sweep, "-o", out, "--quiet"), "exists", "--force")
+        with open(out) as f:
+            self.assertEqual(f.read(), "keep\n")
+
+    def test_bad_input(self):
+        bad = self.path("damped.json")
+        with open(bad, "w") as f:
+            json.dump(dict(SWEEP, model=dict(SWEEP["model"], c=5)), f)
+        out = self.path("damped.csv")
+        self.assert_input_error(testlib.slipsweep("boundaries", bad, "-o", out, "--quiet"), "c or tau nonzero")
+        self.assertFalse(os.path.exists(out))
+        self.assertFalse(os.path.exists(out + ".partial"))
+        self.assert_input_error(testlib.slipsweep("boundaries", self.sweep, "-o", self.path("x.txt"), "--quiet"),
+                                "unknown extension")
+        self.assertFalse(os.path.exists(self.path("x.txt")))
+
+
+if __name__ == "__main__":
+    testlib.main("SLIPSWEEP_BINARY")
