@@ -123,9 +123,11 @@ void write_h5(const std::string& tmp, const std::string& path, const BoundaryRes
     }
     // The branches, flattened along branch_point: row, branch (within the row), and the points.
     std::vector<double> row, branch, param, y, v, mu, stable;
+    std::vector<std::vector<double>> others(r.row_params.size());
     for (std::size_t i = 0; i < r.rows.size(); ++i)
       for (std::size_t b = 0; b < r.rows[i].branches.size(); ++b)
         for (const BranchPoint& q : r.rows[i].branches[b]) {
+          for (std::size_t a = 0; a < others.size(); ++a) others[a].push_back(r.rows[i].row_values[a]);
           row.push_back(double(i)), branch.push_back(double(b)), param.push_back(q.param);
           y.push_back(q.apex_height), v.push_back(q.apex_speed), mu.push_back(q.multiplier);
           stable.push_back(q.stable ? 1.0 : 0.0);
@@ -133,6 +135,7 @@ void write_h5(const std::string& tmp, const std::string& path, const BoundaryRes
     h5::Obj g{h5::check_id(H5Gcreate2(fid, "branches", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "creating /branches"),
               H5Gclose};
     dataset_f64(g.get(), "row", row, "1");
+    for (std::size_t a = 0; a < others.size(); ++a) dataset_f64(g.get(), r.row_params[a], others[a], "");
     dataset_f64(g.get(), "branch", branch, "1");
     dataset_f64(g.get(), "param", param, r.units.c_str());
     dataset_f64(g.get(), "apex_height", y, "m");

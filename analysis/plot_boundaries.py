@@ -1,0 +1,122 @@
+#!/usr/bin/env python3
+"""Plot the stability boundaries of `slipsweep boundaries` (HDF5).
+
+Two modes:
+  plot_boundaries.py results/boundaries_5ms_boundaries.h5 -o bounds.png [--atlas ATLAS.h5]
+      every boundary in the plane (row axis, last axis), marker by kind (flip, fold, graze,
+      end), the stable intervals as bars; with --atlas, over the atlas map of the same sweep
+      (cells with a stable fixed point shaded). Needs one other axis (a 2-axis sweep).
+  plot_boundaries.py results/boundaries_5ms_boundaries.h5 -o bif.png --row 2
+      the bifurcation diagram of one row: fixed-point apex height against the last axis, stable
+      branches solid, unstable dashed, the boundaries marked.
+"""
+
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+import slipsweep_env  # noqa: E402  (standard library only)
+
+slipsweep_env.require_packages()  # numpy, h5py, matplotlib: or re-exec, or one line and exit 2
+
+import json  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+import slipsweep_cli as cli  # noqa: E402
+import slipsweep_figure as fig_out  # noqa: E402
+import slipsweep_hdf5 as h5  # noqa: E402
+from slipsweep_cli import InputError  # noqa: E402
+
+KIND = "slipsweep boundaries"
+MARKERS = {"flip": ("v", "#d62728"), "fold": ("o", "#1f77b4"), "graze": ("s", "#2ca02c"),
+           "end": ("x", "#7f7f7f"), "neimark_sacker": ("D", "#9467bd")}
+
+
+def text(v):
+    return v.decode() if isinstance(v, bytes) else str(v)
+
+
+def build_parser():
+    p = cli.ArgumentParser(description="Plot the boundaries of `slipsweep boundaries`: over the plane of "
+                                       "the sweep, or one row's bifurcation diagram (--row).")
+    p.add_argument("boundaries", help="HDF5 file written by slipsweep boundaries")
+    cli.add_output_arguments(p, (8.0, 6.0))
+    p.add_argument("--row", type=int, default=None, help="the bifurcation diagram of this row (grid order)")
+    p.add_argument("--atlas", default=None, help="atlas (slipsweep fixedpoints) of the same sweep to draw under")
+    return p
+
+
+def main():
+    args = build_parser().parse_args()
+    fmt = cli.check_output_arguments(args)
+    f = h5.open_hdf5(args.boundaries, "boundaries")
+    with f:
+        if text(f.attrs.get("kind", "")) != KIND:
+            raise InputError(f"{args.boundaries}: not a boundaries file (kind {text(f.attrs.get('kind', ''))!r})")
+        sweep = json.loads(text(f.attrs["sweep"]))
+        param = text(f.attrs["param"])
+        units = text(f.attrs.get("param_units", ""))
+        names = [a["param"] for a in sweep["axes"] if a["param"] != "apex_height"]
+        others = names[:-1]
+        value = f["value"][()]
+        kind = np.array([text(k) for k in f["kind"][()]])
+        height = f["apex_height"][()]
+        row_values = {n: f[n][()] for n in others}
+        b = {k: f["branches"][k][()] for k in f["branches"]}
+    fig = fig_out.new_figure(args, (8.0, 6.0))
+    ax = fig.subplots()
+    xlabel = f"{param} [{units}]" if units else param
+    stats = {}
+    if args.row is not None:
+        sel = b["row"] == args.row
+        if not sel.any():
+            raise InputError(f"--row {args.row}: no branch in that row (rows 0..{int(b['row'].max())})")
+        for br in np.unique(b["branch"][sel]):
+            s = sel & (b["branch"] == br)
+            p, y, st = b["param"][s], b["apex_height"][s], b["stable"][s] == 1
+            for mask, style in ((st, "-"), (~st, "--")):
+                yy = np.where(mask, y, np.nan)
+                ax.plot(p, yy, style, color="k", lw=1.2)
+        ax.set_ylabel("fixed point apex height y* [m]")
+        title = f"row {args.row}: fixed points (stable solid, unstable dashed)"
+        # the row's records: those with its values of the other axes
+        picked = np.ones(len(value), bool)
+        for n in others:
+            here = b[n][sel][0]
+            picked &= row_values[n] == here
+            title += f", {n} = {here:g}"
+        for k, (m, c) in MARKERS.items():
+            s = picked & (kind == k)
+            if s.any():
+                ax.plot(value[s], height[s], m, color=c, label=k, ms=7)
+        stats = {"row": args.row, "boundaries": int(picked.sum())}
+    else:
+        if len(others) != 1:
+            raise InputError(f"{args.boundaries}: the plane needs exactly one other axis (the sweep has "
+                             f"{len(others)}: {', '.join(others) or 'none'}); use --row")
+        yname = others[0]
+        if args.atlas:
+            a = h5.open_hdf5(args.atlas, "stability atlas")
+            with a:
+                st = (a["fixed_point_stable"][()] == 1).any(axis=-1)
+                ys, xs = a[yname][()], a[param][()]
+            ax.pcolormesh(xs, ys, st.astype(float), cmap="Greys", vmin=0, vmax=3, shading="nearest")
+        for k, (m, c) in MARKERS.items():
+            s = kind == k
+            if s.any():
+                ax.plot(value[s], row_values[yname][s], m, color=c, label=f"{k} ({int(s.sum())})", ms=5)
+        ax.set_ylabel(yname)
+        title = f"stability boundaries along {param}"
+        stats = {k: int((kind == k).sum()) for k in MARKERS}
+    ax.set_xlabel(xlabel)
+    ax.legend(loc="best")
+    fig_out.suptitle(fig, args.title or title)
+    if args.stats_json:
+        fig_out.write_json(args.stats_json, stats)
+    fig_out.save_figure(fig, args, fmt)
+    return 0
+
+
+if __name__ == "__main__":
+    cli.run(main)
