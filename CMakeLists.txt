@@ -59,6 +59,7 @@ add_library(slipsweep_core
   src/search_1d.cpp
   src/atlas.cpp
   src/boundaries.cpp
+  src/boundaries_existence.cpp
   src/h5_boundaries.cpp
   src/records.cpp
   src/atlas_json.cpp

@@ -12,6 +12,7 @@
 #include "slipsweep/atlas.hpp"
 #include "slipsweep/engine.hpp"
 #include "slipsweep/fixedpoints.hpp"
+#include "boundaries_row.hpp"
 
 namespace slipsweep {
 
@@ -401,6 +402,8 @@ class SeedQueue final : public FixedPointQueue {
   std::vector<FixedPointResult> results;
 };
 
+}  // namespace
+
 RowBoundaries solve_row(const Sweep& grid, std::size_t row) {
   const Axis& axis = grid.axes.back();
   const std::size_t n = axis.values.size();
@@ -495,6 +498,8 @@ RowBoundaries solve_row(const Sweep& grid, std::size_t row) {
   return out;
 }
 
+namespace {
+
 std::string format_value(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.6g", v);
@@ -546,6 +551,7 @@ BoundaryResult find_boundaries(const Sweep& sweep, const BoundaryOptions& option
   for (std::thread& t : pool) t.join();
   if (!options.quiet) std::fprintf(stderr, "\n");
   if (error) std::rethrow_exception(error);
+  if (grid.axes.size() == 2) r.existence = existence_limits(grid, r.rows);
   return r;
 }
 
@@ -564,6 +570,14 @@ std::string describe_row(const BoundaryResult& r, std::size_t row) {
          " .. " + boundary_kind_name(iv.hi_kind) + ")";
   }
   return s;
+}
+
+std::string describe_limit(const BoundaryResult& r, const ExistenceLimit& e) {
+  char b[256];
+  std::snprintf(b, sizeof b, "%s: a stable interval of %s exists %s %s = %.9g (between the rows at %s and %s)",
+                r.row_params.at(0).c_str(), r.param.c_str(), e.stable_above ? "above" : "below",
+                r.row_params.at(0).c_str(), e.value, format_value(e.row_lo).c_str(), format_value(e.row_hi).c_str());
+  return b;
 }
 
 }  // namespace slipsweep

@@ -550,6 +550,7 @@ int cmd_boundaries(const std::string& sweep_path, std::string out, int threads, 
   for (const RowBoundaries& row : r.rows) count += row.boundaries.size();
   std::printf("%s: wrote %s (%zu boundaries in %zu rows)\n", sweep.name.c_str(), out.c_str(), count, r.rows.size());
   for (std::size_t i = 0; i < r.rows.size(); ++i) std::printf("%s\n", describe_row(r, i).c_str());
+  for (const ExistenceLimit& e : r.existence) std::printf("%s\n", describe_limit(r, e).c_str());
   return 0;
 }
 

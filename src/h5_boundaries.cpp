@@ -143,6 +143,18 @@ void write_h5(const std::string& tmp, const std::string& path, const BoundaryRes
     dataset_f64(g.get(), "multiplier", mu, "1");
     dataset_f64(g.get(), "stable", stable, "1");
     g.close();
+    // The existence limits along the outer axis (2-axis sweeps).
+    std::vector<double> ev, elo, ehi, eabove;
+    for (const ExistenceLimit& e : r.existence)
+      ev.push_back(e.value), elo.push_back(e.row_lo), ehi.push_back(e.row_hi), eabove.push_back(e.stable_above);
+    h5::Obj x{h5::check_id(H5Gcreate2(fid, "existence", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "creating /existence"),
+              H5Gclose};
+    h5::write_attr_string(x.get(), "param", r.row_params.empty() ? "" : r.row_params.front());
+    dataset_f64(x.get(), "value", ev, "");
+    dataset_f64(x.get(), "row_lo", elo, "");
+    dataset_f64(x.get(), "row_hi", ehi, "");
+    dataset_f64(x.get(), "stable_above", eabove, "1");
+    x.close();
     if (file.close() < 0) h5::fail("closing the file");
   });
 }

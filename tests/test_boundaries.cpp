@@ -173,3 +173,21 @@ TEST_CASE("boundaries: bad sweeps are refused with the reason", "[boundaries]") 
   const Sweep one = parse_sweep(R"({"name": "o", "model": {"m": 80, "l0": 1, "g": 9.81, "k": 20000, "c": 0, "tau": 0, "energy": 1784.8, "apex_height": 1}, "axes": [{"param": "gamma_td_deg", "values": [22]}]})", "o");
   CHECK_THROWS_WITH(find_boundaries(one, BoundaryOptions{1, true}), Catch::Contains("at least 2"));
 }
+
+TEST_CASE("boundaries: the least k with a stable interval in gamma_td_deg [36, 40], against the reference flip",
+          "[boundaries]") {
+  // At 5 m/s the band's flip edge moves up with falling k and leaves the range at 40 deg: the
+  // existence limit along k is where the reference's flip is at 40 deg.
+  const double energy = 1784.8;
+  const Sweep s = parse_sweep(sweep_json("[6000, 6300, 6600, 7000]", energy, "[36, 40, 17]"), "rows");
+  const BoundaryResult r = find_boundaries(s, BoundaryOptions{2, true});
+  REQUIRE(r.existence.size() == 1);
+  const ExistenceLimit& e = r.existence[0];
+  CHECK(e.stable_above);
+  CHECK(e.row_lo == 6300);
+  CHECK(e.row_hi == 6600);
+  // d(flip)/dk is about -3.8e-3 deg per N/m: 1e-6 relative in k is 2.4e-5 deg.
+  const double flip = ref_flip(e.value, energy, 39.8, 40.2, 0.80);
+  CHECK(std::abs(flip - 40.0) < 1e-4);
+  CHECK(describe_limit(r, e).rfind("k: a stable interval of gamma_td_deg exists above k = 6383.2", 0) == 0);
+}

@@ -63,6 +63,15 @@ struct RowBoundaries {
   std::uint64_t strides = 0;              ///< strides spent by the continuation
 };
 
+/// An end of the outer axis' range over which a stable interval exists (2-axis sweeps): the
+/// outer value between two neighbouring rows, one with a stable interval and one without,
+/// refined by bisection on the outer parameter to 1e-6 relative.
+struct ExistenceLimit {
+  double value = 0;             ///< the outer axis' value, in its units
+  double row_lo = 0, row_hi = 0;  ///< the grid rows it lies between
+  bool stable_above = false;    ///< a stable interval exists above `value` (else below)
+};
+
 struct BoundaryOptions {
   int threads = 0;     ///< 0: all cores
   bool quiet = false;  ///< no progress line
@@ -74,6 +83,7 @@ struct BoundaryResult {
   double lo = 0, hi = 0;               ///< its range
   std::vector<std::string> row_params; ///< the other axes' names
   std::vector<RowBoundaries> rows;     ///< in the grid's C order
+  std::vector<ExistenceLimit> existence;  ///< along the outer axis of a 2-axis sweep, ascending
 };
 
 /// The boundaries of every row of `sweep` (an apex_height axis is dropped as in the atlas).
@@ -83,6 +93,9 @@ BoundaryResult find_boundaries(const Sweep& sweep, const BoundaryOptions& option
 
 /// "k = 20000: stable for gamma_td_deg in [21.1464, 23.6945] (flip .. fold)", one line per row.
 std::string describe_row(const BoundaryResult& r, std::size_t row);
+
+/// "k: a stable interval of gamma_td_deg exists above k = 4321.5 (between the rows at 4000 and 5000)".
+std::string describe_limit(const BoundaryResult& r, const ExistenceLimit& e);
 
 /// Write the boundaries (one record per boundary: the other axes' values, param, value, kind,
 /// apex_height, apex_speed, multiplier_real, multiplier_imag, stable_side) as CSV or HDF5 by
