@@ -72,6 +72,27 @@ class BoundariesCommand(testlib.TempDirCase):
             self.assertGreaterEqual(p.min(), float(rows[0][2]) - 1e-9)
             self.assertLessEqual(p.max(), float(rows[1][2]) + 1e-9)
 
+    def test_plots(self):
+        self.assert_ok(self.h5)
+        plot = os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "analysis", "plot_boundaries.py")
+        path = self.path("bnd_boundaries.h5")
+        atlas = self.path("atlas.h5")
+        self.assert_ok(testlib.slipsweep("fixedpoints", self.sweep, "-o", atlas, "--quiet"))
+        r = testlib.run([testlib.sys.executable, plot, path, "-o", self.path("row.png"), "--row", "1",
+                         "--stats-json", self.path("row.json")])
+        self.assert_ok(r)
+        with open(self.path("row.json")) as f:
+            self.assertEqual(json.load(f), {"row": 1, "boundaries": 2})
+        r = testlib.run([testlib.sys.executable, plot, path, "-o", self.path("plane.png"), "--atlas", atlas,
+                         "--stats-json", self.path("plane.json")])
+        self.assert_ok(r)
+        with open(self.path("plane.json")) as f:
+            stats = json.load(f)
+        self.assertEqual((stats["flip"], stats["fold"], stats["graze"]), (2, 2, 0))
+        self.assertGreater(os.path.getsize(self.path("plane.png")), 1000)
+        self.assert_input_error(testlib.run([testlib.sys.executable, plot, path, "-o", self.path("x.png"),
+                                             "--row", "7"]), "--row 7")
+
     def test_existing_output_refused_without_force(self):
         out = self.path("exists.csv")
         with open(out, "w") as f:
