@@ -95,4 +95,13 @@ TEST_CASE("atlas: closer to the fold, a pair is either resolved or the cell says
     const bool pair = r.points.size() == 2 && r.points[1].apex_height - r.points[0].apex_height < 3e-5;
     CHECK((pair || r.undecided));
   }
+  // 4e-12 deg past the fold the dip of g stays within 1e-12 m of zero: the cell says undecided
+  // (the reference agrees that g nearly touches zero there) instead of reporting no fixed point.
+  const ModelParams at_fold = cell(20000, 23.69450476777, 5.0);
+  const FixedPointResult u = find_fixed_points(at_fold, RunOptions{}, FixedPointOptions{});
+  CHECK(u.undecided);
+  CHECK(u.points.empty());
+  double dip = 1;
+  for (double y = 1.04890; y < 1.04902; y += 1e-7) dip = std::min(dip, std::abs(test::polar_residual(at_fold, y)));
+  CHECK(dip < 1e-10);
 }
