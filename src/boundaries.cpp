@@ -354,10 +354,14 @@ class RowSolver {
   }
 
   /// The events between two consecutive nodes.
+  /// A change of stability that neither locates as a flip nor as a fold is an `end` at b.
   void events(const Node& a, const Node& b, std::vector<Item>& items) {
     Event e;
+    const std::size_t before = items.size();
     if ((a.lambda() + 1 < 0) != (b.lambda() + 1 < 0) && flip(a, b, e)) items.push_back({true, {}, e});
     if ((a.tp < 0) != (b.tp < 0) && fold(a, b, e)) items.push_back({true, {}, e});
+    const bool sa = std::abs(a.lambda()) < 1.0, sb = std::abs(b.lambda()) < 1.0;
+    if (items.size() == before && sa != sb) items.push_back({true, {}, {BoundaryKind::end, b.p, b.y, b.lambda(), false}});
   }
 
   Tracer& tracer() { return t_; }
@@ -518,6 +522,8 @@ BoundaryResult find_boundaries(const Sweep& sweep, const BoundaryOptions& option
   if (last.values.size() < 2)
     throw InputError("boundaries: the last axis " + last.name + " has " + std::to_string(last.values.size()) +
                      " value; give it at least 2");
+  if (!(std::abs(last.values.back() - last.values.front()) > 0))
+    throw InputError("boundaries: the last axis " + last.name + " spans no range (its first and last values are equal)");
   BoundaryResult r;
   r.param = last.name, r.units = last.units;
   r.lo = std::min(last.values.front(), last.values.back()), r.hi = std::max(last.values.front(), last.values.back());

@@ -172,6 +172,10 @@ TEST_CASE("boundaries: bad sweeps are refused with the reason", "[boundaries]") 
   CHECK_THROWS_WITH(find_boundaries(damped, BoundaryOptions{1, true}), Catch::Contains("c or tau nonzero"));
   const Sweep one = parse_sweep(R"({"name": "o", "model": {"m": 80, "l0": 1, "g": 9.81, "k": 20000, "c": 0, "tau": 0, "energy": 1784.8, "apex_height": 1}, "axes": [{"param": "gamma_td_deg", "values": [22]}]})", "o");
   CHECK_THROWS_WITH(find_boundaries(one, BoundaryOptions{1, true}), Catch::Contains("at least 2"));
+  const Sweep flat = parse_sweep(
+      R"({"name": "f", "model": {"m": 80, "l0": 1, "g": 9.81, "k": 20000, "c": 0, "tau": 0, "energy": 1784.8, "apex_height": 1}, "axes": [{"param": "gamma_td_deg", "values": [22, 22]}]})",
+      "f");
+  CHECK_THROWS_WITH(find_boundaries(flat, BoundaryOptions{1, true}), Catch::Contains("spans no range"));
 }
 
 TEST_CASE("boundaries: the least k with a stable interval in gamma_td_deg [36, 40], against the reference flip",
