@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "slipsweep/atlas.hpp"
+#include "slipsweep/boundaries.hpp"
 #include "slipsweep/batch.hpp"
 #include "slipsweep/engine.hpp"
 #include "slipsweep/fixedpoints.hpp"
@@ -239,6 +240,16 @@ int run_bench(const BenchOptions& options) {
       m.seconds = std::min(m.seconds, seconds);
       if (&out != &atlas_reference) identical = identical && same_atlas(atlas_reference, out);
     }
+  }
+  // Boundaries along the last axis of the thinned grid (its rows side by side), once.
+  try {
+    const Clock::time_point t0 = Clock::now();
+    const BoundaryResult b = find_boundaries(atlas_grid, BoundaryOptions{all, true});
+    BenchRow m{"boundaries", all, seconds_since(t0), b.rows.size(), 0};  // runs/s = rows/s
+    for (const RowBoundaries& row : b.rows) m.steps += row.steps;
+    rows.push_back(m);
+  } catch (const InputError& e) {  // a workload with damped or torqued cells
+    std::printf("no boundaries row: %s\n", e.what());
   }
   for (const Kernel* k : {&kernel, &roof})
     for (double c : k->checksum)

@@ -49,7 +49,6 @@ class RowMap {
   bool g(double y, double p, double& out) {
     const ApexMap m(params(p), o_);
     Apex next;
-    std::uint64_t steps = 0;
     ++strides;
     if (!m.stride_at_energy(y, next, steps)) return false;
     out = next.height - y;
@@ -61,7 +60,7 @@ class RowMap {
     return std::sqrt(2.0 * (q.energy / q.m - q.g * y));
   }
   double l0() const { return l0_; }
-  std::uint64_t strides = 0;
+  std::uint64_t strides = 0, steps = 0;  ///< strides and RK4 steps spent
 
  private:
   mutable Sweep sweep_;  // the grid with the last axis reduced to one value
@@ -499,6 +498,8 @@ RowBoundaries solve_row(const Sweep& grid, std::size_t row) {
   }
   out.stable = merged;
   out.strides = map.strides;
+  out.steps = map.steps;
+  for (const FixedPointResult& s : seeds.results) out.steps += s.steps;
   return out;
 }
 

@@ -424,7 +424,10 @@ class Cli(unittest.TestCase):
         self.assertEqual(doc["sweep"], weird)
         self.assertTrue(doc["identical"])
         self.assertIsNone(doc["rows"][0]["runs_per_s"])
-        self.assertEqual([row["runs"] for row in doc["rows"][1:]], [16] * 6)  # 4 engine rows, 2 atlas rows
+        self.assertEqual([row["runs"] for row in doc["rows"][1:7]], [16] * 6)  # 4 engine rows, 2 atlas rows
+        bounds = doc["rows"][7]  # boundaries along gamma_td_deg: one run per row of k
+        self.assertEqual((bounds["name"], bounds["runs"], bounds["threads"]), ("boundaries", 4, 2))
+        self.assertGreater(bounds["rk4_steps"], 0)
         self.assertEqual(doc["atlas_cells"], 16)
         atlas = [row for row in doc["rows"] if row["name"].startswith("atlas")]
         self.assertEqual([row["threads"] for row in atlas], [1, 2])

@@ -61,6 +61,7 @@ struct RowBoundaries {
   std::vector<std::vector<BranchPoint>> branches;
   std::vector<StableInterval> stable;     ///< the union of the stable segments, ascending
   std::uint64_t strides = 0;              ///< strides spent by the continuation
+  std::uint64_t steps = 0;                ///< RK4 steps: the seeds' atlas search and the continuation
 };
 
 /// An end of the outer axis' range over which a stable interval exists (2-axis sweeps): the
