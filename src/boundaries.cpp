@@ -238,7 +238,7 @@ class RowSolver {
     double x1 = yb - r * (yb - ya), x2 = ya + r * (yb - ya), f1, f2;
     if (!m_.g(x1, p, f1) || !m_.g(x2, p, f2)) return false;
     f1 *= sigma, f2 *= sigma;
-    while (yb - ya > 1e-10 * m_.l0()) {
+    while (yb - ya > 1e-8 * m_.l0()) {  // the extremum's value is off by g_yy (1e-8 l0)^2 at most
       if (f1 > f2) {
         yb = x2, x2 = x1, f2 = f1, x1 = yb - r * (yb - ya);
         if (!m_.g(x1, p, f1)) return false;
