@@ -316,11 +316,19 @@ class RowSolver {
     n.ty *= dir, n.tp *= dir;  // every node's tangent points along the way
     double ds = 0.005;
     const double d = 1.0;
-    const double ds_max = 0.02;
+    const double ds_max = 0.1;
     for (int k = 0; k < 3000; ++k) {
       Node x;
       int it = 0;
-      if (!t_.step(n, ds, d, x, it)) {
+      bool ok = t_.step(n, ds, d, x, it);
+      // The multiplier may change by at most 0.2 (relative beyond |lambda| = 1) per step, so
+      // that no pair of crossings of -1 or +1 hides between two points.
+      const double dl = std::abs(x.lambda() - n.lambda());
+      if (ok && dl > 0.2 * std::max(1.0, std::min(std::abs(x.lambda()), std::abs(n.lambda()))) && ds > 1e-6) {
+        ds *= 0.5;
+        continue;
+      }
+      if (!ok) {
         ds *= 0.5;
         if (ds > 1e-9) continue;
         // The branch ends inside the range: at touchdown height (graze), or otherwise.
