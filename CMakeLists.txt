@@ -59,6 +59,11 @@ add_library(slipsweep_core
   src/progress.cpp
   src/runner_parallel.cpp
   src/fixedpoints.cpp
+  src/search_1d.cpp
+  src/atlas.cpp
+  src/boundaries.cpp
+  src/boundaries_existence.cpp
+  src/h5_boundaries.cpp
   src/records.cpp
   src/files.cpp
   src/result_kinds.cpp

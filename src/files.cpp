@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <string>
 #include <utility>
 
@@ -145,6 +146,17 @@ void OutputLock::release() noexcept {
     ::unlink(path_.c_str());
   ::close(fd_);
   fd_ = -1;
+}
+
+SeriesOutput::SeriesOutput(const std::string& path_, bool force_) : path(path_), force(force_) {
+  hdf5 = path.ends_with(".h5") || path.ends_with(".hdf5");
+  if (!hdf5 && !path.ends_with(".csv"))
+    throw InputError("-o " + path + ": unknown extension (use .h5, .hdf5 or .csv)");
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  std::error_code ec;
+  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+  lock = OutputLock::acquire(path);
+  if (!force && entry_exists(path)) throw InputError(path + ": exists; use --force to overwrite");
 }
 
 bool entry_exists(const std::string& path) {

@@ -20,10 +20,6 @@
 namespace slipsweep {
 namespace {
 
-bool ends_with(const std::string& s, const std::string& tail) {
-  return s.size() >= tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
-}
-
 /// A series file: root attributes, then one float64 dataset per column with units and long_name
 /// (default HDF5 file properties). Errors keep HDF5's reason (h5_util).
 void write_h5(const std::string& tmp, const std::string& path, const std::vector<Column>& columns,
@@ -76,17 +72,6 @@ void write_csv(const std::string& tmp, const std::string& path, const std::vecto
 }
 
 }  // namespace
-
-SeriesOutput::SeriesOutput(const std::string& path_, bool force_) : path(path_), force(force_) {
-  hdf5 = ends_with(path, ".h5") || ends_with(path, ".hdf5");
-  if (!hdf5 && !ends_with(path, ".csv"))
-    throw InputError("-o " + path + ": unknown extension (use .h5, .hdf5 or .csv)");
-  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
-  std::error_code ec;
-  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-  lock = OutputLock::acquire(path);
-  if (!force && entry_exists(path)) throw InputError(path + ": exists; use --force to overwrite");
-}
 
 void write_series(const SeriesOutput& out, const std::vector<Column>& columns, const std::vector<Attribute>& attrs) {
   const std::string& path = out.path;

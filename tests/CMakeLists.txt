@@ -15,6 +15,8 @@ add_executable(slipsweep_tests
   test_fixedpoints.cpp
   test_files.cpp
   test_gait.cpp
+  test_fixedpoint_ends.cpp
+  test_boundaries.cpp
 )
 target_include_directories(slipsweep_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slipsweep_tests PRIVATE slipsweep_core slipsweep_cli Catch2::Catch2)
@@ -111,4 +113,11 @@ if(SLIPSWEEP_PYTHON)
   add_test(NAME fixedpoints_cli COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_fixedpoints_cli.py
            $<TARGET_FILE:slipsweep>)
   set_tests_properties(fixedpoints_cli PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS python)
+endif()
+
+# Stability boundaries end to end (slipsweep boundaries: CSV, HDF5, refusals).
+if(SLIPSWEEP_PYTHON)
+  add_test(NAME boundaries_cli COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_boundaries_cli.py
+           $<TARGET_FILE:slipsweep>)
+  set_tests_properties(boundaries_cli PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS python)
 endif()

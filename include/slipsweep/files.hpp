@@ -41,6 +41,18 @@ class OutputLock {
   std::string path_;
 };
 
+/// The output of a small one-shot file (a series file, the boundaries: HDF5 or CSV by
+/// its extension), claimed before the work that fills it: the lock on its name
+/// (files.hpp) is taken and held until destroyed, the extension checked (.h5/.hdf5 or .csv) and
+/// an existing file refused unless `force` (InputError for each).
+struct SeriesOutput {
+  SeriesOutput(const std::string& path, bool force);
+  std::string path;
+  bool force = false;
+  bool hdf5 = false;  ///< by the extension: HDF5, else CSV
+  OutputLock lock;
+};
+
 /// The lock file of output `out`.
 std::string lock_path(const std::string& out);
 

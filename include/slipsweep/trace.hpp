@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "slipsweep/files.hpp"
+#include "slipsweep/files.hpp"  // SeriesOutput
 
 #include "slipsweep/engine.hpp"
 
@@ -77,17 +77,6 @@ struct Attribute {
   std::string name;
   double number = 0;
   std::string text;  ///< used when not empty
-};
-
-/// The output of a series file, claimed before the work that fills it: the lock on its name
-/// (files.hpp) is taken and held until destroyed, the extension checked (.h5/.hdf5 or .csv) and
-/// an existing file refused unless `force` (InputError for each).
-struct SeriesOutput {
-  SeriesOutput(const std::string& path, bool force);
-  std::string path;
-  bool force = false;
-  bool hdf5 = false;  ///< by the extension: HDF5, else CSV
-  OutputLock lock;
 };
 
 /// Write columns and attributes as HDF5 (1-D datasets) or CSV ("# name = value" lines, a
