@@ -34,6 +34,11 @@ def slow_doc():
             "integrator": {"dt": 1e-8, "stance_timeout_periods": 1000}}
 
 
+# One row of the Seyfarth plane (a flip and a fold): a quick `boundaries` run.
+ROW_DOC = {"name": "row", "model": {"m": 80, "l0": 1.0, "g": 9.81, "k": 20000, "speed": 5, "apex_height": 1.0},
+           "axes": [{"param": "gamma_td_deg", "linspace": [20, 25, 6]}]}
+
+
 class Safety(testlib.TempDirCase):
     def setUp(self):
         self.work = self.path(f"{self._testMethodName}")
@@ -63,6 +68,7 @@ class Safety(testlib.TempDirCase):
 
     def test_links_at_every_name_a_command_writes(self):
         sweep = self.write("s.json", small_doc())
+        row = self.write("row.json", ROW_DOC)
         ref = self.reference(sweep, os.path.join(self.work, "ref.h5"))
         at = "k=20000,gamma_td_deg=22"
         # (command and arguments for output OUT, whether it replaces an existing OUT)
@@ -72,6 +78,8 @@ class Safety(testlib.TempDirCase):
             (lambda out: ["trace", sweep, "--at", at, "-o", out], "--force"),
             (lambda out: ["trace", sweep, "--at", at, "-o", out.replace(".h5", ".csv")], "--force"),
             (lambda out: ["returnmap", sweep, "--at", at, "-o", out, "--samples", 20], "--force"),
+            (lambda out: ["boundaries", row, "-o", out, "--quiet"], "--force"),
+            (lambda out: ["boundaries", row, "-o", out.replace(".h5", ".csv"), "--quiet"], "--force"),
         ]
         for i, (cmd, force) in enumerate(commands):
             for suffix in (".tmp", ".partial", ".lock"):
@@ -238,7 +246,8 @@ class Safety(testlib.TempDirCase):
             for argv in (["run", sweep, "-o", name], ["run", sweep, "-o", name, "--force"],
                          ["fixedpoints", sweep, "-o", name, "--force"],
                          ["trace", sweep, "--at", at, "-o", name, "--force"],
-                         ["returnmap", sweep, "--at", at, "-o", name, "--force"]):
+                         ["returnmap", sweep, "--at", at, "-o", name, "--force"],
+                         ["boundaries", sweep, "-o", name, "--force"]):
                 with self.subTest(argv=argv):
                     extra = ["--quiet"] if argv[0] in ("run", "fixedpoints") else []
                     r = testlib.slipsweep(*argv, *extra, timeout=120)
@@ -271,7 +280,8 @@ class Safety(testlib.TempDirCase):
         sweep = self.write("s.json", small_doc())
         at = "k=20000,gamma_td_deg=22"
         for argv in (["trace", sweep, "--at", at], ["trace", sweep, "--at", at, "--apexes"],
-                     ["returnmap", sweep, "--at", at, "--samples", 20]):
+                     ["returnmap", sweep, "--at", at, "--samples", 20],
+                     ["boundaries", self.write("row.json", ROW_DOC), "--quiet"]):
             for ext in (".h5", ".csv"):
                 out = self.precious(f"{argv[0]}{len(argv)}{ext}")
                 self.assert_input_error(testlib.slipsweep(*argv, "-o", out), out, "exists", "--force")
