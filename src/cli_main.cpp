@@ -161,9 +161,16 @@ std::vector<Attribute> param_attributes(const ModelParams& p) {
   return attrs;
 }
 
-/// load_sweep, with its warnings (valid input that looks like a mistake) on stderr.
+/// --set NAME=VALUE,...: fixed parameters given on the command line (its text, and parsed).
+std::string g_set_text;
+std::vector<ParamOverride> g_overrides;
+
+/// The --set option, as the resume commands of the messages repeat it.
+std::string set_args() { return g_set_text.empty() ? std::string() : " --set " + g_set_text; }
+
+/// load_sweep (with --set), with its warnings (valid input that looks like a mistake) on stderr.
 Sweep load(const std::string& sweep_path) {
-  Sweep sweep = load_sweep(sweep_path);
+  Sweep sweep = load_sweep(sweep_path, g_overrides);
   for (const std::string& w : sweep.warnings) std::fprintf(stderr, "%s\n", w.c_str());
   return sweep;
 }
@@ -226,7 +233,8 @@ int cmd_run(const std::string& sweep_path, std::string out, int threads, bool qu
   if (out.empty()) out = sweep.output;
   check_output_fits(sweep, out);
   // The -o (and --shard) arguments that continue this run; `out` becomes the file it writes.
-  const std::string again = "-o " + out + (shard.sharded() ? " --shard " + shard.text() : std::string());
+  const std::string again =
+      "-o " + out + (shard.sharded() ? " --shard " + shard.text() : std::string()) + set_args();
   if (shard.sharded()) out = shard_path(out, shard);
   refuse_overwriting_input(out, sweep_path);
   // Before opening: a signal while resume() verifies the file stops the run cleanly.
@@ -627,7 +635,8 @@ int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads,
   const AtlasSetup atlas = atlas_setup(sweep);
   const Sweep& grid = atlas.grid;
   // The -o (and --shard) arguments that continue this run; `out` becomes the file it writes.
-  const std::string again = "-o " + out + (shard.sharded() ? " --shard " + shard.text() : std::string());
+  const std::string again =
+      "-o " + out + (shard.sharded() ? " --shard " + shard.text() : std::string()) + set_args();
   if (shard.sharded()) out = shard_path(out, shard);
   refuse_overwriting_input(out, sweep_path);
   if (!resume) check_output_fits(grid, out, atlas.schema.bytes_per_cell());
@@ -809,7 +818,8 @@ int main(int argc, char** argv) {
       "boundaries", "Locate flip, fold and graze boundaries of the stable fixed points along the sweep's last axis");
   boundaries->add_option("sweep", sweep_path, "Sweep JSON file")->required();
   boundaries->add_option("-o,--output", out, "Output .h5 or .csv (default: the sweep's output with _boundaries.h5)");
-  boundaries->add_option("--threads", threads, "Threads, one row each (default: all cores)")->check(CLI::Range(1, 4096));
+  boundaries->add_option("--threads", threads, "Threads, one row each (default: all cores)")
+      ->check(bounded(1, max_threads(), true));
   boundaries->add_flag("--quiet", quiet, "No progress line");
   boundaries->add_flag("--force", force, "Overwrite an existing output");
 
@@ -819,6 +829,12 @@ int main(int argc, char** argv) {
   benchcmd->add_option("--json", bench.json_path, "Also write the results as JSON here");
   benchcmd->add_option("--threads", bench.threads, "Threads for the parallel runs (default: all cores)")
       ->check(bounded(1, max_threads(), true));
+
+  // --set on every command that reads a sweep.
+  for (CLI::App* cmd : {run, validate, trace, returnmap, fixedpoints, boundaries})
+    cmd->add_option("--set", g_set_text,
+                    "Fixed model parameters instead of the file's, e.g. speed=6,k=2e4 (any input form of a "
+                    "parameter; not an axis)");
 
   try {
     app.parse(argc, argv);
@@ -836,6 +852,7 @@ int main(int argc, char** argv) {
   // The command, its refusals (exit 2) and its failures (exit 1).
   const auto dispatch = [&]() -> int {
     try {
+      if (!g_set_text.empty()) g_overrides = parse_assignments(g_set_text, "--set");
       if (*run)
         return cmd_run(sweep_path, out, threads, quiet, force, resume, engine, checkpoint_seconds, grace_seconds,
                        shard_text, verbose);

@@ -5,8 +5,11 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -15,6 +18,7 @@
 
 #include "slipsweep/fields.hpp"
 #include "slipsweep/sweep.hpp"
+#include "json_reader.hpp"
 #include "sweep_checks.hpp"
 
 namespace slipsweep {
@@ -77,6 +81,65 @@ std::string read_sweep_file(const std::string& path) {
 }
 
 Sweep load_sweep(const std::string& path) { return parse_sweep(read_sweep_file(path), path); }
+
+Sweep load_sweep(const std::string& path, const std::vector<ParamOverride>& overrides) {
+  return parse_sweep(read_sweep_file(path), path, overrides);
+}
+
+Sweep parse_sweep(const std::string& json_text, const std::string& source, const std::vector<ParamOverride>& overrides) {
+  if (overrides.empty()) return parse_sweep(json_text, source);
+  using detail::json;
+  const detail::Reader rd{source, {}, 0};
+  json root = detail::parse_text(json_text, rd);
+  if (!root.is_object() || !root.contains("model") || !root["model"].is_object())
+    return parse_sweep(json_text, source);  // its own refusal names what is wrong
+  json& model = root["model"];
+  for (std::size_t i = 0; i < overrides.size(); ++i) {
+    const auto& [name, value] = overrides[i];
+    const ParamForm* form = find_param_form(name);
+    if (form == nullptr) throw InputError("--set " + name + ": not a model parameter (docs/model.md lists them)");
+    for (std::size_t j = 0; j < i; ++j) {
+      const ParamForm* other = find_param_form(overrides[j].first);
+      if (other->param == form->param)
+        throw InputError("--set " + name + ": the parameter is already set (as " + overrides[j].first + ")");
+    }
+    if (root.contains("axes") && root["axes"].is_array())
+      for (const json& axis : root["axes"])
+        if (axis.is_object() && axis.contains("param") && axis["param"].is_string())
+          if (const ParamForm* a = find_param_form(axis["param"].get<std::string>()); a && a->param == form->param)
+            throw InputError("--set " + name + ": the sweep has an axis of this parameter (" +
+                             axis["param"].get<std::string>() + "); --set changes fixed parameters only");
+    // Replace the parameter in whatever form the file gives it.
+    for (auto it = model.begin(); it != model.end();) {
+      const ParamForm* f = find_param_form(it.key());
+      if (f && f->param == form->param) it = model.erase(it);
+      else ++it;
+    }
+    // As a file would hold it: a whole number as a JSON integer (the stored sweep is the same).
+    if (value == std::floor(value) && std::abs(value) < 9.0e15) model[name] = static_cast<std::int64_t>(value);
+    else model[name] = value;
+  }
+  return parse_sweep(root.dump(), source);
+}
+
+std::vector<ParamOverride> parse_assignments(const std::string& text, const std::string& option) {
+  std::vector<ParamOverride> out;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', start), text.size());
+    const std::string item = text.substr(start, comma - start);
+    const std::size_t eq = item.find('=');
+    if (eq == std::string::npos || eq == 0) throw InputError(option + " '" + item + "': expected NAME=VALUE");
+    const std::string value = item.substr(eq + 1);
+    char* end = nullptr;
+    const double v = std::strtod(value.c_str(), &end);
+    if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(v))
+      throw InputError(option + " " + item + ": '" + value + "' is not a number");
+    out.emplace_back(item.substr(0, eq), v);
+    start = comma + 1;
+  }
+  return out;
+}
 
 std::uint64_t output_bytes_per_cell() { return kResultBytesPerCell; }
 

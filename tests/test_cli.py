@@ -4,6 +4,7 @@ output, and per-cell results that do not depend on threads or engine.
 
 Usage: test_cli.py SLIPSWEEP_BINARY   (run by ctest with an interpreter that has h5py)."""
 import json
+import math
 import os
 import signal
 import subprocess
@@ -444,6 +445,36 @@ class Cli(unittest.TestCase):
         p.kill()
         p.communicate()
         self.assertIn(os.path.join(SOURCE_DIR, "sweeps", "bench.json"), first)
+
+    def test_set_overrides_a_fixed_parameter(self):
+        """--set speed=6 on a sweep that gives the energy: the same bytes as a file that gives
+        speed 6 itself (written here by hand), for run; any input form; refusals in one line."""
+        doc = sweep_doc()
+        path = self.write_sweep(doc)
+        by_hand = dict(doc, model=dict({k: v for k, v in doc["model"].items() if k != "energy"}, speed=6))
+        hand = self.write_sweep(by_hand, "hand.json")
+        a, b = os.path.join(self.dir, "a.h5"), os.path.join(self.dir, "b.h5")
+        self.assertEqual(run("run", hand, "-o", a, "--quiet").returncode, 0)
+        r = run("run", path, "--set", "speed=6", "-o", b, "--quiet")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(a, "rb") as fa, open(b, "rb") as fb:
+            self.assertTrue(fa.read() == fb.read(), "--set speed=6 differs from a file with speed 6")
+        # Another form of a fixed parameter: alpha0_deg for a sweep that gives gamma_td_deg.
+        row = self.write_sweep({"name": "row", "model": {"m": 80, "l0": 1.0, "g": 9.81, "k": 20000,
+                                                         "energy": 1860, "apex_height": 1.0,
+                                                         "gamma_td_deg": 30},
+                                "axes": []}, "row.json")
+        r = run("validate", row, "--set", "alpha0_deg=68")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        t = os.path.join(self.dir, "t.csv")
+        r = run("trace", row, "--set", "alpha0_deg=68", "-o", t, "--apexes")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        attrs, _, _ = read_csv(t)
+        self.assertAlmostEqual(float(attrs["gamma_td"]), math.radians(22), places=12)
+        for bad, needle in (("k=2e4", "axis"), ("froude=3", "froude"), ("speed=abc", "abc"),
+                            ("speed=6,energy=2000", "already set"), ("speed", "NAME=VALUE")):
+            self.assert_input_error(run("run", path, "--set", bad, "-o", os.path.join(self.dir, "x.h5")), needle)
+        self.assertFalse(os.path.exists(os.path.join(self.dir, "x.h5")))
 
 
 if __name__ == "__main__":

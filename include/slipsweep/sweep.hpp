@@ -116,6 +116,18 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source);
 std::string read_sweep_file(const std::string& path);
 /// Read (read_sweep_file), parse and validate a sweep file.
 Sweep load_sweep(const std::string& path);
+/// A fixed model parameter set from outside the file: (input name, value in that form's
+/// unit), e.g. ("speed", 6) or ("alpha0_deg", 68).
+using ParamOverride = std::pair<std::string, double>;
+/// load_sweep with `overrides` applied to the file's "model" block before validation: each
+/// replaces the parameter's value in whatever form the file gives it (or adds it). InputError
+/// for an unknown name, a parameter given twice, or one that is an axis of the sweep.
+Sweep load_sweep(const std::string& path, const std::vector<ParamOverride>& overrides);
+/// The same on JSON text (`source` names it in messages).
+Sweep parse_sweep(const std::string& json_text, const std::string& source, const std::vector<ParamOverride>& overrides);
+/// "speed=6,k=2e4" (the --set and --at syntax) as (name, value) pairs; InputError naming
+/// `option` and the bad piece.
+std::vector<ParamOverride> parse_assignments(const std::string& text, const std::string& option);
 
 /// Bytes of output per cell: the sum of the field sizes of fields.hpp (before compression).
 std::uint64_t output_bytes_per_cell();
