@@ -1,8 +1,10 @@
 // The stability atlas's cell records (atlas.hpp): one cell's fixed points as columns, totals,
 // and the atlas sweep.
 #include "slipsweep/atlas.hpp"
+#include "slipsweep/runner.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -61,6 +63,23 @@ Sweep atlas_sweep(const Sweep& sweep, bool& dropped) {
       break;
     }
   return s;
+}
+
+SweepSummary run_atlas(const Sweep& grid, ResultFile& file, const RunnerOptions& options, AtlasSummary& session) {
+  const std::size_t kept = grid.fixed_points.max_fixed_points;
+  return stream_units(file, options, grid.cell_count(), [&](const auto& todo, const auto& stop, const auto& written) {
+    run_atlas_units(grid, options.threads, file.layout(), todo, stop,
+                    [&](std::size_t unit, std::span<const FixedPointResult> results) {
+                      const auto t_write = std::chrono::steady_clock::now();
+                      const Columns columns = atlas_columns(results, kept);
+                      file.write_columns(unit, columns);
+                      AtlasTotals totals(kept);
+                      totals.add(columns);
+                      session.add(totals.totals);
+                      written(results.size(), t_write);
+                    },
+                    options.engine);
+  });
 }
 
 }  // namespace slipsweep

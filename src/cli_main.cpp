@@ -602,30 +602,6 @@ int cmd_boundaries(const std::string& sweep_path, std::string out, int threads, 
   return 0;
 }
 
-/// The atlas of the file's units not yet done (of its shard), streamed like a basin run
-/// (stream_units); `session` gets the totals of the cells computed in this run.
-SweepSummary run_atlas(const Sweep& grid, ResultFile& file, int threads, bool quiet, double checkpoint_seconds,
-                       AtlasSummary& session) {
-  RunnerOptions options;
-  options.threads = threads;
-  options.quiet = quiet;
-  options.checkpoint_seconds = checkpoint_seconds;
-  options.stop = &g_signal;
-  const std::size_t kept = grid.fixed_points.max_fixed_points;
-  return stream_units(file, options, grid.cell_count(), [&](const auto& todo, const auto& stop, const auto& written) {
-    run_atlas_units(grid, threads, file.layout(), todo, stop,
-                    [&](std::size_t unit, std::span<const FixedPointResult> results) {
-                      const auto t_write = std::chrono::steady_clock::now();
-                      const Columns columns = atlas_columns(results, kept);
-                      file.write_columns(unit, columns);
-                      AtlasTotals totals(kept);
-                      totals.add(columns);
-                      session.add(totals.totals);
-                      written(results.size(), t_write);
-                    });
-  });
-}
-
 int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force, bool resume,
                     double checkpoint_seconds, unsigned grace_seconds, const std::string& shard_text) {
   // --shard I/N (or slurm): the shard's chunks into OUT.shard-I-of-N.h5, as for run.
@@ -655,7 +631,12 @@ int cmd_fixedpoints(const std::string& sweep_path, std::string out, int threads,
   SweepSummary run;
   AtlasSummary session;
   try {
-    run = run_atlas(grid, file, threads, quiet, checkpoint_seconds, session);
+    RunnerOptions options;
+    options.threads = threads;
+    options.quiet = quiet;
+    options.checkpoint_seconds = checkpoint_seconds;
+    options.stop = &g_signal;
+    run = run_atlas(grid, file, options, session);
   } catch (const InputError&) {
     throw;
   } catch (const std::bad_alloc&) {

@@ -14,6 +14,7 @@ add_executable(slipsweep_tests
   test_shard.cpp
   test_fixedpoints.cpp
   test_files.cpp
+  test_atlas_run.cpp
   test_gait.cpp
   test_fixedpoint_ends.cpp
   test_boundaries.cpp

@@ -100,6 +100,13 @@ void run_atlas_units(const Sweep& grid, int threads, const ChunkLayout& layout, 
                      const std::function<bool()>& stop, const AtlasUnitSink& sink,
                      EngineKind engine = EngineKind::batch);
 
+struct AtlasSummary;
+
+/// The stability atlas of the units of `file` not yet done (of its shard), streamed like a
+/// basin run (stream_units over run_atlas_units on the atlas sweep `grid`; `file` has the atlas
+/// schema of atlas_setup). `session` receives the totals of the cells computed in this call.
+SweepSummary run_atlas(const Sweep& grid, ResultFile& file, const RunnerOptions& options, AtlasSummary& session);
+
 /// Run every cell of the sweep into out[0 .. cell_count) with `threads` threads (0: all),
 /// in memory (for benchmarks and tests; sweeps go through run_sweep).
 void run_cells_parallel(const Sweep& sweep, EngineKind engine, int threads, RunResult* out);

@@ -1,0 +1,86 @@
+// run_atlas (runner.hpp): the library call behind `slipsweep fixedpoints` streams an atlas file
+// whose cells are the scalar finder's, byte for byte the same at 1 and 2 threads.
+#include <hdf5.h>
+
+#include <catch2/catch.hpp>
+
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include "slipsweep/atlas.hpp"
+#include "slipsweep/fixedpoints.hpp"
+#include "slipsweep/output.hpp"
+#include "slipsweep/runner.hpp"
+#include "slipsweep/sweep.hpp"
+#include "support/temp_dir.hpp"
+
+using namespace slipsweep;
+using slipsweep::test::TempDir;
+
+namespace {
+template <class T>
+std::vector<T> read_dataset(const std::string& file, const std::string& name, hid_t mem_type, std::size_t n) {
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  REQUIRE(f >= 0);
+  const hid_t ds = H5Dopen2(f, name.c_str(), H5P_DEFAULT);
+  REQUIRE(ds >= 0);
+  std::vector<T> v(n);
+  REQUIRE(H5Dread(ds, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) >= 0);
+  H5Dclose(ds);
+  H5Fclose(f);
+  return v;
+}
+std::string bytes_of(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+}  // namespace
+
+TEST_CASE("run_atlas streams the scalar finder's fixed points, the same bytes at any thread count", "[atlas]") {
+  TempDir tmp;
+  const Sweep sweep = parse_sweep(R"({"name": "atlas_run", "model": {"m": 80, "l0": 1, "g": 9.81, "speed": 5,
+      "apex_height": 1}, "axes": [{"param": "k", "linspace": [10000, 40000, 5]},
+      {"param": "gamma_td_deg", "linspace": [18, 26, 5]}]})",
+                                  "atlas_run.json");
+  const AtlasSetup atlas = atlas_setup(sweep);
+  const Sweep& grid = atlas.grid;
+  const std::size_t cells = grid.cell_count(), kept = grid.fixed_points.max_fixed_points;
+  std::vector<std::string> files;
+  for (int threads : {1, 2}) {
+    const std::string path = tmp.file("atlas" + std::to_string(threads) + ".h5");
+    ResultFile file = ResultFile::create(path, grid, false, 0, {}, atlas.schema);
+    RunnerOptions options;
+    options.threads = threads;
+    options.quiet = true;
+    AtlasSummary session;
+    const SweepSummary run = run_atlas(grid, file, options, session);
+    CHECK(run.cells == cells);
+    CHECK(session.cells == cells);
+    CHECK_FALSE(run.interrupted);
+    file.finish_records();
+    files.push_back(path);
+  }
+  CHECK(bytes_of(files[0]) == bytes_of(files[1]));
+
+  // Every cell as the scalar finder of one cell gives it.
+  const auto count = read_dataset<std::uint8_t>(files[0], "fixed_point_count", H5T_NATIVE_UINT8, cells);
+  const auto height = read_dataset<double>(files[0], "fixed_point_apex_height", H5T_NATIVE_DOUBLE, cells * kept);
+  const auto stable = read_dataset<std::uint8_t>(files[0], "fixed_point_stable", H5T_NATIVE_UINT8, cells * kept);
+  std::size_t points = 0, stable_points = 0;
+  for (std::size_t c = 0; c < cells; ++c) {
+    INFO("cell " << c);
+    const FixedPointResult r = find_fixed_points(grid.cell_params(c), grid.options, grid.fixed_points);
+    REQUIRE(count[c] == r.found);
+    for (std::size_t i = 0; i < r.points.size() && i < kept; ++i) {
+      CHECK(std::memcmp(&height[c * kept + i], &r.points[i].apex_height, sizeof(double)) == 0);
+      CHECK(stable[c * kept + i] == (r.points[i].stable ? 1 : 0));
+      ++points;
+      stable_points += r.points[i].stable;
+    }
+  }
+  CHECK(points > 0);
+  CHECK(stable_points > 0);  // the plane crosses the self-stable band
+}
