@@ -21,9 +21,10 @@ add_executable(slipsweep_tests
 )
 target_include_directories(slipsweep_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slipsweep_tests PRIVATE slipsweep_core slipsweep_cli Catch2::Catch2)
-# test_h5_output.cpp reads the result files back with the HDF5 C API.
+# test_h5_output.cpp reads the result files back with the HDF5 C API, through the HDF5 the
+# product links (static where available): one HDF5 in the process, the one that ships.
 target_include_directories(slipsweep_tests PRIVATE ${HDF5_INCLUDE_DIRS})
-target_link_libraries(slipsweep_tests PRIVATE ${HDF5_LIBRARIES} ${HDF5_HL_LIBRARIES})
+target_link_libraries(slipsweep_tests PRIVATE ${SLIPSWEEP_HDF5_LINK})
 target_compile_definitions(slipsweep_tests PRIVATE SLIPSWEEP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(slipsweep_tests)
 
