@@ -47,6 +47,8 @@ add_library(slipsweep_core
   src/h5_schema.cpp
   src/h5_output.cpp
   src/h5_merge.cpp
+  src/h5_canonical.cpp
+  src/h5_status.cpp
   src/shard.cpp
   src/summary_json.cpp
   src/sweep_json.cpp
