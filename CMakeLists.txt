@@ -48,6 +48,7 @@ add_library(slipsweep_core
   src/h5_output.cpp
   src/h5_merge.cpp
   src/h5_canonical.cpp
+  src/h5_stored.cpp
   src/h5_status.cpp
   src/shard.cpp
   src/summary_json.cpp

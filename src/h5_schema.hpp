@@ -47,6 +47,19 @@ void check_names(const std::string& path, const Sweep& sweep, const RecordSchema
 /// The root attribute `kind` of an open file ("" when it has none: basin results).
 std::string file_kind(hid_t f);
 
+/// The deflate level of every chunked field (create_field, and encode_stored's z_stream).
+inline constexpr int kDeflateLevel = 4;
+
+/// The missing value (_FillValue) of a stored type in native byte order: its maximum, NaN for
+/// floating point (8 bytes, the first field_bytes used).
+struct Missing {
+  unsigned char bytes[8];
+};
+Missing missing_of(FieldType t);
+/// Continue FNV-1a hash `h` over `n` values of `size` bytes held in native order, taking each
+/// value's bytes as stored in the file (little-endian).
+std::uint64_t fnv1a_stored(std::uint64_t h, const unsigned char* p, std::size_t n, std::size_t size);
+
 /// The open objects of a result file. Destroyed in reverse order: datasets before the file.
 struct ResultObjects {
   Obj file;
