@@ -84,8 +84,12 @@ if(SLIPSWEEP_STATIC_HDF5 AND HDF5_C_LIBRARY_hdf5 AND HDF5_C_LIBRARY_hdf5_hl)
     message(STATUS "slipsweep: HDF5 linked statically (${hdf5_static})")
   endif()
 endif()
+# A shared module (the Python core) cannot take the non-PIC static libraries: a target with
+# the property SLIPSWEEP_SHARED_HDF5 links the core with the shared HDF5.
+set(SLIPSWEEP_HDF5_SHARED_LINK ${HDF5_LIBRARIES} ${HDF5_HL_LIBRARIES})
 target_link_libraries(slipsweep_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
-  PRIVATE ${SLIPSWEEP_HDF5_LINK} ZLIB::ZLIB)
+  PRIVATE "$<$<NOT:$<BOOL:$<TARGET_PROPERTY:SLIPSWEEP_SHARED_HDF5>>>:${SLIPSWEEP_HDF5_LINK}>"
+          "$<$<BOOL:$<TARGET_PROPERTY:SLIPSWEEP_SHARED_HDF5>>:${SLIPSWEEP_HDF5_SHARED_LINK}>" ZLIB::ZLIB)
 # EIGEN_FAST_MATH=0: Eigen's AVX-512 psqrt otherwise uses rsqrt14 plus Newton steps, which is
 # not correctly rounded and made SIMD lanes differ from the scalar engine in the last bit.
 target_compile_definitions(slipsweep_core PUBLIC SLIPSWEEP_VERSION="${PROJECT_VERSION}" EIGEN_FAST_MATH=0
@@ -104,6 +108,41 @@ target_compile_definitions(slipsweep_cli PRIVATE SLIPSWEEP_CXX_FLAGS="${_flags_t
 
 add_executable(slipsweep src/cli_main.cpp)
 target_link_libraries(slipsweep PRIVATE slipsweep_cli CLI11::CLI11)
+
+# The Python module `import slipsweep` (python/): the compiled core slipsweep._core over the
+# library plus the package python/slipsweep/, both in build/python (PYTHONPATH=build/python).
+# Built when pybind11 is found (Debian: pybind11-dev, python3-pybind11), for /usr/bin/python3.
+option(SLIPSWEEP_PYTHON_MODULE "Build the Python module when pybind11 is found" ON)
+if(SLIPSWEEP_PYTHON_MODULE)
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  set(PYBIND11_FINDPYTHON ON)
+  if(NOT DEFINED CMAKE_INTERPROCEDURAL_OPTIMIZATION)
+    set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)  # pybind11 would add -flto: minutes of serial link
+  endif()
+  find_package(Python COMPONENTS Interpreter Development.Module QUIET)
+  if(Python_FOUND)
+    find_package(pybind11 CONFIG QUIET)
+  endif()
+  if(pybind11_FOUND)
+    # The core goes into a shared module too: position-independent code.
+    set_target_properties(slipsweep_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    set(SLIPSWEEP_PYTHON_DIR ${CMAKE_BINARY_DIR}/python)
+    pybind11_add_module(slipsweep_python python/slipsweep_module.cpp)
+    target_link_libraries(slipsweep_python PRIVATE slipsweep_core)
+    target_include_directories(slipsweep_python PRIVATE src)  # progress.hpp
+    set_target_properties(slipsweep_python PROPERTIES OUTPUT_NAME _core SLIPSWEEP_SHARED_HDF5 ON
+      LIBRARY_OUTPUT_DIRECTORY ${SLIPSWEEP_PYTHON_DIR}/slipsweep)
+    # The pure-Python layer, copied next to the compiled core at every build.
+    file(GLOB SLIPSWEEP_PY_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/python/slipsweep/*.py)
+    add_custom_command(TARGET slipsweep_python POST_BUILD
+      COMMAND ${CMAKE_COMMAND} -E copy_if_different ${SLIPSWEEP_PY_SOURCES} ${SLIPSWEEP_PYTHON_DIR}/slipsweep/)
+    message(STATUS "slipsweep: Python module for ${Python_EXECUTABLE} in ${SLIPSWEEP_PYTHON_DIR}")
+  else()
+    message(STATUS "slipsweep: pybind11 or the Python headers not found: no Python module")
+  endif()
+endif()
 
 if(SLIPSWEEP_TESTS)
   enable_testing()

@@ -8,6 +8,7 @@ build=${1:-build}
 packages=(cmake make g++ pkg-config libeigen3-dev libhdf5-dev zlib1g-dev nlohmann-json3-dev catch2 libcli11-dev
           libboost-dev   # only for the optional second implementation tests/reference/odeint_sweep.cpp
           python3 python3-numpy python3-h5py python3-matplotlib python3-xarray python3-netcdf4
+          python3-dev pybind11-dev python3-pybind11 python3-pytest python3-pandas   # the Python module (python/)
           slurmctld slurmd slurm-client munge)   # Slurm: scripts/slurm/ and its test (tests/test_slurm.py)
 missing=()
 for p in "${packages[@]}"; do
