@@ -283,16 +283,16 @@ py::dict boundaries_dict(const Sweep& sweep, int threads, bool progress) {
   py::list rows;
   for (std::size_t i = 0; i < r.rows.size(); ++i) {
     for (const Boundary& b : r.rows[i].boundaries) {
-      py::dict row;
-      row["row"] = i;
+      py::dict row;  // the columns of the command line's CSV (h5_boundaries.cpp)
       for (std::size_t j = 0; j < r.row_params.size(); ++j) row[py::str(r.row_params[j])] = r.rows[i].row_values[j];
-      row[py::str(r.param)] = b.value;
+      row["param"] = r.param;
+      row["value"] = b.value;
       row["kind"] = boundary_kind_name(b.kind);
       row["apex_height"] = b.apex_height;
       row["apex_speed"] = b.apex_speed;
       row["multiplier_real"] = b.multiplier_real;
       row["multiplier_imag"] = b.multiplier_imag;
-      row["stable_above"] = b.stable_above;
+      row["stable_side"] = b.stable_above ? "above" : "below";
       rows.append(row);
     }
   }

@@ -121,3 +121,10 @@ if(SLIPSWEEP_PYTHON)
            $<TARGET_FILE:slipsweep>)
   set_tests_properties(boundaries_cli PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS python)
 endif()
+
+# The Python module (python/): every call against the command line's files, with Debian's pytest.
+if(SLIPSWEEP_PYTHON AND TARGET slipsweep_python)
+  add_test(NAME python_module COMMAND ${SLIPSWEEP_PYTHON} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
+  set_tests_properties(python_module PROPERTIES LABELS python TIMEOUT 600
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SLIPSWEEP_CLI=$<TARGET_FILE:slipsweep>")
+endif()

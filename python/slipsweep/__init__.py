@@ -109,14 +109,15 @@ def fixed_points(sweep, threads=None, progress=False, set=None, output=None, for
 
 def boundaries(sweep, threads=None, progress=False, set=None):
     """Stability boundaries along the sweep's last axis -> pandas.DataFrame, one row per
-    boundary (row index, the other axes' values, the last axis' value, kind, fixed point,
-    critical multiplier, stable_above); attrs["existence"] lists the existence limits."""
+    boundary with the columns of `slipsweep boundaries -o FILE.csv` (the other axes' values,
+    param, value, kind, the fixed point, the critical multiplier, stable_side);
+    attrs["existence"] lists the existence limits of the outer axis."""
     import pandas as pd
 
     s = globals()["sweep"](sweep, set=set)
     r = _core.boundaries(s, _threads(threads), bool(progress))
-    columns = ["row", *r["row_params"], r["param"], "kind", "apex_height", "apex_speed", "multiplier_real",
-               "multiplier_imag", "stable_above"]
+    columns = [*r["row_params"], "param", "value", "kind", "apex_height", "apex_speed", "multiplier_real",
+               "multiplier_imag", "stable_side"]
     df = pd.DataFrame(r["boundaries"], columns=columns)
     df.attrs.update(param=r["param"], units=r["units"], existence=r["existence"])
     return df
