@@ -152,6 +152,9 @@ enum class Conversion : std::uint8_t {
   affine,  ///< offset + written * num / den
   speed,   ///< energy from the start-apex forward speed v [m/s]: E = m g y0 + m v^2/2, with the
            ///< cell's m, g and apex_height (so it is applied per cell, after the other parameters)
+  k_rel,   ///< leg stiffness from the relative stiffness k_rel = k l0 / (m g): k = k_rel m g / l0
+  froude,  ///< energy from the Froude number Fr = v^2 / (g l0) of the start-apex speed v:
+           ///< v = sqrt(Fr g l0), then E as for speed
 };
 
 /// An input form of a parameter: a name a sweep may give it under, in other units or as a
@@ -184,6 +187,10 @@ inline constexpr std::array kParamForms{
               0.5 * std::numbers::pi, Rule{RuleKind::between, 0.0, 180.0, "must satisfy 0 < alpha0_deg < 180"}},
     ParamForm{"speed", Param::energy, "m s-1", "forward speed at the start apex", 1.0, 1.0, 0.0,
               Rule{RuleKind::in_range, 0.0, 1e4, "must be >= 0 and at most 1e4 m s-1"}, Conversion::speed},
+    ParamForm{"k_rel", Param::k, "1", "relative leg stiffness k l0 / (m g)", 1.0, 1.0, 0.0,
+              Rule{RuleKind::between, 0.0, 1e6, "must satisfy 0 < k_rel < 1e6"}, Conversion::k_rel},
+    ParamForm{"froude", Param::energy, "1", "Froude number v^2 / (g l0) of the forward speed at the start apex",
+              1.0, 1.0, 0.0, Rule{RuleKind::in_range, 0.0, 1e6, "must be >= 0 and at most 1e6"}, Conversion::froude},
 };
 
 /// The form named `name`: a parameter's own name (identity form) or a row of kParamForms;
@@ -196,7 +203,13 @@ inline double energy_from_speed(const ModelParams& p, double v) { return p.m * p
 /// The parameter value of a form that depends on the cell (Conversion other than affine),
 /// given the cell's other parameters.
 inline double convert_in_cell(Conversion conversion, double written, const ModelParams& cell) {
-  return conversion == Conversion::speed ? energy_from_speed(cell, written) : written;
+  switch (conversion) {
+    case Conversion::speed: return energy_from_speed(cell, written);
+    case Conversion::k_rel: return written * cell.m * cell.g / cell.l0;
+    case Conversion::froude: return energy_from_speed(cell, std::sqrt(written * cell.g * cell.l0));
+    case Conversion::affine: break;
+  }
+  return written;
 }
 /// SI value of a fixed (non-axis) value written in an affine `form`.
 inline double form_to_si(const ParamForm& form, double written) {

@@ -234,3 +234,37 @@ def test_boundaries_are_the_cli_csv(tmp_path):
     # a last bit away from the executable's on some points: not bit-identical, unlike run and
     # fixed_points).
     pd.testing.assert_frame_equal(df, expected, check_exact=False, rtol=1e-12, atol=1e-15, check_dtype=False)
+
+
+def test_dimensionless_forms(tmp_path):
+    # k_rel = k l0 / (m g) and froude = v^2 / (g l0): the same cells as k and speed given in SI.
+    m, g, l0, y0, fr = 80.0, 9.81, 1.0, 1.0, 2.5
+    k_rel = [15.0, 20.0, 25.0, 30.0]
+    dimensionless = {
+        "name": "dimensionless",
+        "model": {"m": m, "l0": l0, "g": g, "froude": fr, "apex_height": y0},
+        "axes": [{"param": "k_rel", "values": k_rel}, {"param": "gamma_td_deg", "linspace": [18, 30, 7]}],
+        "output": "unused.h5",
+    }
+    si = copy.deepcopy(dimensionless)
+    del si["model"]["froude"]
+    si["model"]["speed"] = float(np.sqrt(fr * g * l0))
+    si["axes"][0] = {"param": "k", "values": [kr * m * g / l0 for kr in k_rel]}
+    s = slipsweep.sweep(dimensionless)
+    for i, kr in enumerate(k_rel):
+        p = s.cell_params(i * 7)
+        assert p["k"] == pytest.approx(kr * m * g / l0, rel=1e-15)
+        assert p["energy"] == pytest.approx(m * g * y0 + 0.5 * m * fr * g * l0, rel=1e-14)
+    a, b = slipsweep.run(dimensionless), slipsweep.run(si)
+    assert a.k_rel.attrs["units"] == "1" and (a.outcome.values == 0).any()
+    for name in a.data_vars:
+        assert same_bits(a[name].values, b[name].values), name
+    # The command line reads the same forms and writes the same cells.
+    path = write_sweep(tmp_path, dimensionless)
+    cli("run", path, "-o", tmp_path / "d.h5", "--quiet")
+    assert_dataset_is_file(a, tmp_path / "d.h5")
+    bad = copy.deepcopy(dimensionless)
+    bad["model"]["froude"] = -1
+    with pytest.raises(ValueError, match="froude"):
+        slipsweep.run(bad)
+    assert cli("validate", write_sweep(tmp_path, bad, "bad.json"), check=False).returncode == 2
