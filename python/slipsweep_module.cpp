@@ -4,6 +4,7 @@
 // as xarray Datasets. InputError becomes ValueError with the library's message.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/complex.h>
 #include <pybind11/stl.h>
 
 #include <algorithm>
@@ -271,6 +272,54 @@ py::dict trace_dict(const Sweep& sweep, const std::vector<std::pair<std::string,
   return out;
 }
 
+/// The sampled apex return map of one cell with its fixed points: a small equivalent of the
+/// command line's returnmap (cmd_returnmap of cli_main.cpp), from the library's ApexMap and
+/// find_fixed_points.
+py::dict return_map_dict(const Sweep& sweep, const std::vector<std::pair<std::string, double>>& at,
+                         std::size_t samples) {
+  if (samples < 2) throw InputError("samples " + std::to_string(samples) + ": must be >= 2");
+  const std::size_t cell = cell_at(sweep, at);
+  const ModelParams p = sweep.cell_params(cell);
+  std::vector<double> y_in(samples), y_out(samples), v_out(samples);
+  FixedPointResult fps;
+  double lo = 0, hi = 0;
+  {
+    py::gil_scoped_release release;
+    const ApexMap map(p, sweep.options);
+    fps = find_fixed_points(p, sweep.options, sweep.fixed_points);
+    lo = map.y_touchdown(), hi = p.energy / (p.m * p.g);
+    std::uint64_t steps = 0;
+    for (std::size_t i = 0; i < samples; ++i) {  // feasible samples only: NaN elsewhere
+      const double y = lo + (hi - lo) * (double(i) + 0.5) / double(samples);
+      Apex next{std::nan(""), std::nan("")};
+      if (!map.stride_at_energy(y, next, steps)) next = {std::nan(""), std::nan("")};
+      y_in[i] = y, y_out[i] = next.height, v_out[i] = next.speed;
+    }
+  }
+  py::list points;
+  for (const FixedPoint& fp : fps.points) {
+    py::dict d;
+    d["apex_height"] = fp.apex_height;
+    d["apex_speed"] = fp.apex_speed;
+    d["multiplier"] = fp.multiplier[0];
+    d["multiplier2"] = fp.multiplier[1];
+    d["spectral_radius"] = fp.spectral_radius;
+    d["stable"] = fp.stable;
+    points.append(d);
+  }
+  py::dict out;
+  out["apex_height_in"] = py::array_t<double>(py::ssize_t(samples), y_in.data());
+  out["apex_height_out"] = py::array_t<double>(py::ssize_t(samples), y_out.data());
+  out["apex_speed_out"] = py::array_t<double>(py::ssize_t(samples), v_out.data());
+  out["fixed_points"] = points;
+  out["map_dimension"] = fps.two_dimensional ? 2 : 1;
+  out["y_touchdown"] = lo;
+  out["y_max"] = hi;
+  out["cell"] = cell;
+  out["params"] = model_params_dict(p);
+  return out;
+}
+
 py::dict boundaries_dict(const Sweep& sweep, int threads, bool progress) {
   BoundaryOptions options;
   options.threads = threads;
@@ -354,6 +403,7 @@ PYBIND11_MODULE(_core, m) {
         py::arg("output"), py::arg("force"));
   m.def("trace", &trace_dict, py::arg("sweep"), py::arg("at"), py::arg("samples"), py::arg("flight_dt"),
         py::arg("strides"));
+  m.def("return_map", &return_map_dict, py::arg("sweep"), py::arg("at"), py::arg("samples"));
   m.def("boundaries", &boundaries_dict, py::arg("sweep"), py::arg("threads"), py::arg("progress"));
   m.def("default_threads", &default_threads);
   m.attr("__version__") = SLIPSWEEP_VERSION;

@@ -19,7 +19,7 @@ import numpy as np
 from . import _core
 from ._core import Sweep
 
-__all__ = ["Sweep", "sweep", "run", "fixed_points", "boundaries", "trace", "open"]
+__all__ = ["Sweep", "sweep", "run", "fixed_points", "boundaries", "trace", "return_map", "open"]
 __version__ = _core.__version__
 
 
@@ -140,6 +140,27 @@ def trace(sweep, at=None, samples=True, flight_dt=2e-3, strides=0, set=None):
                     strides_recorded=r["strides_recorded"])
     for (name, coord, units, values), j in zip(s.axes, r["index"]):
         ds.attrs[name] = values[j]
+    return ds
+
+
+def return_map(sweep, at=None, samples=200, set=None):
+    """The apex return map of the cell nearest to `at` (as for trace): the next apex height
+    after `samples` apex heights between touchdown height and E/(m g) at the cell's energy
+    (NaN where no feasible stride), with the cell's fixed points in attrs["fixed_points"]
+    (apex_height, apex_speed, multipliers, spectral_radius, stable) -> Dataset."""
+    import xarray as xr
+
+    s = globals()["sweep"](sweep, set=set)
+    items = [(str(k), float(v)) for k, v in (at or {}).items()]
+    r = _core.return_map(s, items, int(samples))
+    ds = xr.Dataset(
+        {"apex_height_out": (("apex_height_in",), r["apex_height_out"], {"units": "m", "long_name": "next apex height"}),
+         "apex_speed_out": (("apex_height_in",), r["apex_speed_out"], {"units": "m s-1"})},
+        coords={"apex_height_in": ("apex_height_in", r["apex_height_in"], {"units": "m"})})
+    ds.attrs.update(r["params"])
+    ds.attrs.update(kind="slipsweep returnmap", cell=r["cell"], map_dimension=r["map_dimension"],
+                    y_touchdown=r["y_touchdown"], y_max=r["y_max"])
+    ds.attrs["fixed_points"] = r["fixed_points"]
     return ds
 
 

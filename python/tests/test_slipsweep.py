@@ -268,3 +268,23 @@ def test_dimensionless_forms(tmp_path):
     with pytest.raises(ValueError, match="froude"):
         slipsweep.run(bad)
     assert cli("validate", write_sweep(tmp_path, bad, "bad.json"), check=False).returncode == 2
+
+
+def test_return_map_is_the_cli_file(tmp_path):
+    path = write_sweep(tmp_path, PLANE)
+    cli("returnmap", path, "--at", "k=20000,gamma_td_deg=22", "--samples", 50, "-o", tmp_path / "rm.h5")
+    rm = slipsweep.return_map(PLANE, at=dict(k=20000, alpha0_deg=68), samples=50)
+    with h5py.File(tmp_path / "rm.h5", "r") as f:
+        for name in ("apex_height_in", "apex_height_out", "apex_speed_out"):
+            assert same_bits(f[name][()], rm[name].values), name
+        assert int(f.attrs["fixed_point_count"]) == len(rm.attrs["fixed_points"]) > 0
+        for i, fp in enumerate(rm.attrs["fixed_points"]):
+            assert f.attrs[f"fixed_point_{i}_apex_height"] == fp["apex_height"]
+            assert bool(f.attrs[f"fixed_point_{i}_stable"]) == fp["stable"]
+    # Near a fixed point y* of the 1-D map, P(y) - y ~ (P'(y*) - 1)(y - y*): the sample nearest
+    # to each fixed point agrees with that line through its multiplier (to 30%, second order).
+    y, d = rm.apex_height_in.values, rm.apex_height_out.values - rm.apex_height_in.values
+    for fp in rm.attrs["fixed_points"]:
+        j = int(np.argmin(np.abs(y - fp["apex_height"])))
+        linear = (fp["multiplier"].real - 1.0) * (y[j] - fp["apex_height"])
+        assert abs(d[j] - linear) < 0.3 * abs(linear), (fp, y[j], d[j], linear)
