@@ -8,6 +8,8 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <atomic>
+#include <thread>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -54,14 +56,32 @@ struct Records {
   }
 };
 
+/// Ctrl-C while the GIL is released: the calling thread checks Python's signals whenever it
+/// opens a unit (taking the GIL for that moment); once a handler raised, no new unit starts.
+struct Interrupt {
+  std::thread::id caller = std::this_thread::get_id();
+  std::atomic<bool> raised{false};
+  bool operator()() {
+    if (!raised.load() && std::this_thread::get_id() == caller) {
+      py::gil_scoped_acquire gil;
+      if (PyErr_CheckSignals() != 0) raised = true;  // the exception stays set for the caller
+    }
+    return raised.load();
+  }
+};
+
 /// Compute every cell of `grid` for `schema` (basin results or the atlas), in memory and, with
-/// `output`, into a result file written by the library's ResultFile (the CLI's file).
-void compute(Records& rec, bool atlas, int threads, bool progress, const std::string& output, bool force) {
+/// `output`, into a result file written by the library's ResultFile (the CLI's file). Returns
+/// false when interrupted (a file then stays "<output>.partial", resumable by the CLI).
+bool compute(Records& rec, bool atlas, int threads, bool progress, const std::string& output, bool force) {
   const Sweep& grid = *rec.grid;
   const std::size_t kept = grid.fixed_points.max_fixed_points;
+  Interrupt interrupt;
   // One unit's results as columns (the file's codec), into the buffers and the file.
   auto run_todo = [&](const ChunkLayout& layout, const std::vector<std::size_t>& todo,
-                      const std::function<bool()>& stop, const std::function<void(std::size_t, const Columns&)>& sink) {
+                      const std::function<bool()>& file_stop,
+                      const std::function<void(std::size_t, const Columns&)>& sink) {
+    const std::function<bool()> stop = [&] { return interrupt() || file_stop(); };
     if (atlas)
       run_atlas_units(grid, threads, layout, todo, stop, [&](std::size_t unit, std::span<const FixedPointResult> r) {
         sink(unit, atlas_columns(r, kept));
@@ -83,8 +103,9 @@ void compute(Records& rec, bool atlas, int threads, bool progress, const std::st
         written(c.cells, t_write);
       });
     });
+    if (interrupt.raised) return false;
     file.finish_records();
-    return;
+    return true;
   }
   const ChunkLayout layout = chunk_layout(grid.shape(), default_chunk_target(grid.cell_count()));
   std::vector<std::size_t> todo(layout.units.size());
@@ -95,6 +116,7 @@ void compute(Records& rec, bool atlas, int threads, bool progress, const std::st
     bar.advance(c.cells);
   });
   bar.finish();
+  return !interrupt.raised;
 }
 
 /// The records as a dict: "fields" (name -> (array, dims, attrs)), "coords", "attrs".
@@ -176,10 +198,12 @@ py::dict run_records(const Sweep& sweep, bool atlas, int threads, bool progress,
     rec = std::make_unique<Records>(sweep, basin_schema());
   }
   if (!output.empty()) check_output_fits(*rec->grid, output, rec->schema.bytes_per_cell());
+  bool complete = false;
   {
     py::gil_scoped_release release;
-    compute(*rec, atlas, threads, progress, output, force);
+    complete = compute(*rec, atlas, threads, progress, output, force);
   }
+  if (!complete) throw py::error_already_set();  // KeyboardInterrupt (or the handler's exception)
   return records_dict(*rec);
 }
 

@@ -288,3 +288,22 @@ def test_return_map_is_the_cli_file(tmp_path):
         j = int(np.argmin(np.abs(y - fp["apex_height"])))
         linear = (fp["multiplier"].real - 1.0) * (y[j] - fp["apex_height"])
         assert abs(d[j] - linear) < 0.3 * abs(linear), (fp, y[j], d[j], linear)
+
+
+def test_ctrl_c_stops_a_run(tmp_path):
+    # Seyfarth's 256 x 256 plane takes seconds on one thread; SIGINT after 0.3 s stops it
+    # at the next unit: KeyboardInterrupt, and an output stays .partial (resumable).
+    import signal
+    import threading
+    import time
+
+    plane = os.path.join(os.path.dirname(__file__), "..", "..", "sweeps", "seyfarth2002.json")
+    out = tmp_path / "stopped.h5"
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    start = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        slipsweep.run(plane, threads=1, output=out)
+    elapsed = time.perf_counter() - start
+    assert elapsed < 1.5, elapsed
+    assert not out.exists() and (tmp_path / "stopped.h5.partial").exists()
