@@ -248,16 +248,17 @@ TEST_CASE("sweep inputs: every error of a file at once", "[sweep_inputs]") {
 }
 
 TEST_CASE("sweep inputs: suggestions only for near names, else the valid keys", "[sweep_inputs]") {
-  const std::string froude = error_of(doc("", R"({"m": 80, "l0": 1, "g": 9.81, "k": 20000, "gamma_td_deg": 22, "energy": 1860, "apex_height": 1, "froude": 3})"));
-  CHECK(froude.find("did you mean") == std::string::npos);
-  CHECK_THAT(froude, StartsWith("t.json: model: unknown key 'froude'; the keys of model are m, l0, g, k, c, tau, "
-                                "gamma_td, energy, apex_height, gamma_td_deg, alpha0, alpha0_deg, speed"));
+  // 'reynolds' is far from every key: no suggestion, the keys of the block instead.
+  const std::string reynolds = error_of(doc("", R"({"m": 80, "l0": 1, "g": 9.81, "k": 20000, "gamma_td_deg": 22, "energy": 1860, "apex_height": 1, "reynolds": 3})"));
+  CHECK(reynolds.find("did you mean") == std::string::npos);
+  CHECK_THAT(reynolds, StartsWith("t.json: model: unknown key 'reynolds'; the keys of model are m, l0, g, k, c, tau, "
+                                  "gamma_td, energy, apex_height, gamma_td_deg, alpha0, alpha0_deg, speed, k_rel, froude"));
   CHECK_THAT(error_of(doc(R"("integrator": {"x": 1})")),
              StartsWith("t.json: integrator: unknown key 'x'; the keys of integrator are dt, event_tol, stance_timeout_periods"));
   CHECK_THAT(error_of(doc(R"("classify": {"periodic_tolerance": 1e-9})")), Contains("did you mean 'periodic_tol'?"));
   CHECK_THAT(error_of(doc(R"("integrator": {"DT": 1e-4})")), Contains("did you mean 'dt'?"));
-  CHECK_THAT(error_of(doc(R"("axes": [{"param": "froude", "values": [1]}])")),
-             StartsWith("t.json: axes[0].param: unknown parameter 'froude'; the parameters of a sweep are m, l0,"));
+  CHECK_THAT(error_of(doc(R"("axes": [{"param": "reynolds", "values": [1]}])")),
+             StartsWith("t.json: axes[0].param: unknown parameter 'reynolds'; the parameters of a sweep are m, l0,"));
 }
 
 TEST_CASE("sweep inputs: cells that fall in the first stride are counted in a warning", "[sweep_inputs]") {

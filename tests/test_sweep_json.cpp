@@ -927,6 +927,6 @@ TEST_CASE("sweep json: the start speed instead of the energy, fixed and as an ax
   require_error(doc(model({{"speed", "5"}})), "model.speed", {"'speed' and 'energy' are the same parameter; give only one"});
   require_error(doc(model(), R"("axes": [{"param": "speed", "values": [3]}])"), "axes[0].param",
                 {"'speed' is both swept and fixed (model.energy)"});
-  require_error(doc(no_energy), "model", {"missing parameter 'energy' (or speed)"});
+  require_error(doc(no_energy), "model", {"missing parameter 'energy' (or speed or froude)"});
   require_error(doc(model({{"velocity", "5"}})), "model", {"did you mean 'speed'?"});
 }
