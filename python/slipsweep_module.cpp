@@ -414,7 +414,8 @@ PYBIND11_MODULE(_core, m) {
         return text + ">";
       });
 
-  m.def("parse_sweep", &parse_sweep, py::arg("json_text"), py::arg("source"),
+  m.def("parse_sweep", [](const std::string& text, const std::string& source) { return parse_sweep(text, source); },
+        py::arg("json_text"), py::arg("source"),
         "Parse and validate the JSON text of a sweep (`source` names it in error messages).");
   m.def("read_sweep_file", &read_sweep_file, py::arg("path"));
   m.def("param_forms", [] {
