@@ -471,7 +471,7 @@ class Cli(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         attrs, _, _ = read_csv(t)
         self.assertAlmostEqual(float(attrs["gamma_td"]), math.radians(22), places=12)
-        for bad, needle in (("k=2e4", "axis"), ("froude=3", "froude"), ("speed=abc", "abc"),
+        for bad, needle in (("k=2e4", "axis"), ("reynolds=3", "reynolds"), ("speed=abc", "abc"),
                             ("speed=6,energy=2000", "already set"), ("speed", "NAME=VALUE")):
             self.assert_input_error(run("run", path, "--set", bad, "-o", os.path.join(self.dir, "x.h5")), needle)
         self.assertFalse(os.path.exists(os.path.join(self.dir, "x.h5")))
