@@ -62,6 +62,7 @@ add_library(slipsweep_core
   src/search_1d.cpp
   src/atlas.cpp
   src/boundaries.cpp
+  src/boundaries_2d.cpp
   src/boundaries_existence.cpp
   src/h5_boundaries.cpp
   src/records.cpp
@@ -93,7 +94,7 @@ target_compile_definitions(slipsweep_core PUBLIC SLIPSWEEP_VERSION="${PROJECT_VE
 
 # The command line's own code: benchmark, run-time estimate, bench JSON (also linked by the
 # unit tests), and the executable.
-add_library(slipsweep_cli STATIC src/bench.cpp src/bench_json.cpp)
+add_library(slipsweep_cli STATIC src/bench.cpp src/bench_json.cpp src/estimate_products.cpp)
 target_link_libraries(slipsweep_cli PUBLIC slipsweep_core)
 # The flags the benchmark reports next to its figures, and where it finds its default workload.
 string(TOUPPER "${CMAKE_BUILD_TYPE}" _build_type)

@@ -75,4 +75,24 @@ struct RunTimeEstimate {
 inline constexpr double kEstimateBudgetSteps = 2e7;
 RunTimeEstimate estimate_run_time(const Sweep& sweep, int threads = 0, double budget_steps = kEstimateBudgetSteps);
 
+/// The estimated time of `fixedpoints` or `boundaries` on a sweep.
+struct ProductTimeEstimate {
+  double seconds = 0;       ///< at the machine's current load [s]
+  double idle_seconds = 0;  ///< on otherwise idle cores (from CPU time) [s]
+  int threads = 1;
+  std::size_t sampled = 0;  ///< cells (atlas) or rows (boundaries) computed for the estimate
+};
+
+/// `fixedpoints`: the atlas search (batched, as the command runs it) of a sample of the atlas
+/// grid's cells spread over the grid (the walk of estimate_run_time), on min(threads, cores)
+/// threads for about `budget_cpu_seconds` of CPU time each; the mean CPU time per cell times
+/// the cells over the threads, times the sample's wall over CPU time for the current load.
+ProductTimeEstimate estimate_atlas_time(const Sweep& sweep, int threads = 0, double budget_cpu_seconds = 0.5);
+
+/// `boundaries`: whole rows (the first, the last, the middle one, ... while the CPU time spent
+/// stays under `budget_cpu_seconds`), one thread each; the mean CPU time per row times the
+/// rows over min(threads, rows), plus, on a 2-axis grid, 20 serial row solves per existence
+/// limit (a change of "has a stable interval" between consecutive sampled rows).
+ProductTimeEstimate estimate_boundaries_time(const Sweep& sweep, int threads = 0, double budget_cpu_seconds = 3.0);
+
 }  // namespace slipsweep

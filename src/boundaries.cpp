@@ -13,7 +13,6 @@
 #include "slipsweep/engine.hpp"
 #include "slipsweep/fixedpoints.hpp"
 #include "boundaries_row.hpp"
-
 namespace slipsweep {
 
 const char* boundary_kind_name(BoundaryKind k) {
@@ -538,11 +537,13 @@ BoundaryResult find_boundaries(const Sweep& sweep, const BoundaryOptions& option
   r.lo = std::min(last.values.front(), last.values.back()), r.hi = std::max(last.values.front(), last.values.back());
   for (std::size_t a = 0; a + 1 < grid.axes.size(); ++a) r.row_params.push_back(grid.axes[a].name);
   const std::size_t rows = grid.cell_count() / last.values.size();
+  std::vector<char> two_d(rows, 0);  // the row's map: P(y, vx) (all cells with c or tau nonzero) or P_E
   for (std::size_t c = 0; c < grid.cell_count(); ++c) {
     const ModelParams p = grid.cell_params(c);
-    if (p.c != 0.0 || p.tau != 0.0)
-      throw InputError("boundaries: the cell " + std::to_string(c) +
-                       " has c or tau nonzero: only rows of the 1-D map P_E (c = tau = 0) are supported");
+    const char d = p.c != 0.0 || p.tau != 0.0, first = c % last.values.size() == 0;
+    if (!first && d != two_d[c / last.values.size()])
+      throw InputError("boundaries: the row of cell " + std::to_string(c) + " mixes cells with c = tau = 0 and cells with c or tau nonzero (the 1-D and the 2-D map): give " + last.name + " a range on one side");
+    two_d[c / last.values.size()] = d;
   }
   r.rows.resize(rows);
   const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
@@ -555,7 +556,7 @@ BoundaryResult find_boundaries(const Sweep& sweep, const BoundaryOptions& option
     pool.emplace_back([&] {
       for (std::size_t i; !failed && (i = next++) < rows;) {
         try {
-          r.rows[i] = solve_row(grid, i);
+          r.rows[i] = two_d[i] ? solve_row_2d(grid, i) : solve_row(grid, i);
         } catch (...) {
           if (!failed.exchange(true)) error = std::current_exception();
         }

@@ -18,7 +18,8 @@ std::vector<ExistenceLimit> existence_limits(const Sweep& grid, const std::vecto
   const auto has_stable = [&](double v) {
     Sweep one = grid;
     one.axes.front().values = {v};
-    return !solve_row(one, 0).stable.empty();
+    const ModelParams q = one.cell_params(0);
+    return !(q.c != 0.0 || q.tau != 0.0 ? solve_row_2d(one, 0) : solve_row(one, 0)).stable.empty();
   };
   for (std::size_t k = 0; k + 1 < order.size(); ++k) {
     const std::size_t i = order[k], j = order[k + 1];

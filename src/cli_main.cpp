@@ -313,6 +313,14 @@ int cmd_validate(const std::string& sweep_path, int threads) {
               "run starts with; from %zu sampled cells)\n",
               est.run_class.c_str(), format_duration(est.idle_seconds).c_str(), est.threads,
               format_duration(est.seconds).c_str(), est.sampled_cells);
+  const ProductTimeEstimate atlas = estimate_atlas_time(sweep, threads);
+  std::printf("  expected fixedpoints time: about %s on %d idle cores, %s at the current load (from %zu sampled cells)\n",
+              format_duration(atlas.idle_seconds).c_str(), atlas.threads, format_duration(atlas.seconds).c_str(),
+              atlas.sampled);
+  const ProductTimeEstimate bnd = estimate_boundaries_time(sweep, threads);
+  if (bnd.sampled > 0)
+    std::printf("  expected boundaries time: about %s on %d idle cores, %s at the current load (from %zu sampled rows)\n",
+                format_duration(bnd.idle_seconds).c_str(), bnd.threads, format_duration(bnd.seconds).c_str(), bnd.sampled);
   return 0;
 }
 

@@ -17,6 +17,7 @@ add_executable(slipsweep_tests
   test_gait.cpp
   test_fixedpoint_ends.cpp
   test_boundaries.cpp
+  test_boundaries_2d.cpp
 )
 target_include_directories(slipsweep_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slipsweep_tests PRIVATE slipsweep_core slipsweep_cli Catch2::Catch2)

@@ -167,9 +167,9 @@ TEST_CASE("boundaries: 8 m/s, k = 20 kN/m, against the reference", "[boundaries]
 }
 
 TEST_CASE("boundaries: bad sweeps are refused with the reason", "[boundaries]") {
-  const Sweep damped = parse_sweep(
-      R"({"name": "d", "model": {"m": 80, "l0": 1, "g": 9.81, "k": 20000, "c": 10, "tau": 0, "energy": 1784.8, "apex_height": 1}, "axes": [{"param": "gamma_td_deg", "linspace": [20, 24, 5]}]})", "d");
-  CHECK_THROWS_WITH(find_boundaries(damped, BoundaryOptions{1, true}), Catch::Contains("c or tau nonzero"));
+  const Sweep mixed = parse_sweep(
+      R"({"name": "d", "model": {"m": 80, "l0": 1, "g": 9.81, "k": 20000, "c": 0, "gamma_td_deg": 22, "energy": 1784.8, "apex_height": 1}, "axes": [{"param": "tau", "values": [0, 5]}]})", "d");
+  CHECK_THROWS_WITH(find_boundaries(mixed, BoundaryOptions{1, true}), Catch::Contains("mixes cells with c = tau = 0"));
   const Sweep one = parse_sweep(R"({"name": "o", "model": {"m": 80, "l0": 1, "g": 9.81, "k": 20000, "c": 0, "tau": 0, "energy": 1784.8, "apex_height": 1}, "axes": [{"param": "gamma_td_deg", "values": [22]}]})", "o");
   CHECK_THROWS_WITH(find_boundaries(one, BoundaryOptions{1, true}), Catch::Contains("at least 2"));
   const Sweep flat = parse_sweep(

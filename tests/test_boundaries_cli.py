@@ -104,9 +104,10 @@ class BoundariesCommand(testlib.TempDirCase):
     def test_bad_input(self):
         bad = self.path("damped.json")
         with open(bad, "w") as f:
-            json.dump(dict(SWEEP, model=dict(SWEEP["model"], c=5)), f)
+            model = {key: v for key, v in SWEEP["model"].items() if key != "c"}
+            json.dump(dict(SWEEP, model=dict(model, k=20000, gamma_td_deg=22), axes=[{"param": "c", "values": [0, 5]}]), f)
         out = self.path("damped.csv")
-        self.assert_input_error(testlib.slipsweep("boundaries", bad, "-o", out, "--quiet"), "c or tau nonzero")
+        self.assert_input_error(testlib.slipsweep("boundaries", bad, "-o", out, "--quiet"), "mixes cells with c = tau = 0")
         self.assertFalse(os.path.exists(out))
         self.assertFalse(os.path.exists(out + ".partial"))
         self.assert_input_error(testlib.slipsweep("boundaries", self.sweep, "-o", self.path("x.txt"), "--quiet"),

@@ -12,9 +12,13 @@
 ///    domain), located as the zero of g at the domain's end;
 ///  - end: a stable branch that ends otherwise inside the range (P_E not smooth or not
 ///    feasible there), at its last point.
-/// Every combination of the other axes is a row; a row of the 1-D map P_E (c = tau = 0) only:
-/// rows of the 2-D map P(y, vx) are refused. Each row runs on one thread with the scalar
-/// engine; a row's result does not depend on the thread count.
+///  - neimark_sacker (2-D map): a complex pair of multipliers crosses the unit circle.
+/// Every combination of the other axes is a row: a row of conservative cells (c = tau = 0)
+/// follows the 1-D map P_E, a row of non-conservative cells the 2-D map P(y, vx) (there the
+/// multipliers are the eigenvalues of DP, and flip / fold / neimark_sacker are the zeros of
+/// det(DP + I), det(DP - I) and det DP - 1 along the branch); a row that mixes both is refused.
+/// Each row runs on one thread with the scalar engine (its seeds on the batch engine); a row's
+/// result does not depend on the thread count.
 
 #include <cstdint>
 #include <string>
@@ -46,8 +50,9 @@ struct BranchPoint {
   double param = 0;        ///< the last axis' value
   double apex_height = 0;  ///< y* [m]
   double apex_speed = 0;   ///< vx* [m/s]
-  double multiplier = 0;   ///< P_E'(y*)
+  double multiplier = 0;   ///< P_E'(y*); on the 2-D map the real part of the larger-modulus multiplier
   bool stable = false;
+  double multiplier_imag = 0;  ///< its imaginary part (2-D map)
 };
 
 /// An interval of the last axis over which a stable fixed point exists, with its end kinds.
@@ -61,6 +66,9 @@ struct RowBoundaries {
   std::vector<double> row_values;         ///< the other axes' values (axis units), in axis order
   std::vector<Boundary> boundaries;       ///< ascending value
   std::vector<std::vector<BranchPoint>> branches;
+  /// 2-D rows: every flip, fold and neimark_sacker located on a branch, whether or not the set
+  /// of stable fixed points changes there (stable_above is meaningless: false), ascending value.
+  std::vector<Boundary> bifurcations;
   std::vector<StableInterval> stable;     ///< the union of the stable segments, ascending
   std::uint64_t strides = 0;              ///< strides spent by the continuation
   std::uint64_t steps = 0;                ///< RK4 steps: the seeds' atlas search and the continuation
@@ -91,7 +99,7 @@ struct BoundaryResult {
 
 /// The boundaries of every row of `sweep` (an apex_height axis is dropped as in the atlas).
 /// Throws InputError when the sweep has no axis, its last axis is apex_height or has fewer than
-/// two values, or a row is not conservative (c or tau nonzero).
+/// two values, or a row mixes conservative and non-conservative cells.
 BoundaryResult find_boundaries(const Sweep& sweep, const BoundaryOptions& options);
 
 /// "k = 20000: stable for gamma_td_deg in [21.1464, 23.6945] (flip .. fold)", one line per row.

@@ -25,8 +25,9 @@ inline DpState dp_rhs(const SlipSystem& s, const DpState& q) {
   return {q[2], q[3], f * q[0], f * q[1] - s.g};
 }
 
-/// One Dormand-Prince step of length h: the 5th-order solution and an error estimate.
-inline DpState dp_step(const SlipSystem& s, const DpState& y, double h, double& err) {
+/// One Dormand-Prince step of length h of q' = rhs(q): the 5th-order solution and an error estimate.
+template <class Rhs>
+inline DpState dp_step_of(Rhs&& rhs, const DpState& y, double h, double& err) {
   static constexpr double a21 = 1.0 / 5, a31 = 3.0 / 40, a32 = 9.0 / 40, a41 = 44.0 / 45, a42 = -56.0 / 15,
                           a43 = 32.0 / 9, a51 = 19372.0 / 6561, a52 = -25360.0 / 2187, a53 = 64448.0 / 6561,
                           a54 = -212.0 / 729, a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247,
@@ -40,14 +41,14 @@ inline DpState dp_step(const SlipSystem& s, const DpState& y, double h, double& 
       for (int i = 0; i < 4; ++i) out[i] += h * c * (*k)[i];
     return out;
   };
-  const DpState k1 = dp_rhs(s, y);
-  const DpState k2 = dp_rhs(s, comb({{a21, &k1}}));
-  const DpState k3 = dp_rhs(s, comb({{a31, &k1}, {a32, &k2}}));
-  const DpState k4 = dp_rhs(s, comb({{a41, &k1}, {a42, &k2}, {a43, &k3}}));
-  const DpState k5 = dp_rhs(s, comb({{a51, &k1}, {a52, &k2}, {a53, &k3}, {a54, &k4}}));
-  const DpState k6 = dp_rhs(s, comb({{a61, &k1}, {a62, &k2}, {a63, &k3}, {a64, &k4}, {a65, &k5}}));
+  const DpState k1 = rhs(y);
+  const DpState k2 = rhs(comb({{a21, &k1}}));
+  const DpState k3 = rhs(comb({{a31, &k1}, {a32, &k2}}));
+  const DpState k4 = rhs(comb({{a41, &k1}, {a42, &k2}, {a43, &k3}}));
+  const DpState k5 = rhs(comb({{a51, &k1}, {a52, &k2}, {a53, &k3}, {a54, &k4}}));
+  const DpState k6 = rhs(comb({{a61, &k1}, {a62, &k2}, {a63, &k3}, {a64, &k4}, {a65, &k5}}));
   const DpState y5 = comb({{b1, &k1}, {b3, &k3}, {b4, &k4}, {b5, &k5}, {b6, &k6}});
-  const DpState k7 = dp_rhs(s, y5);
+  const DpState k7 = rhs(y5);
   err = 0;
   for (int i = 0; i < 4; ++i) {
     const double e = h * (e1 * k1[i] + e3 * k3[i] + e4 * k4[i] + e5 * k5[i] + e6 * k6[i] + e7 * k7[i]);
@@ -55,6 +56,10 @@ inline DpState dp_step(const SlipSystem& s, const DpState& y, double h, double& 
     err = std::max(err, std::abs(e) / sc);
   }
   return y5;
+}
+
+inline DpState dp_step(const SlipSystem& s, const DpState& y, double h, double& err) {
+  return dp_step_of([&](const DpState& q) { return dp_rhs(s, q); }, y, h, err);
 }
 
 /// P_E(y) - y: one stride from the apex height y at the system's energy; NaN when the start is

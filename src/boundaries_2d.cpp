@@ -1,0 +1,420 @@
+// Stability boundaries of a row of the 2-D apex map P(y, vx) (c or tau nonzero): pseudo-
+// arclength continuation of the fixed points of F(z, p) = P(z) - z in (z, p), z = (y, vx), with
+// the two multipliers (eigenvalues of DP) monitored along every branch (boundaries_row.hpp).
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+#include "slipsweep/engine.hpp"
+#include "slipsweep/fixedpoints.hpp"
+#include "boundaries_row.hpp"
+
+namespace slipsweep {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+using Vec3 = std::array<double, 3>;
+
+/// P of one row in scaled coordinates u = (y / l0, vx / sqrt(g l0), (p - lo) / span).
+class RowMap2D {
+ public:
+  RowMap2D(const Sweep& grid, std::size_t row, double lo, double hi) : sweep_(grid), row_(row), lo_(lo), span_(hi - lo) {
+    sweep_.axes.back().values = {grid.axes.back().values.front()};
+    o_ = grid.options;
+    const ModelParams q = grid.cell_params(row * grid.axes.back().values.size());
+    ly_ = q.l0, lv_ = std::sqrt(q.g * q.l0);
+  }
+  /// The row's cell at the last axis' value p.
+  ModelParams params(double p) const {
+    sweep_.axes.back().values[0] = p;
+    return sweep_.cell_params(row_);
+  }
+  double p_of(double P) const { return lo_ + P * span_; }
+  double P_of(double p) const { return (p - lo_) / span_; }
+  double y_of(double Y) const { return Y * ly_; }
+  double vx_of(double V) const { return V * lv_; }
+  double Y_of(double y) const { return y / ly_; }
+  double V_of(double vx) const { return vx / lv_; }
+  /// F(u) = P(z) - z in scaled coordinates; false when the stride is not feasible.
+  bool F(const Vec3& u, double& f0, double& f1) {
+    const double vx = vx_of(u[1]);
+    if (!(vx > 0)) return false;
+    const ApexMap m(params(p_of(u[2])), o_);
+    const StrideOutcome s = stride(m.start(y_of(u[0]), vx), o_);
+    ++strides, steps += s.steps;
+    if (!s.feasible) return false;
+    f0 = Y_of(s.next.height) - u[0], f1 = V_of(s.next.speed) - u[1];
+    return true;
+  }
+  double y_touchdown(double P) const { return touchdown_height(params(p_of(P))); }
+  std::uint64_t strides = 0, steps = 0;
+
+ private:
+  mutable Sweep sweep_;
+  std::size_t row_;
+  RunOptions o_;
+  double lo_, span_, ly_ = 1, lv_ = 1;
+};
+
+/// A point of a branch: its place, Jacobian [DF | F_p], tangent and multipliers.
+struct Node {
+  Vec3 u{};
+  double J[2][3] = {};  // dF_i / du_j
+  Vec3 t{};             // unit tangent, the null vector of J
+  std::complex<double> mult[2];  // eigenvalues of DP = DF + I, the larger modulus first
+  double radius() const { return std::abs(mult[0]); }
+  bool stable() const { return radius() < 1.0; }
+  // test functions: det(DP + I) (flip), det(DP - I) (fold), det DP - 1 on a complex pair (NS)
+  double flip_test() const { return (J[0][0] + 2) * (J[1][1] + 2) - J[0][1] * J[1][0]; }
+  double fold_test() const { return J[0][0] * J[1][1] - J[0][1] * J[1][0]; }
+  double ns_test() const { return (J[0][0] + 1) * (J[1][1] + 1) - J[0][1] * J[1][0] - 1.0; }
+  bool complex_pair() const { return mult[0].imag() != 0.0; }
+  /// The multiplier that crosses at an event of kind k: nearest -1 (flip), +1 (fold), the pair's
+  /// upper one (neimark_sacker), else the larger modulus.
+  std::complex<double> critical(BoundaryKind k) const {
+    const auto nearest = [&](double x) { return std::abs(mult[0] - x) <= std::abs(mult[1] - x) ? mult[0] : mult[1]; };
+    if (k == BoundaryKind::flip) return nearest(-1.0);
+    if (k == BoundaryKind::fold) return nearest(1.0);
+    if (k == BoundaryKind::neimark_sacker) return {mult[0].real(), std::abs(mult[0].imag())};
+    return mult[0];
+  }
+};
+
+class Tracer2D {
+ public:
+  explicit Tracer2D(RowMap2D& m) : m_(m) {}
+
+  /// Jacobian by central differences (step h, 1e-5 scaled), tangent and multipliers.
+  bool derivatives(Node& n) {
+    const double dy = 0.25 * (n.u[0] - m_.Y_of(m_.y_touchdown(n.u[2])));
+    for (int j = 0; j < 3; ++j) {
+      const double h = j == 0 ? std::min(kH, dy) : kH;
+      if (!(h > 0)) return false;
+      Vec3 a = n.u, b = n.u;
+      a[j] += h, b[j] -= h;
+      double fa0, fa1, fb0, fb1;
+      if (!m_.F(a, fa0, fa1) || !m_.F(b, fb0, fb1)) return false;
+      n.J[0][j] = (fa0 - fb0) / (2 * h), n.J[1][j] = (fa1 - fb1) / (2 * h);
+    }
+    // tangent: the cross product of the two rows of J
+    Vec3 t{n.J[0][1] * n.J[1][2] - n.J[0][2] * n.J[1][1], n.J[0][2] * n.J[1][0] - n.J[0][0] * n.J[1][2],
+           n.J[0][0] * n.J[1][1] - n.J[0][1] * n.J[1][0]};
+    const double norm = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+    if (!std::isfinite(norm) || !(norm > 0)) return false;
+    for (double& x : t) x /= norm;
+    n.t = t;
+    const double a = n.J[0][0] + 1, b = n.J[0][1], c = n.J[1][0], d = n.J[1][1] + 1;
+    const double tr = a + d, det = a * d - b * c, disc = 0.25 * tr * tr - det;
+    if (disc >= 0) {
+      const double sq = std::sqrt(disc), big = 0.5 * tr + (tr >= 0 ? sq : -sq);
+      n.mult[0] = {big, 0.0}, n.mult[1] = {big != 0.0 ? det / big : 0.0, 0.0};
+    } else {
+      n.mult[0] = {0.5 * tr, std::sqrt(-disc)}, n.mult[1] = {0.5 * tr, -std::sqrt(-disc)};
+    }
+    return true;
+  }
+
+  /// Newton on (F(u) = 0, w . (u - u0) = 0) from u0 with the chord Jacobian of n; then the
+  /// derivatives there, the tangent oriented like `along`.
+  bool correct(const Node& n, const Vec3& u0, const Vec3& w, const Vec3& along, Node& out) {
+    const double A[3][3] = {{n.J[0][0], n.J[0][1], n.J[0][2]}, {n.J[1][0], n.J[1][1], n.J[1][2]}, {w[0], w[1], w[2]}};
+    const double det = A[0][0] * (A[1][1] * A[2][2] - A[1][2] * A[2][1]) -
+                       A[0][1] * (A[1][0] * A[2][2] - A[1][2] * A[2][0]) + A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]);
+    if (!(std::abs(det) > 1e-14)) return false;
+    Vec3 u = u0;
+    double last = kNaN;
+    for (int it = 0; it < 12; ++it) {
+      double f0, f1;
+      if (!m_.F(u, f0, f1)) return false;
+      const double r[3] = {-f0, -f1, -(w[0] * (u[0] - u0[0]) + w[1] * (u[1] - u0[1]) + w[2] * (u[2] - u0[2]))};
+      Vec3 du{};
+      for (int j = 0; j < 3; ++j) {  // Cramer's rule
+        double M[3][3];
+        for (int i = 0; i < 3; ++i)
+          for (int k = 0; k < 3; ++k) M[i][k] = k == j ? r[i] : A[i][k];
+        du[j] = (M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0]) +
+                 M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0])) / det;
+      }
+      for (int j = 0; j < 3; ++j) u[j] += du[j];
+      // converged, or stalled at the map's round-off level (below 1e-10)
+      const double size = std::max({std::abs(du[0]), std::abs(du[1]), std::abs(du[2])});
+      const bool stalled = it >= 3 && size < 1e-10 && !(size < 0.5 * last);
+      last = size;
+      if (size < 1e-12 || stalled) {
+        out.u = u;
+        if (!derivatives(out)) return false;
+        if (dot(out.t, along) < 0) for (double& x : out.t) x = -x;
+        return true;
+      }
+    }
+    return false;
+  }
+
+  /// One pseudo-arclength step of length ds from n along its tangent.
+  bool step(const Node& n, double ds, Node& out, bool check_turn = true) {
+    Vec3 u0;
+    for (int j = 0; j < 3; ++j) u0[j] = n.u[j] + ds * n.t[j];
+    return correct(n, u0, n.t, n.t, out) && (!check_turn || dot(out.t, n.t) > 0.99);  // turns under 8 degrees
+  }
+
+  /// The fixed point at P = Pe near the segment n -> x (n inside the range, x beyond Pe).
+  bool at_param(const Node& n, const Node& x, double Pe, Node& out) {
+    const double w = (Pe - n.u[2]) / (x.u[2] - n.u[2]);
+    Vec3 u0;
+    for (int j = 0; j < 3; ++j) u0[j] = n.u[j] + w * (x.u[j] - n.u[j]);
+    u0[2] = Pe;
+    return correct(n, u0, {0, 0, 1}, n.t, out);
+  }
+
+  static double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+  static constexpr double kH = 1e-5;
+
+ private:
+  RowMap2D& m_;
+};
+
+/// Root of f on [0, b] (f(0) f(b) < 0) by the Illinois method to tol; NaN on failure.
+template <class F>
+double illinois(F&& f, double a, double fa, double b, double fb, double tol) {
+  int side = 0;
+  for (int it = 0; it < 200 && std::abs(b - a) > tol; ++it) {
+    double m = (a * fb - b * fa) / (fb - fa);
+    if (!(m > std::min(a, b) && m < std::max(a, b))) m = 0.5 * (a + b);
+    double fm;
+    if (!f(m, fm)) return kNaN;
+    if (fm == 0) return m;
+    if ((fm < 0) == (fa < 0)) {
+      a = m, fa = fm;
+      if (side == -1) fb *= 0.5;
+      side = -1;
+    } else {
+      b = m, fb = fm;
+      if (side == +1) fa *= 0.5;
+      side = +1;
+    }
+  }
+  return 0.5 * (a + b);
+}
+
+/// An item along a branch: a node or a located event (stable_above set once the run is known).
+struct Item2 {
+  bool is_event = false;
+  Node node;
+  BoundaryKind kind = BoundaryKind::end;
+};
+
+class RowSolver2D {
+ public:
+  RowSolver2D(RowMap2D& m) : m_(m), t_(m) {}
+
+  /// Locate a zero of test(node) between a and b = step(a, ds): Illinois on the arclength.
+  template <class Test>
+  bool locate(const Node& a, const Node& b, double ds, Test&& test, Node& at) {
+    const auto f = [&](double s, double& v) {
+      if (s == 0) return v = test(a), true;
+      Node x;
+      if (!t_.step(a, s, x, false)) return false;
+      v = test(x), at = x;
+      return true;
+    };
+    const double s = illinois(f, 0.0, test(a), ds, test(b), 1e-12);
+    double v;
+    return !std::isnan(s) && f(s, v);
+  }
+
+  /// The events between consecutive nodes a and b (= step(a, ds)), in the order met.
+  void events(const Node& a, const Node& b, double ds, std::vector<Item2>& items) {
+    std::vector<Item2> found;
+    Node at;
+    const auto add = [&](BoundaryKind k) { found.push_back({true, at, k}); };
+    if ((a.flip_test() < 0) != (b.flip_test() < 0) && locate(a, b, ds, [](const Node& n) { return n.flip_test(); }, at))
+      add(BoundaryKind::flip);
+    if ((a.fold_test() < 0) != (b.fold_test() < 0) && locate(a, b, ds, [](const Node& n) { return n.fold_test(); }, at))
+      add(BoundaryKind::fold);
+    if ((a.complex_pair() || b.complex_pair()) && (a.ns_test() < 0) != (b.ns_test() < 0) &&
+        locate(a, b, ds, [](const Node& n) { return n.ns_test(); }, at) && at.complex_pair())
+      add(BoundaryKind::neimark_sacker);
+    if (found.empty() && a.stable() != b.stable()) found.push_back({true, b, BoundaryKind::end});
+    const auto arc = [&](const Item2& i) { return Tracer2D::dot(i.node.u, a.t); };
+    std::sort(found.begin(), found.end(), [&](const Item2& x, const Item2& y) { return arc(x) < arc(y); });
+    items.insert(items.end(), found.begin(), found.end());
+  }
+
+  /// Trace from s along dir to an end of the range or of the feasible set.
+  std::vector<Item2> trace(Node n, double dir) {
+    for (double& x : n.t) x *= dir;
+    std::vector<Item2> items;
+    double ds = 0.005;
+    for (int k = 0; k < 3000; ++k) {
+      Node x;
+      bool ok = t_.step(n, ds, x);
+      if (ok && std::abs(x.radius() - n.radius()) > 0.2 * std::max(1.0, std::min(x.radius(), n.radius())) && ds > 1e-6) {
+        ds *= 0.5;
+        continue;
+      }
+      if (!ok) {
+        ds *= 0.5;
+        if (ds > 1e-9) continue;
+        // the branch ends inside the range: at touchdown height (graze), or otherwise
+        const bool near_td = m_.y_of(n.u[0]) - m_.y_touchdown(n.u[2]) < 1e-3 * m_.y_of(1.0);
+        Item2 e{true, n, near_td ? BoundaryKind::graze : BoundaryKind::end};
+        if (near_td) e.node.mult[0] = e.node.mult[1] = {kNaN, 0.0};
+        items.push_back(e);
+        return items;
+      }
+      if (x.u[2] > 1 || x.u[2] < 0) {  // the end of the range: the fixed point at it
+        Node z;
+        const double Pe = x.u[2] > 1 ? 1.0 : 0.0;
+        if (t_.at_param(n, x, Pe, z)) {
+          events(n, z, Tracer2D::dot(Vec3{z.u[0] - n.u[0], z.u[1] - n.u[1], z.u[2] - n.u[2]}, n.t), items);
+          items.push_back({false, z, {}});
+        } else {
+          z = n, z.u[2] = Pe;
+        }
+        items.push_back({true, z, BoundaryKind::range});
+        return items;
+      }
+      events(n, x, ds, items);
+      items.push_back({false, x, {}});
+      n = x;
+      ds = std::min(ds * 1.5, 0.1);
+    }
+    items.push_back({true, n, BoundaryKind::end});
+    return items;
+  }
+
+  Tracer2D& tracer() { return t_; }
+
+ private:
+  RowMap2D& m_;
+  Tracer2D t_;
+};
+
+/// Whether a seed lies on a traced branch (between two of its points, by interpolation).
+bool covered(const std::vector<BranchPoint>& b, double p, double y, double vx, double ly, double lv) {
+  for (std::size_t i = 0; i + 1 < b.size(); ++i) {
+    const BranchPoint &q = b[i], &r = b[i + 1];
+    if (p < std::min(q.param, r.param) || p > std::max(q.param, r.param)) continue;
+    const double w = r.param == q.param ? 0.5 : (p - q.param) / (r.param - q.param);
+    const double yi = q.apex_height + w * (r.apex_height - q.apex_height);
+    const double vi = q.apex_speed + w * (r.apex_speed - q.apex_speed);
+    if (std::abs(yi - y) <= 1e-6 * ly + 0.25 * std::abs(r.apex_height - q.apex_height) &&
+        std::abs(vi - vx) <= 1e-6 * lv + 0.25 * std::abs(r.apex_speed - q.apex_speed))
+      return true;
+  }
+  return false;
+}
+
+class SeedQueue2D final : public FixedPointQueue {
+ public:
+  SeedQueue2D(const Sweep& grid, std::size_t first, std::size_t n) : grid_(grid), first_(first), results(n) {}
+  bool next(std::size_t& id, ModelParams& params) override {
+    if (next_ == results.size()) return false;
+    id = next_++;
+    params = grid_.cell_params(first_ + id);
+    return true;
+  }
+  void done(std::size_t id, const FixedPointResult& r) override { results[id] = r; }
+
+ private:
+  const Sweep& grid_;
+  std::size_t first_, next_ = 0;
+
+ public:
+  std::vector<FixedPointResult> results;
+};
+
+}  // namespace
+
+RowBoundaries solve_row_2d(const Sweep& grid, std::size_t row) {
+  const Axis& axis = grid.axes.back();
+  const std::size_t n = axis.values.size();
+  const double lo = std::min(axis.values.front(), axis.values.back()), hi = std::max(axis.values.front(), axis.values.back());
+  RowBoundaries out;
+  const std::vector<std::size_t> idx = grid.unravel(row * n);
+  for (std::size_t a = 0; a + 1 < grid.axes.size(); ++a) out.row_values.push_back(grid.axes[a].values[idx[a]]);
+  RowMap2D map(grid, row, lo, hi);
+  SeedQueue2D seeds(grid, row * n, n);
+  find_fixed_points(grid.options, grid.fixed_points, seeds, true);
+  RowSolver2D solver(map);
+  const double ly = map.y_of(1.0), lv = map.vx_of(1.0);
+  const auto point = [&](const Node& q) {
+    return BranchPoint{map.p_of(q.u[2]), map.y_of(q.u[0]), map.vx_of(q.u[1]), q.mult[0].real(), q.stable(), q.mult[0].imag()};
+  };
+  std::vector<std::vector<Item2>> branches;
+  for (std::size_t j = 0; j < n; ++j)
+    for (const FixedPoint& fp : seeds.results[j].points) {
+      const double p = axis.values[j];
+      bool seen = false;
+      for (const auto& b : out.branches) seen = seen || covered(b, p, fp.apex_height, fp.apex_speed, ly, lv);
+      if (seen) continue;
+      Node s;
+      s.u = {map.Y_of(fp.apex_height), map.V_of(fp.apex_speed), map.P_of(p)};
+      if (!solver.tracer().derivatives(s)) continue;
+      std::vector<Item2> back = solver.trace(s, -1.0), fwd = solver.trace(s, +1.0);
+      std::vector<Item2> items(back.rbegin(), back.rend());
+      items.push_back({false, s, {}});
+      items.insert(items.end(), fwd.begin(), fwd.end());
+      std::vector<BranchPoint> pts;
+      for (const Item2& it : items) {
+        if (!it.is_event) pts.push_back(point(it.node));
+        else if (it.kind == BoundaryKind::flip || it.kind == BoundaryKind::fold || it.kind == BoundaryKind::neimark_sacker)
+          out.bifurcations.push_back({point(it.node).param, it.kind, map.y_of(it.node.u[0]), map.vx_of(it.node.u[1]),
+                                      it.node.critical(it.kind).real(), it.node.critical(it.kind).imag(), false});
+      }
+      out.branches.push_back(pts);
+      branches.push_back(std::move(items));
+    }
+  // The stable runs of every branch, from event to event: their ends are the boundaries.
+  for (const std::vector<Item2>& items : branches) {
+    const Item2* before = nullptr;
+    const Item2* start = nullptr;
+    bool in_run = false;
+    for (const Item2& it : items) {
+      if (it.is_event) {
+        if (in_run && start) {
+          const Item2 *a = start, *b = &it;
+          const double pa = map.p_of(a->node.u[2]), pb = map.p_of(b->node.u[2]);
+          const bool a_low = pa <= pb;
+          out.stable.push_back({std::min(pa, pb), std::max(pa, pb), (a_low ? a : b)->kind, (a_low ? b : a)->kind});
+          for (const Item2* e : {a, b}) {
+            if (e->kind == BoundaryKind::range) continue;
+            const BranchPoint q = point(e->node);
+            const double mr = e->kind == BoundaryKind::graze ? kNaN : e->node.critical(e->kind).real();
+            const double mi = e->kind == BoundaryKind::graze ? kNaN : e->node.critical(e->kind).imag();
+            Boundary bd{q.param, e->kind, q.apex_height, q.apex_speed, mr, mi, (e == a) == a_low};
+            const bool dup = std::any_of(out.boundaries.begin(), out.boundaries.end(), [&](const Boundary& x) {
+              return x.kind == bd.kind && std::abs(x.value - bd.value) < 1e-7 * (hi - lo) &&
+                     std::abs(x.apex_height - bd.apex_height) < 1e-6 * ly;
+            });
+            if (!dup) out.boundaries.push_back(bd);
+          }
+        }
+        in_run = false, before = &it;
+        continue;
+      }
+      if (it.node.stable() && !in_run) in_run = true, start = before;
+      else if (!it.node.stable() && in_run) in_run = false;  // lost without a located event
+    }
+  }
+  std::sort(out.boundaries.begin(), out.boundaries.end(), [](const Boundary& a, const Boundary& b) { return a.value < b.value; });
+  std::sort(out.bifurcations.begin(), out.bifurcations.end(), [](const Boundary& a, const Boundary& b) { return a.value < b.value; });
+  std::sort(out.stable.begin(), out.stable.end(), [](const StableInterval& a, const StableInterval& b) { return a.lo < b.lo; });
+  std::vector<StableInterval> merged;
+  for (const StableInterval& iv : out.stable) {
+    if (!merged.empty() && iv.lo <= merged.back().hi) {
+      if (iv.hi > merged.back().hi) merged.back().hi = iv.hi, merged.back().hi_kind = iv.hi_kind;
+    } else {
+      merged.push_back(iv);
+    }
+  }
+  out.stable = merged;
+  out.strides = map.strides;
+  out.steps = map.steps;
+  for (const FixedPointResult& s : seeds.results) out.steps += s.steps;
+  return out;
+}
+
+}  // namespace slipsweep
