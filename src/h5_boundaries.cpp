@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -26,7 +27,10 @@ struct Records {
   std::size_t rows = 0;
 };
 
-Records records(const BoundaryResult& r) {
+/// With `existence`, the existence limits follow as records of kind "existence" (CSV only):
+/// the outer axis' column and `value` the limit, `param` the outer axis' name, the fixed point
+/// and multipliers NaN, `stable_side` the side of `value` on which a stable interval exists.
+Records records(const BoundaryResult& r, bool existence) {
   Records c;
   const auto number = [&](const std::string& n) {
     c.names.push_back(n), c.numbers.emplace_back(), c.texts.emplace_back();
@@ -54,6 +58,16 @@ Records records(const BoundaryResult& r) {
       c.texts[k + 7].push_back(b.stable_above ? "above" : "below");
       ++c.rows;
     }
+  const double nan = std::nan("");
+  for (const ExistenceLimit& e : existence ? r.existence : std::vector<ExistenceLimit>{}) {
+    for (std::size_t a = 0; a < k; ++a) c.numbers[a].push_back(a == 0 ? e.value : nan);
+    c.texts[k].push_back(r.row_params.at(0));
+    c.numbers[k + 1].push_back(e.value);
+    c.texts[k + 2].push_back("existence");
+    for (std::size_t i = 3; i < 7; ++i) c.numbers[k + i].push_back(nan);
+    c.texts[k + 7].push_back(e.stable_above ? "above" : "below");
+    ++c.rows;
+  }
   return c;
 }
 
@@ -167,7 +181,7 @@ void write_boundaries(const SeriesOutput& out, const BoundaryResult& r, const st
   const std::string& path = out.path;
   const std::string tmp = path + ".partial";
   remove_stale(tmp);  // a killed command's (we hold the lock), or a link: removed as an entry
-  const Records c = records(r);
+  const Records c = records(r, !out.hdf5);  // HDF5: the limits in /existence
   std::error_code ec;
   try {
     if (out.hdf5) write_h5(tmp, path, r, c, sweep_json);

@@ -93,6 +93,31 @@ class BoundariesCommand(testlib.TempDirCase):
         self.assert_input_error(testlib.run([testlib.sys.executable, plot, path, "-o", self.path("x.png"),
                                              "--row", "7"]), "--row 7")
 
+    def test_existence_limits_in_csv_and_h5(self):
+        # At 5 m/s the band leaves gamma_td_deg [36, 40] between k = 6300 and 6600 (tests/
+        # test_boundaries.cpp checks the limit against the reference flip).
+        sweep = self.path("exist.json")
+        with open(sweep, "w") as f:
+            json.dump(dict(SWEEP, axes=[{"param": "k", "values": [6000, 6300, 6600, 7000]},
+                                        {"param": "gamma_td_deg", "linspace": [36, 40, 17]}]), f)
+        out_csv, out_h5 = self.path("exist.csv"), self.path("exist.h5")
+        self.assert_ok(testlib.slipsweep("boundaries", sweep, "-o", out_csv, "--quiet"))
+        self.assert_ok(testlib.slipsweep("boundaries", sweep, "-o", out_h5, "--quiet"))
+        with open(out_csv) as f:
+            rows = list(csv.reader(f))
+        self.assertEqual(rows[0], COLUMNS)
+        limits = [r for r in rows[1:] if r[3] == "existence"]
+        self.assertEqual(len(limits), 1)
+        k, param, value, kind, y, vx, mr, mi, side = limits[0]
+        self.assertEqual((param, side), ("k", "above"))
+        self.assertEqual(k, value)
+        self.assertTrue(6300 < float(value) < 6600)
+        self.assertTrue(all(v == "nan" for v in (y, vx, mr, mi)))
+        self.assertEqual(rows[-1], limits[0])  # after the boundary records
+        with h5py.File(out_h5, "r") as f:
+            self.assertEqual(float(f["existence/value"][0]), float(value))
+            self.assertNotIn(b"existence", list(f["kind"][:]))
+
     def test_existing_output_refused_without_force(self):
         out = self.path("exists.csv")
         with open(out, "w") as f:
