@@ -3,6 +3,7 @@
 #include "bench.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <ctime>
@@ -100,17 +101,39 @@ ProductTimeEstimate estimate_boundaries_time(const Sweep& sweep, int threads, do
   std::vector<std::size_t> picked;
   for (std::size_t r : order)
     if (std::find(picked.begin(), picked.end(), r) == picked.end()) picked.push_back(r);
-  const double c0 = thread_cpu_seconds(), w0 = wall_seconds();
-  std::vector<std::pair<std::size_t, bool>> has_stable;
-  for (std::size_t r : picked) {
-    const ModelParams q = grid.cell_params(r * n);
-    const RowBoundaries b = q.c != 0.0 || q.tau != 0.0 ? solve_row_2d(grid, r) : solve_row(grid, r);
-    has_stable.push_back({r, !b.stable.empty()});
-    if (thread_cpu_seconds() - c0 > budget_cpu_seconds) break;
-  }
-  const double cpu = thread_cpu_seconds() - c0, wall = wall_seconds() - w0;
+  // the rows on min(threads, cores) threads side by side, as the command runs them (so that
+  // wall over CPU time is the share of a core each of its threads gets now)
+  const std::size_t parts = std::min(picked.size(), static_cast<std::size_t>(std::max(1, std::min(est.threads, default_threads()))));
+  std::vector<std::pair<std::size_t, bool>> has_stable(picked.size(), {0, false});
+  std::vector<char> solved(picked.size(), 0);
+  std::vector<double> cpu_of(parts, 0.0);
+  std::atomic<std::size_t> next{0};
+  std::atomic<double> cpu_spent{0.0};
+  const double w0 = wall_seconds();
+  std::vector<std::thread> pool;
+  for (std::size_t t = 0; t < parts; ++t)
+    pool.emplace_back([&, t] {
+      const double c0 = thread_cpu_seconds();
+      for (std::size_t i; cpu_spent.load() <= budget_cpu_seconds && (i = next++) < picked.size();) {
+        const double c1 = thread_cpu_seconds();
+        const std::size_t r = picked[i];
+        const ModelParams q = grid.cell_params(r * n);
+        const RowBoundaries b = q.c != 0.0 || q.tau != 0.0 ? solve_row_2d(grid, r) : solve_row(grid, r);
+        has_stable[i] = {r, !b.stable.empty()}, solved[i] = 1;
+        cpu_spent = cpu_spent.load() + (thread_cpu_seconds() - c1);
+      }
+      cpu_of[t] = thread_cpu_seconds() - c0;
+    });
+  for (std::thread& th : pool) th.join();
+  const double wall = wall_seconds() - w0;
+  double cpu = 0;
+  for (double c : cpu_of) cpu += c;
+  std::vector<std::pair<std::size_t, bool>> done;
+  for (std::size_t i = 0; i < picked.size(); ++i)
+    if (solved[i]) done.push_back(has_stable[i]);
+  has_stable = done;
   est.sampled = has_stable.size();
-  const double per_row = cpu / double(est.sampled);
+  const double per_row = cpu / double(std::max<std::size_t>(1, est.sampled));
   double limits = 0;
   if (grid.axes.size() == 2) {
     std::sort(has_stable.begin(), has_stable.end());
@@ -118,7 +141,7 @@ ProductTimeEstimate estimate_boundaries_time(const Sweep& sweep, int threads, do
   }
   const double parallel = double(std::min<std::size_t>(rows, static_cast<std::size_t>(est.threads)));
   est.idle_seconds = per_row * (double(rows) / parallel + 20.0 * limits);
-  est.seconds = est.idle_seconds * std::max(1.0, wall / std::max(cpu, 1e-9));
+  est.seconds = est.idle_seconds * std::max(1.0, wall / std::max(cpu / double(parts), 1e-9));
   return est;
 }
 
