@@ -140,7 +140,7 @@ ProductTimeEstimate estimate_boundaries_time(const Sweep& sweep, int threads, do
     for (std::size_t i = 0; i + 1 < has_stable.size(); ++i) limits += has_stable[i].second != has_stable[i + 1].second;
   }
   const double parallel = double(std::min<std::size_t>(rows, static_cast<std::size_t>(est.threads)));
-  est.idle_seconds = per_row * (double(rows) / parallel + 20.0 * limits);
+  est.idle_seconds = per_row * (std::ceil(double(rows) / parallel) + 20.0 * limits);  // whole rows per thread
   est.seconds = est.idle_seconds * std::max(1.0, wall / std::max(cpu / double(parts), 1e-9));
   return est;
 }

@@ -18,6 +18,7 @@ add_executable(slipsweep_tests
   test_fixedpoint_ends.cpp
   test_boundaries.cpp
   test_boundaries_2d.cpp
+  test_estimate_products.cpp
 )
 target_include_directories(slipsweep_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slipsweep_tests PRIVATE slipsweep_core slipsweep_cli Catch2::Catch2)
