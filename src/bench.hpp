@@ -89,8 +89,9 @@ struct ProductTimeEstimate {
 /// the cells over the threads, times the sample's wall over CPU time for the current load.
 ProductTimeEstimate estimate_atlas_time(const Sweep& sweep, int threads = 0, double budget_cpu_seconds = 0.5);
 
-/// `boundaries`: whole rows (the first, the last, the middle one, the quarters, while the CPU
-/// time spent stays under `budget_cpu_seconds`) on min(threads, cores) threads, one row per
+/// `boundaries`: whole rows (the first, the last, the middle one, the quarters, then rows spread
+/// over the grid, while the CPU time spent stays under `budget_cpu_seconds`, at most 261) on
+/// min(threads, cores) threads, one row per
 /// thread at a time; the mean CPU time per row times the
 /// rows over min(threads, rows), plus, on a 2-axis grid, 20 serial row solves per existence
 /// limit (a change of "has a stable interval" between consecutive sampled rows).

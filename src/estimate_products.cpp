@@ -97,7 +97,12 @@ ProductTimeEstimate estimate_boundaries_time(const Sweep& sweep, int threads, do
   if (grid.axes.empty() || grid.axes.back().values.size() < 2) return est;
   const std::size_t n = grid.axes.back().values.size(), rows = grid.cell_count() / n;
   // the rows to sample: first, last, middle, then the quarters, ...
+  // the rows to sample: first, last, middle, the quarters, then a walk (N/2 + i s) mod N with s
+  // near N / golden ratio and coprime to N over the others, until the CPU budget is spent
   std::vector<std::size_t> order{0, rows - 1, rows / 2, rows / 4, 3 * rows / 4};
+  std::size_t step = std::max<std::size_t>(1, static_cast<std::size_t>(0.6180339887498949 * double(rows)));
+  while (step > 1 && std::gcd(step, rows) != 1) --step;
+  for (std::size_t i = 0, r = rows / 2; i < std::min<std::size_t>(rows, 256); ++i, r = (r + step) % rows) order.push_back(r);
   std::vector<std::size_t> picked;
   for (std::size_t r : order)
     if (std::find(picked.begin(), picked.end(), r) == picked.end()) picked.push_back(r);
