@@ -123,8 +123,14 @@ ProductTimeEstimate estimate_boundaries_time(const Sweep& sweep, int threads, do
         const double c1 = thread_cpu_seconds();
         const std::size_t r = picked[i];
         const ModelParams q = grid.cell_params(r * n);
-        const RowBoundaries b = q.c != 0.0 || q.tau != 0.0 ? solve_row_2d(grid, r) : solve_row(grid, r);
-        has_stable[i] = {r, !b.stable.empty()}, solved[i] = 1;
+        const ModelParams q_end = grid.cell_params(r * n + n - 1);
+        const bool two_d = q.c != 0.0 || q.tau != 0.0;
+        if (two_d != (q_end.c != 0.0 || q_end.tau != 0.0)) continue;  // a mixed row: boundaries refuses it
+        try {
+          const RowBoundaries b = two_d ? solve_row_2d(grid, r) : solve_row(grid, r);
+          has_stable[i] = {r, !b.stable.empty()}, solved[i] = 1;
+        } catch (...) {  // no estimate from this row (the command reports the error)
+        }
         cpu_spent = cpu_spent.load() + (thread_cpu_seconds() - c1);
       }
       cpu_of[t] = thread_cpu_seconds() - c0;
