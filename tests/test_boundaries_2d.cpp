@@ -163,3 +163,20 @@ TEST_CASE("boundaries 2-D: the fold of the damped, torqued branch (c = 20, tau =
   const double nearest_one = std::min(std::abs(mult[0] - 1.0), std::abs(mult[1] - 1.0));
   CHECK(nearest_one < 1e-5);
 }
+
+TEST_CASE("boundaries 2-D: the same bits at 1 and 2 threads", "[boundaries]") {
+  const Sweep s = parse_sweep(
+      R"({"name": "r", "model": {"m": 80, "l0": 1.0, "g": 9.81, "k": 20000, "c": 20, "energy": 1860, "apex_height": 1.0},
+          "axes": [{"param": "tau", "values": [10, 12]}, {"param": "gamma_td_deg", "linspace": [20, 24, 11]}]})", "r");
+  const BoundaryResult a = find_boundaries(s, BoundaryOptions{1, true}), b = find_boundaries(s, BoundaryOptions{2, true});
+  REQUIRE(a.rows.size() == 2);
+  REQUIRE(!a.rows[0].bifurcations.empty());  // the fold and the flip of tau = 10
+  for (std::size_t i = 0; i < 2; ++i) {
+    REQUIRE(a.rows[i].bifurcations.size() == b.rows[i].bifurcations.size());
+    for (std::size_t j = 0; j < a.rows[i].bifurcations.size(); ++j) {
+      CHECK(a.rows[i].bifurcations[j].value == b.rows[i].bifurcations[j].value);
+      CHECK(a.rows[i].bifurcations[j].apex_height == b.rows[i].bifurcations[j].apex_height);
+    }
+    CHECK(a.rows[i].branches.size() == b.rows[i].branches.size());
+  }
+}
