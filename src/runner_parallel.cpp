@@ -3,13 +3,18 @@
 #include <time.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <exception>
 #include <functional>
+#include <latch>
 #include <mutex>
 #include <span>
 #include <sstream>
+#include <string>
+#include <system_error>
+#include <thread>
 #include <vector>
 
 #include "progress.hpp"
@@ -113,6 +118,29 @@ class ThreadQueue final : public Queue {
   SharedUnits<Result>& units_;
 };
 
+/// RuntimeError, slipsweep's one line, when `n` threads cannot all be alive at once (a memory
+/// or process limit): libgomp would print its own message and end the process. Probed with
+/// threads that wait until all have started, once per larger count.
+void require_threads(int n) {
+  static std::atomic<int> started{1};
+  if (n <= started.load()) return;
+  std::latch all_started(1);
+  std::vector<std::thread> probe;
+  probe.reserve(static_cast<std::size_t>(n));
+  std::string failure;
+  try {
+    for (int i = 1; i < n; ++i) probe.emplace_back([&] { all_started.wait(); });
+  } catch (const std::system_error& e) {
+    failure = e.what();
+  }
+  all_started.count_down();
+  for (std::thread& t : probe) t.join();
+  if (!failure.empty())
+    throw RuntimeError("cannot start " + std::to_string(n) + " threads (the system refused thread " +
+                       std::to_string(probe.size() + 1) + ": " + failure + "); ask for fewer with --threads");
+  started.store(n);
+}
+
 /// The body of run_units and run_atlas_units: `compute(queue)` on every thread, with the
 /// writer lock around `sink` and the first exception anywhere rethrown after the region.
 template <class Queue, class Result, class Compute>
@@ -141,11 +169,13 @@ void run_units_with(const Sweep& sweep, int threads, const ChunkLayout& layout, 
       }
     }
   };
+  const int n = threads > 0 ? threads : omp_get_max_threads();
+  require_threads(n);
   SharedUnits<Result> units(sweep, layout, todo, halt, locked_sink);
   // No exception may leave the parallel region (that would be std::terminate): an exception of
   // the engine or of the queue (e.g. bad_alloc opening a unit) stops this thread, and the
   // others at their next unit boundary, like a failing sink.
-#pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
+#pragma omp parallel num_threads(n)
   {
     try {
       ThreadQueue<Queue, Result> queue(units);
@@ -177,6 +207,7 @@ void run_atlas_units(const Sweep& grid, int threads, const ChunkLayout& layout, 
 }
 
 void run_on_threads(int n, const std::function<void(int)>& body) {
+  require_threads(n);
   std::exception_ptr failure;
 #pragma omp parallel num_threads(n)
   {
@@ -198,6 +229,7 @@ std::vector<double> run_batch_threads(const RunOptions& options, const std::vect
   std::vector<double> cpu(queues.size(), 0.0);
   std::exception_ptr failure;
   const int n = static_cast<int>(queues.size());
+  require_threads(n);
 #pragma omp parallel num_threads(n)
   {
     const int t = omp_get_thread_num();

@@ -317,6 +317,16 @@ class Safety(testlib.TempDirCase):
                     self.assertLess(len(line), 160, line)  # no 300-digit range
                     self.assertLess(time.monotonic() - t0, 10)
                     self.assertFalse(os.path.lexists(out))
+        # Threads the system cannot start (an address-space limit below 128 thread stacks): one
+        # line of slipsweep's, exit 1, not libgomp's message.
+        import resource
+
+        def limit():
+            resource.setrlimit(resource.RLIMIT_AS, (400 << 20, 400 << 20))
+        n = min(128, 64 * (os.cpu_count() or 1))
+        r = testlib.slipsweep("run", sweep, "-o", out, "--quiet", "--threads", n, timeout=60, preexec_fn=limit)
+        line = self.assert_one_line_error(r, 1, f"cannot start {n} threads", "--threads")
+        self.assertNotIn("libgomp", r.stderr, line)
         # --shard of a run: the count is bounded too.
         r = testlib.slipsweep("run", sweep, "-o", out, "--shard", "0/18446744073709551615", timeout=30)
         self.assert_input_error(r, "--shard")
