@@ -392,26 +392,6 @@ bool covered(const std::vector<BranchPoint>& b, double p, double y, double l0) {
   return false;
 }
 
-/// A queue of one row's cells for the atlas search of its seeds.
-class SeedQueue final : public FixedPointQueue {
- public:
-  SeedQueue(const Sweep& grid, std::size_t first, std::size_t n) : grid_(grid), first_(first), results(n) {}
-  bool next(std::size_t& id, ModelParams& params) override {
-    if (next_ == results.size()) return false;
-    id = next_++;
-    params = grid_.cell_params(first_ + id);
-    return true;
-  }
-  void done(std::size_t id, const FixedPointResult& r) override { results[id] = r; }
-
- private:
-  const Sweep& grid_;
-  std::size_t first_, next_ = 0;
-
- public:
-  std::vector<FixedPointResult> results;
-};
-
 }  // namespace
 
 RowBoundaries solve_row(const Sweep& grid, std::size_t row) {
@@ -419,10 +399,9 @@ RowBoundaries solve_row(const Sweep& grid, std::size_t row) {
   const std::size_t n = axis.values.size();
   const double lo = std::min(axis.values.front(), axis.values.back()), hi = std::max(axis.values.front(), axis.values.back());
   RowBoundaries out;
-  std::vector<std::size_t> idx = grid.unravel(row * n);
-  for (std::size_t a = 0; a + 1 < grid.axes.size(); ++a) out.row_values.push_back(grid.axes[a].values[idx[a]]);
+  out.row_values = row_values(grid, row);
   RowMap map(grid, row);
-  SeedQueue seeds(grid, row * n, n);
+  RowSeedQueue seeds(grid, row * n, n);
   find_fixed_points(grid.options, grid.fixed_points, seeds, true);
   RowSolver solver(map, lo, hi);
   std::vector<std::vector<Item>> branches;

@@ -307,25 +307,6 @@ bool covered(const std::vector<BranchPoint>& b, double p, double y, double vx, d
   return false;
 }
 
-class SeedQueue2D final : public FixedPointQueue {
- public:
-  SeedQueue2D(const Sweep& grid, std::size_t first, std::size_t n) : grid_(grid), first_(first), results(n) {}
-  bool next(std::size_t& id, ModelParams& params) override {
-    if (next_ == results.size()) return false;
-    id = next_++;
-    params = grid_.cell_params(first_ + id);
-    return true;
-  }
-  void done(std::size_t id, const FixedPointResult& r) override { results[id] = r; }
-
- private:
-  const Sweep& grid_;
-  std::size_t first_, next_ = 0;
-
- public:
-  std::vector<FixedPointResult> results;
-};
-
 }  // namespace
 
 RowBoundaries solve_row_2d(const Sweep& grid, std::size_t row) {
@@ -333,10 +314,9 @@ RowBoundaries solve_row_2d(const Sweep& grid, std::size_t row) {
   const std::size_t n = axis.values.size();
   const double lo = std::min(axis.values.front(), axis.values.back()), hi = std::max(axis.values.front(), axis.values.back());
   RowBoundaries out;
-  const std::vector<std::size_t> idx = grid.unravel(row * n);
-  for (std::size_t a = 0; a + 1 < grid.axes.size(); ++a) out.row_values.push_back(grid.axes[a].values[idx[a]]);
+  out.row_values = row_values(grid, row);
   RowMap2D map(grid, row, lo, hi);
-  SeedQueue2D seeds(grid, row * n, n);
+  RowSeedQueue seeds(grid, row * n, n);
   find_fixed_points(grid.options, grid.fixed_points, seeds, true);
   RowSolver2D solver(map);
   const double ly = map.y_of(1.0), lv = map.vx_of(1.0);
