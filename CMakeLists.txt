@@ -56,8 +56,10 @@ add_library(slipsweep_core
   src/json_reader.cpp
   src/sweep_checks.cpp
   src/sweep_file.cpp
+  src/cell_choice.cpp
   src/batch.cpp
   src/trace.cpp
+  src/series_products.cpp
   src/h5_series.cpp
   src/progress.cpp
   src/runner_parallel.cpp
@@ -72,6 +74,7 @@ add_library(slipsweep_core
   src/files.cpp
   src/result_kinds.cpp
   src/atlas_json.cpp
+  src/commands.cpp
 )
 target_include_directories(slipsweep_core PUBLIC include PRIVATE ${HDF5_INCLUDE_DIRS})
 # HDF5 linked statically where its -dev package ships the static libraries: the shared

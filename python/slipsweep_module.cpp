@@ -207,36 +207,16 @@ py::dict run_records(const Sweep& sweep, bool atlas, int threads, bool progress,
   return records_dict(*rec);
 }
 
-/// The cell named by (name, value) pairs, each in its axis's units or in another input form of
-/// an axis's parameter (alpha0_deg for a gamma_td_deg axis); the nearest grid point. A small
-/// equivalent of the command line's --at resolution (in_axis_form, resolve_at of cli_main.cpp).
+/// The cell named by (name, value) pairs (the library's choose_cell, as the command line's --at).
 std::size_t cell_at(const Sweep& sweep, const std::vector<std::pair<std::string, double>>& given) {
-  std::vector<std::pair<std::string, double>> at;
-  for (const auto& [name, v] : given) {
-    auto axis = std::find_if(sweep.axes.begin(), sweep.axes.end(), [&](const Axis& a) { return a.name == name; });
-    const ParamForm* form = find_param_form(name);
-    if (axis == sweep.axes.end() && form != nullptr) {
-      axis = std::find_if(sweep.axes.begin(), sweep.axes.end(), [&](const Axis& a) { return a.param == form->param; });
-      if (axis != sweep.axes.end()) {
-        if (form->conversion != Conversion::affine || axis->conversion != Conversion::affine)
-          throw InputError("at " + name + ": the sweep's axis for this parameter is " + axis->name +
-                           ", which depends on the cell's other parameters: give " + axis->name + "=VALUE");
-        at.emplace_back(axis->name, (form_to_si(*form, v) - axis->offset) / axis->to_si);
-        continue;
-      }
-    }
-    at.emplace_back(name, v);
-  }
-  for (const auto& [name, v] : at) {
-    const auto axis = std::find_if(sweep.axes.begin(), sweep.axes.end(), [&](const Axis& a) { return a.name == name; });
-    if (axis == sweep.axes.end() || axis->values.size() < 2) continue;  // nearest_cell names the unknown axis
-    auto [lo, hi] = std::minmax_element(axis->values.begin(), axis->values.end());
-    const double step = (*hi - *lo) / double(axis->values.size() - 1);
-    if (!std::isfinite(v) || v < *lo - 0.5 * step || v > *hi + 0.5 * step)
-      throw InputError("at " + name + "=" + std::to_string(v) + ": outside the axis " + name + ", whose values run from " +
-                       std::to_string(*lo) + " to " + std::to_string(*hi) + " " + axis->units);
-  }
-  return sweep.nearest_cell(at);
+  return choose_cell(sweep, given, "at").cell;
+}
+
+/// Series columns (trace_columns, return_map_columns) as a dict name -> NumPy array.
+py::dict columns_dict(const std::vector<Column>& columns) {
+  py::dict cols;
+  for (const Column& c : columns) cols[py::str(c.name)] = py::array_t<double>(py::ssize_t(c.values.size()), c.values.data());
+  return cols;
 }
 
 py::dict model_params_dict(const ModelParams& p) {
@@ -257,35 +237,8 @@ py::dict trace_dict(const Sweep& sweep, const std::vector<std::pair<std::string,
     py::gil_scoped_release release;
     t = trace_run(sweep.cell_params(cell), sweep.options, options);
   }
-  py::dict cols;
-  auto column = [&](const char* name, auto get, const std::size_t n) {
-    py::array_t<double> a(py::ssize_t{static_cast<py::ssize_t>(n)});
-    for (std::size_t i = 0; i < n; ++i) a.mutable_at(i) = get(i);
-    cols[name] = a;
-  };
-  const auto& s = t.samples;
-  const auto& ap = t.apexes;
-  if (samples) {
-    column("t", [&](std::size_t i) { return s[i].t; }, s.size());
-    column("x", [&](std::size_t i) { return s[i].x; }, s.size());
-    column("y", [&](std::size_t i) { return s[i].y; }, s.size());
-    column("vx", [&](std::size_t i) { return s[i].vx; }, s.size());
-    column("vy", [&](std::size_t i) { return s[i].vy; }, s.size());
-    column("phase", [&](std::size_t i) { return double(s[i].phase); }, s.size());
-    column("leg_length", [&](std::size_t i) { return s[i].leg_length; }, s.size());
-    column("grf_x", [&](std::size_t i) { return s[i].grf_x; }, s.size());
-    column("grf_y", [&](std::size_t i) { return s[i].grf_y; }, s.size());
-    column("foot_x", [&](std::size_t i) { return s[i].foot_x; }, s.size());
-  } else {
-    column("stride", [&](std::size_t i) { return double(ap[i].index); }, ap.size());
-    column("t", [&](std::size_t i) { return ap[i].t; }, ap.size());
-    column("x", [&](std::size_t i) { return ap[i].x; }, ap.size());
-    column("apex_height", [&](std::size_t i) { return ap[i].height; }, ap.size());
-    column("apex_speed", [&](std::size_t i) { return ap[i].speed; }, ap.size());
-    column("energy", [&](std::size_t i) { return ap[i].energy; }, ap.size());
-  }
   py::dict out;
-  out["columns"] = cols;
+  out["columns"] = columns_dict(trace_columns(t, samples));
   out["params"] = model_params_dict(t.params);
   out["cell"] = cell;
   out["index"] = sweep.unravel(cell);
@@ -296,32 +249,18 @@ py::dict trace_dict(const Sweep& sweep, const std::vector<std::pair<std::string,
   return out;
 }
 
-/// The sampled apex return map of one cell with its fixed points: a small equivalent of the
-/// command line's returnmap (cmd_returnmap of cli_main.cpp), from the library's ApexMap and
-/// find_fixed_points.
+/// The sampled apex return map of one cell with its fixed points (the library's
+/// sample_return_map, as the command line's returnmap).
 py::dict return_map_dict(const Sweep& sweep, const std::vector<std::pair<std::string, double>>& at,
                          std::size_t samples) {
-  if (samples < 2) throw InputError("samples " + std::to_string(samples) + ": must be >= 2");
   const std::size_t cell = cell_at(sweep, at);
-  const ModelParams p = sweep.cell_params(cell);
-  std::vector<double> y_in(samples), y_out(samples), v_out(samples);
-  FixedPointResult fps;
-  double lo = 0, hi = 0;
+  ReturnMap map;
   {
     py::gil_scoped_release release;
-    const ApexMap map(p, sweep.options);
-    fps = find_fixed_points(p, sweep.options, sweep.fixed_points);
-    lo = map.y_touchdown(), hi = p.energy / (p.m * p.g);
-    std::uint64_t steps = 0;
-    for (std::size_t i = 0; i < samples; ++i) {  // feasible samples only: NaN elsewhere
-      const double y = lo + (hi - lo) * (double(i) + 0.5) / double(samples);
-      Apex next{std::nan(""), std::nan("")};
-      if (!map.stride_at_energy(y, next, steps)) next = {std::nan(""), std::nan("")};
-      y_in[i] = y, y_out[i] = next.height, v_out[i] = next.speed;
-    }
+    map = sample_return_map(sweep.cell_params(cell), sweep.options, sweep.fixed_points, samples);
   }
   py::list points;
-  for (const FixedPoint& fp : fps.points) {
+  for (const FixedPoint& fp : map.fixed_points.points) {
     py::dict d;
     d["apex_height"] = fp.apex_height;
     d["apex_speed"] = fp.apex_speed;
@@ -331,16 +270,13 @@ py::dict return_map_dict(const Sweep& sweep, const std::vector<std::pair<std::st
     d["stable"] = fp.stable;
     points.append(d);
   }
-  py::dict out;
-  out["apex_height_in"] = py::array_t<double>(py::ssize_t(samples), y_in.data());
-  out["apex_height_out"] = py::array_t<double>(py::ssize_t(samples), y_out.data());
-  out["apex_speed_out"] = py::array_t<double>(py::ssize_t(samples), v_out.data());
+  py::dict out = columns_dict(return_map_columns(map));
   out["fixed_points"] = points;
-  out["map_dimension"] = fps.two_dimensional ? 2 : 1;
-  out["y_touchdown"] = lo;
-  out["y_max"] = hi;
+  out["map_dimension"] = map.fixed_points.two_dimensional ? 2 : 1;
+  out["y_touchdown"] = map.y_touchdown;
+  out["y_max"] = map.y_max;
   out["cell"] = cell;
-  out["params"] = model_params_dict(p);
+  out["params"] = model_params_dict(map.params);
   return out;
 }
 
@@ -414,9 +350,13 @@ PYBIND11_MODULE(_core, m) {
         return text + ">";
       });
 
-  m.def("parse_sweep", [](const std::string& text, const std::string& source) { return parse_sweep(text, source); },
-        py::arg("json_text"), py::arg("source"),
-        "Parse and validate the JSON text of a sweep (`source` names it in error messages).");
+  m.def("parse_sweep",
+        [](const std::string& text, const std::string& source, const std::vector<ParamOverride>& overrides) {
+          return parse_sweep(text, source, overrides, "set");
+        },
+        py::arg("json_text"), py::arg("source"), py::arg("overrides") = std::vector<ParamOverride>{},
+        "Parse and validate the JSON text of a sweep (`source` names it in error messages), with fixed "
+        "parameters overridden by (name, value) pairs as the command line's --set does.");
   m.def("read_sweep_file", &read_sweep_file, py::arg("path"));
   m.def("param_forms", [] {
     py::list forms;

@@ -167,26 +167,39 @@ std::vector<std::string> start_warnings(const Sweep& s) {
 }
 
 std::string speed_energy_note(const Sweep& s) {
-  // the speed, fixed or swept
-  std::optional<std::pair<double, double>> v;
+  // the start-apex speed, fixed or swept, given as a speed or as a Froude number
+  std::optional<std::pair<double, double>> written;
+  Conversion form = Conversion::speed;
+  std::string name;
   for (const CellDependentValue& d : s.cell_dependent)
-    if (d.conversion == Conversion::speed) v = std::pair{d.value, d.value};
+    if (d.conversion == Conversion::speed || d.conversion == Conversion::froude)
+      written = std::pair{d.value, d.value}, form = d.conversion;
   for (const Axis& a : s.axes)
-    if (a.conversion == Conversion::speed)
-      v = std::pair{*std::min_element(a.values.begin(), a.values.end()), *std::max_element(a.values.begin(), a.values.end())};
-  if (!v) return "";
+    if (a.conversion == Conversion::speed || a.conversion == Conversion::froude)
+      written = std::pair{*std::min_element(a.values.begin(), a.values.end()),
+                          *std::max_element(a.values.begin(), a.values.end())},
+      form = a.conversion;
+  if (!written) return "";
+  name = form == Conversion::speed ? "speed" : "froude";
   std::string swept;
   for (Param p : {Param::m, Param::g, Param::apex_height})
     if (const Axis* a = axis_of(s, p); a && a->values.size() > 1) swept += (swept.empty() ? "" : ", ") + a->name;
   if (swept.empty()) return "";
-  // E = m g y0 + m v^2/2 grows with each of m, g, y0 and v >= 0: its extremes are at the extremes.
-  const auto m = grid_range(s, Param::m), g = grid_range(s, Param::g), y0 = grid_range(s, Param::apex_height);
-  if (!m || !g || !y0) return "";
-  const double e_lo = m->first * g->first * y0->first + 0.5 * m->first * v->first * v->first;
-  const double e_hi = m->second * g->second * y0->second + 0.5 * m->second * v->second * v->second;
-  return "speed is the forward speed at the start apex, so with " + swept +
+  // E = m g y0 + m v^2/2 grows with each of m, g, y0 and v >= 0 (v = sqrt(Fr g l0) with each of
+  // Fr, g, l0): its extremes are at the extremes.
+  const auto m = grid_range(s, Param::m), g = grid_range(s, Param::g), y0 = grid_range(s, Param::apex_height),
+             l0 = grid_range(s, Param::l0);
+  if (!m || !g || !y0 || !l0) return "";
+  std::pair<double, double> v = *written;
+  if (form == Conversion::froude)
+    v = {std::sqrt(written->first * g->first * l0->first), std::sqrt(written->second * g->second * l0->second)};
+  const double e_lo = m->first * g->first * y0->first + 0.5 * m->first * v.first * v.first;
+  const double e_hi = m->second * g->second * y0->second + 0.5 * m->second * v.second * v.second;
+  return (form == Conversion::speed ? "speed is the forward speed at the start apex"
+                                    : "froude is the Froude number v^2 / (g l0) of the forward speed at the start apex") +
+         std::string(", so with ") + swept +
          " swept the energy E = m g y0 + m v^2/2 differs between cells: " + g3(e_lo, 4) + " to " + g3(e_hi, 4) +
-         " J (give energy instead of speed to hold it fixed)";
+         " J (give energy instead of " + name + " to hold it fixed)";
 }
 
 }  // namespace slipsweep::detail

@@ -86,7 +86,8 @@ Sweep load_sweep(const std::string& path, const std::vector<ParamOverride>& over
   return parse_sweep(read_sweep_file(path), path, overrides);
 }
 
-Sweep parse_sweep(const std::string& json_text, const std::string& source, const std::vector<ParamOverride>& overrides) {
+Sweep parse_sweep(const std::string& json_text, const std::string& source, const std::vector<ParamOverride>& overrides,
+                  const std::string& option) {
   if (overrides.empty()) return parse_sweep(json_text, source);
   using detail::json;
   const detail::Reader rd{source, {}, 0};
@@ -97,18 +98,18 @@ Sweep parse_sweep(const std::string& json_text, const std::string& source, const
   for (std::size_t i = 0; i < overrides.size(); ++i) {
     const auto& [name, value] = overrides[i];
     const ParamForm* form = find_param_form(name);
-    if (form == nullptr) throw InputError("--set " + name + ": not a model parameter (docs/model.md lists them)");
+    if (form == nullptr) throw InputError(option + " " + name + ": not a model parameter (docs/model.md lists them)");
     for (std::size_t j = 0; j < i; ++j) {
       const ParamForm* other = find_param_form(overrides[j].first);
       if (other->param == form->param)
-        throw InputError("--set " + name + ": the parameter is already set (as " + overrides[j].first + ")");
+        throw InputError(option + " " + name + ": the parameter is already set (as " + overrides[j].first + ")");
     }
     if (root.contains("axes") && root["axes"].is_array())
       for (const json& axis : root["axes"])
         if (axis.is_object() && axis.contains("param") && axis["param"].is_string())
           if (const ParamForm* a = find_param_form(axis["param"].get<std::string>()); a && a->param == form->param)
-            throw InputError("--set " + name + ": the sweep has an axis of this parameter (" +
-                             axis["param"].get<std::string>() + "); --set changes fixed parameters only");
+            throw InputError(option + " " + name + ": the sweep has an axis of this parameter (" +
+                             axis["param"].get<std::string>() + "); " + option + " changes fixed parameters only");
     // Replace the parameter in whatever form the file gives it.
     for (auto it = model.begin(); it != model.end();) {
       const ParamForm* f = find_param_form(it.key());

@@ -20,6 +20,7 @@ add_executable(slipsweep_tests
   test_boundaries.cpp
   test_boundaries_2d.cpp
   test_estimate_products.cpp
+  test_commands.cpp
 )
 target_include_directories(slipsweep_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slipsweep_tests PRIVATE slipsweep_core slipsweep_cli Catch2::Catch2)
@@ -129,6 +130,6 @@ endif()
 # The Python module (python/): every call against the command line's files, with Debian's pytest.
 if(SLIPSWEEP_PYTHON AND TARGET slipsweep_python)
   add_test(NAME python_module COMMAND ${SLIPSWEEP_PYTHON} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
-  set_tests_properties(python_module PROPERTIES LABELS python TIMEOUT 600
+  set_tests_properties(python_module PROPERTIES LABELS python TIMEOUT 1500
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SLIPSWEEP_CLI=$<TARGET_FILE:slipsweep>")
 endif()

@@ -15,29 +15,14 @@
 #include "slipsweep/output.hpp"
 #include "slipsweep/runner.hpp"
 #include "slipsweep/sweep.hpp"
+#include "support/read_back.hpp"
 #include "support/temp_dir.hpp"
 
 using namespace slipsweep;
 using slipsweep::test::TempDir;
 
-namespace {
-template <class T>
-std::vector<T> read_dataset(const std::string& file, const std::string& name, hid_t mem_type, std::size_t n) {
-  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  REQUIRE(f >= 0);
-  const hid_t ds = H5Dopen2(f, name.c_str(), H5P_DEFAULT);
-  REQUIRE(ds >= 0);
-  std::vector<T> v(n);
-  REQUIRE(H5Dread(ds, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) >= 0);
-  H5Dclose(ds);
-  H5Fclose(f);
-  return v;
-}
-std::string bytes_of(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-}  // namespace
+using slipsweep::test::bytes_of;
+using slipsweep::test::read_dataset;
 
 TEST_CASE("run_atlas streams the scalar finder's fixed points, the same bytes at any thread count", "[atlas]") {
   TempDir tmp;

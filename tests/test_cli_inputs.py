@@ -194,6 +194,13 @@ class Inputs(testlib.TempDirCase):
         e = [80 * 9.81 * y + 0.5 * 80 * 25 for y in (0.95, 1.05)]
         self.assertIn(f"note: speed is the forward speed at the start apex, so with apex_height swept the energy", r.stdout)
         self.assertIn(f"{e[0]:.4g} to {e[1]:.4g} J", r.stdout)
+        # The Froude form of the same speed: Fr = v^2 / (g l0) = 25 / 9.81, the same energies.
+        doc = sweep(model=dict(model, froude=25 / 9.81), axes=[{"param": "apex_height", "values": [0.95, 1.05]}])
+        r = testlib.slipsweep("validate", self.write("froude.json", doc), timeout=TIMEOUT)
+        self.assert_ok(r)
+        self.assertIn("note: froude is the Froude number v^2 / (g l0) of the forward speed at the start apex, so "
+                      "with apex_height swept the energy", r.stdout)
+        self.assertIn(f"{e[0]:.4g} to {e[1]:.4g} J", r.stdout)
         # the docs say so where speed is documented
         with open(os.path.join(ROOT, "docs", "model.md")) as f:
             row = [l for l in f if l.startswith("| v0 | `speed`")][0]

@@ -23,10 +23,12 @@
 #include "slipsweep/sweep.hpp"
 #include "support/message_of.hpp"
 #include "support/synthetic.hpp"
+#include "support/read_back.hpp"
 #include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace slipsweep;
+using slipsweep::test::bytes_of;
 using TempDir = slipsweep::test::TempDir;
 
 namespace {
@@ -68,11 +70,6 @@ std::vector<std::string> write_shards(const std::string& out, const Sweep& sweep
   return paths;
 }
 
-std::string bytes_of(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  REQUIRE(in);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
 
 using slipsweep::test::message_of;
 

@@ -123,11 +123,30 @@ using ParamOverride = std::pair<std::string, double>;
 /// replaces the parameter's value in whatever form the file gives it (or adds it). InputError
 /// for an unknown name, a parameter given twice, or one that is an axis of the sweep.
 Sweep load_sweep(const std::string& path, const std::vector<ParamOverride>& overrides);
-/// The same on JSON text (`source` names it in messages).
-Sweep parse_sweep(const std::string& json_text, const std::string& source, const std::vector<ParamOverride>& overrides);
+/// The same on JSON text (`source` names it in messages, `option` the overrides: "--set", or
+/// Python's "set").
+Sweep parse_sweep(const std::string& json_text, const std::string& source, const std::vector<ParamOverride>& overrides,
+                  const std::string& option = "--set");
 /// "speed=6,k=2e4" (the --set and --at syntax) as (name, value) pairs; InputError naming
 /// `option` and the bad piece.
 std::vector<ParamOverride> parse_assignments(const std::string& text, const std::string& option);
+
+/// One cell chosen by name = value pairs, and what the choice printed.
+struct CellChoice {
+  std::size_t cell = 0;            ///< flat C-order index of the chosen cell
+  std::vector<std::string> notes;  ///< conversions from another input form, and the grid values
+                                   ///< taken when they differ from those given
+};
+/// The cell that `at` names (`--at`, parsed by parse_assignments; Python's `at=`): each value in its axis's units, or in
+/// another input form of an axis's parameter (alpha0_deg=68 for a gamma_td_deg axis); the
+/// nearest grid point. Each value must lie within half a grid step of its axis's range (an axis
+/// with one value takes only that value, to 1e-9 relative); axes with one value may be left
+/// out. InputError, naming `option`, for an unknown name, a name given twice, a value outside,
+/// or a form that depends on the cell (speed for an energy axis).
+CellChoice choose_cell(const Sweep& sweep, std::vector<std::pair<std::string, double>> at,
+                       const std::string& option = "--at");
+/// "k=20000,gamma_td_deg=22": the cell's grid values ("(single run)" for a sweep without axes).
+std::string describe_cell(const Sweep& sweep, std::size_t cell);
 
 /// Bytes of output per cell: the sum of the field sizes of fields.hpp (before compression).
 std::uint64_t output_bytes_per_cell();

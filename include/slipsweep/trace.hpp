@@ -11,6 +11,7 @@
 #include "slipsweep/files.hpp"  // SeriesOutput
 
 #include "slipsweep/engine.hpp"
+#include "slipsweep/fixedpoints.hpp"
 
 namespace slipsweep {
 
@@ -78,6 +79,38 @@ struct Attribute {
   double number = 0;
   std::string text;  ///< used when not empty
 };
+
+/// The columns of a trace file: the time series (t, x, y, vx, vy, phase, leg_length, grf_x,
+/// grf_y, foot_x) when options.samples, otherwise the apexes (stride, t, x, apex_height,
+/// apex_speed, energy); each with its units and long name (docs/file-format.md).
+std::vector<Column> trace_columns(const Trace& trace, bool samples);
+/// The attributes of a trace file: the cell's parameters, kind, cell (its description), outcome,
+/// reason, strides, strides_recorded.
+std::vector<Attribute> trace_attributes(const Trace& trace, const std::string& cell, bool samples);
+
+/// The apex return map of one parameter point, sampled, with its fixed points.
+struct ReturnMap {
+  ModelParams params;
+  FixedPointResult fixed_points;  ///< the atlas's finder on the map that governs the cell (1-D or 2-D)
+  double y_touchdown = 0;         ///< lower end of the sampled apex heights: l0 cos(gamma_td) [m]
+  double y_max = 0;               ///< upper end: E / (m g) [m]
+  std::vector<double> apex_height_in;   ///< sampled apex heights y_i, the midpoints of equal steps [m]
+  std::vector<double> apex_height_out;  ///< next apex height [m]; NaN where no feasible stride
+  std::vector<double> apex_speed_out;   ///< forward speed at the next apex [m/s]; NaN likewise
+};
+/// Largest number of apex heights sample_return_map takes.
+inline constexpr std::size_t kMaxReturnMapSamples = 1'000'000;
+/// The height map at the cell's energy at `samples` apex heights in (y_touchdown, y_max), and
+/// the fixed points; InputError unless 2 <= samples <= kMaxReturnMapSamples.
+ReturnMap sample_return_map(const ModelParams& p, const RunOptions& o, const FixedPointOptions& f,
+                            std::size_t samples);
+/// The columns of a return-map file: apex_height_in, apex_height_out, apex_speed_out.
+std::vector<Column> return_map_columns(const ReturnMap& map);
+/// The attributes of a return-map file: the parameters, kind, cell, y_touchdown, y_max, map,
+/// map_dimension, fixed_point_count and per fixed point i its fixed_point_<i>_* values.
+std::vector<Attribute> return_map_attributes(const ReturnMap& map, const std::string& cell);
+/// Which map a return map samples, in words (1-D P_E, or the height of the 2-D map).
+std::string return_map_description(const ReturnMap& map);
 
 /// Write columns and attributes as HDF5 (1-D datasets) or CSV ("# name = value" lines, a
 /// header, rows) to `out`: to "<path>.partial" (created new), then renamed to the path (over an

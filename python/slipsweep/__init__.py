@@ -23,53 +23,23 @@ __all__ = ["Sweep", "sweep", "run", "fixed_points", "boundaries", "trace", "retu
 __version__ = _core.__version__
 
 
-def _apply_set(data, overrides, source):
-    """Override fixed model parameters of the JSON form `data` (in place): each name is a
-    parameter or one of its input forms (speed, gamma_td_deg, ...); the sweep's other forms of
-    the same parameter are removed. A parameter that is an axis of the sweep is refused."""
-    forms = {name: param for name, param, _ in _core.param_forms()}
-    model = data.setdefault("model", {})
-    if not isinstance(model, dict):
-        raise ValueError(f"{source}: model: expected an object")
-    for name, value in overrides.items():
-        if name not in forms:
-            raise ValueError(f"set {name}: not a model parameter (one of {', '.join(forms)})")
-        param = forms[name]
-        for axis in data.get("axes", []) or []:
-            axis_name = axis.get("param") if isinstance(axis, dict) else None
-            if axis_name is not None and forms.get(axis_name) == param:
-                raise ValueError(f"set {name}: {param} is the sweep's axis {axis_name}; set fixes a fixed parameter")
-        for key in [k for k in model if forms.get(k) == param]:
-            del model[key]
-        model[name] = value
-    return data
-
-
 def sweep(sweep, set=None):
     """A parsed and validated Sweep from a dict, a path or a Sweep; `set` overrides fixed
-    model parameters (dict of name -> value, any input form of the parameter table)."""
+    model parameters (dict of name -> value, any input form of the parameter table), as the
+    command line's --set does (the library's override of the "model" block)."""
+    overrides = [(str(k), float(v)) for k, v in (set or {}).items()]
     if isinstance(sweep, Sweep):
-        if not set:
+        if not overrides:
             return sweep
-        data, source = json.loads(sweep.normalized_json), sweep.name
+        text, source = sweep.normalized_json, sweep.name
     elif isinstance(sweep, dict):
-        data, source = json.loads(json.dumps(sweep)), "<dict>"
+        text, source = json.dumps(sweep), "<dict>"
     elif isinstance(sweep, (str, os.PathLike)):
         source = os.fspath(sweep)
         text = _core.read_sweep_file(source)
-        if not set:
-            return _core.parse_sweep(text, source)
-        try:
-            data = json.loads(text)
-        except ValueError:
-            return _core.parse_sweep(text, source)  # the library's message for the syntax error
-        if not isinstance(data, dict):
-            return _core.parse_sweep(text, source)
     else:
         raise TypeError(f"sweep: expected a dict, a path or a slipsweep.Sweep, not {type(sweep).__name__}")
-    if set:
-        _apply_set(data, dict(set), source)
-    return _core.parse_sweep(json.dumps(data), source)
+    return _core.parse_sweep(text, source, overrides)
 
 
 def _threads(threads):
@@ -89,7 +59,7 @@ def _dataset(records):
     return ds
 
 
-def run(sweep, threads=None, progress=False, set=None, output=None, force=False):
+def run(sweep, threads=None, progress=True, set=None, output=None, force=False):
     """Run every cell of `sweep` (basin results) -> xarray.Dataset, the variables of the file
     `slipsweep run` writes. `output`: also write that file (the command line's file, through
     the library); `force`: replace an existing one."""
@@ -98,7 +68,7 @@ def run(sweep, threads=None, progress=False, set=None, output=None, force=False)
     return _dataset(_core.run_records(s, False, _threads(threads), bool(progress), out, bool(force)))
 
 
-def fixed_points(sweep, threads=None, progress=False, set=None, output=None, force=False):
+def fixed_points(sweep, threads=None, progress=True, set=None, output=None, force=False):
     """The stability atlas of `sweep` (every fixed point of the apex map per cell) ->
     xarray.Dataset, the variables of the file `slipsweep fixedpoints` writes; ds.slip.stable_any
     is the mask of cells with a stable fixed point."""
@@ -107,7 +77,7 @@ def fixed_points(sweep, threads=None, progress=False, set=None, output=None, for
     return _dataset(_core.run_records(s, True, _threads(threads), bool(progress), out, bool(force)))
 
 
-def boundaries(sweep, threads=None, progress=False, set=None):
+def boundaries(sweep, threads=None, progress=True, set=None):
     """Stability boundaries along the sweep's last axis -> pandas.DataFrame, one row per
     boundary with the columns of `slipsweep boundaries -o FILE.csv` (the other axes' values,
     param, value, kind, the fixed point, the critical multiplier, stable_side);

@@ -227,13 +227,13 @@ def test_boundaries_are_the_cli_csv(tmp_path):
     sweep["axes"] = [{"param": "k", "values": [20000, 30000]}, {"param": "gamma_td_deg", "linspace": [15, 35, 21]}]
     path = write_sweep(tmp_path, sweep)
     cli("boundaries", path, "-o", tmp_path / "b.csv", "--quiet")
-    expected = pd.read_csv(tmp_path / "b.csv", comment="#")
-    df = slipsweep.boundaries(sweep)
+    # The CSV holds every number as %.17g; pandas' default float parser is not correctly rounded
+    # (it lands a last bit away on about a third of such numbers), its round-trip parser is.
+    expected = pd.read_csv(tmp_path / "b.csv", comment="#", float_precision="round_trip")
+    df = slipsweep.boundaries(sweep, progress=False)
     assert len(df) > 0
-    # Same rows, kinds and sides; the numbers agree to round-off (the module's continuation ends
-    # a last bit away from the executable's on some points: not bit-identical, unlike run and
-    # fixed_points).
-    pd.testing.assert_frame_equal(df, expected, check_exact=False, rtol=1e-12, atol=1e-15, check_dtype=False)
+    # Same rows, kinds, sides and bits.
+    pd.testing.assert_frame_equal(df, expected, check_exact=True, check_dtype=False)
 
 
 def test_dimensionless_forms(tmp_path):
