@@ -30,12 +30,17 @@ void set_lane(StanceState<Lanes>& s, int l, const StanceState<double>& v) {
 }
 
 void set_lane(StanceCoeffs<Lanes>& c, int l, const StanceCoeffs<double>& v) {
-  c.inv_m[l] = v.inv_m, c.k[l] = v.k, c.c[l] = v.c, c.tau[l] = v.tau, c.l0[l] = v.l0, c.g[l] = v.g;
-  c.k_m[l] = v.k_m, c.c_m[l] = v.c_m, c.tau_m[l] = v.tau_m;
+#define SLIPSWEEP_COEFF_SET_LANE(name, value, doc) c.name[l] = v.name;
+  SLIPSWEEP_STANCE_COEFFS(SLIPSWEEP_COEFF_SET_LANE)
+#undef SLIPSWEEP_COEFF_SET_LANE
 }
 
 StanceCoeffs<double> lane_coeffs(const StanceCoeffs<Lanes>& c, int l) {
-  return {c.inv_m[l], c.k[l], c.c[l], c.tau[l], c.l0[l], c.g[l], c.k_m[l], c.c_m[l], c.tau_m[l]};
+  StanceCoeffs<double> v;
+#define SLIPSWEEP_COEFF_LANE(name, value, doc) v.name = c.name[l];
+  SLIPSWEEP_STANCE_COEFFS(SLIPSWEEP_COEFF_LANE)
+#undef SLIPSWEEP_COEFF_LANE
+  return v;
 }
 
 /// The stance right-hand side of a batch: stance_rhs, or for c = tau = 0 in every lane the

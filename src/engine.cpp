@@ -132,7 +132,7 @@ void set_gait(RunResult& r, const ModelParams& p, const Apex& from, double x_td,
   const double l_min = std::sqrt(stance.min_leg_sq);
   r.max_leg_compression = p.l0 - l_min;
   // The peak force: the spring's k (l0 - l_min) for a passive leg, else the largest |GRF| sampled.
-  const double peak = is_passive(stance_coeffs(p)) ? p.k * (p.l0 - l_min) : std::sqrt(stance.max_grf_sq);
+  const double peak = is_passive(p) ? p.k * (p.l0 - l_min) : std::sqrt(stance.max_grf_sq);
   r.peak_grf = peak / (p.m * p.g);
   r.liftoff_angle = std::atan2(lo.x, lo.y) * (180.0 / std::numbers::pi);
 }

@@ -44,9 +44,11 @@ using Lanes = Eigen::Array<double, kLanes, 1>;
 
 /// The same stance constants in every lane.
 inline StanceCoeffs<Lanes> broadcast(const StanceCoeffs<double>& c) {
-  return {Lanes::Constant(c.inv_m), Lanes::Constant(c.k),   Lanes::Constant(c.c),
-          Lanes::Constant(c.tau),   Lanes::Constant(c.l0),  Lanes::Constant(c.g),
-          Lanes::Constant(c.k_m),   Lanes::Constant(c.c_m), Lanes::Constant(c.tau_m)};
+  StanceCoeffs<Lanes> r;
+#define SLIPSWEEP_COEFF_BROADCAST(name, value, doc) r.name = Lanes::Constant(c.name);
+  SLIPSWEEP_STANCE_COEFFS(SLIPSWEEP_COEFF_BROADCAST)
+#undef SLIPSWEEP_COEFF_BROADCAST
+  return r;
 }
 
 /// The same stance state in every lane.

@@ -49,7 +49,7 @@ class ApexMap {
   const ModelParams& params() const { return p_; }
   double y_touchdown() const { return y_td_; }  ///< l0 cos gamma_td [m]
   double y_upper() const { return y_hi_; }      ///< min(E/(m g), max_apex_height l0) [m]
-  bool conservative() const { return p_.c == 0.0 && p_.tau == 0.0; }
+  bool conservative() const { return is_passive(p_); }  ///< c = tau = 0 (stance.hpp)
 
  private:
   ModelParams p_;

@@ -72,6 +72,80 @@ SLIPSWEEP_INLINE T fused(const T& a, const T& b, double c) {
   return r;
 }
 
+/// a b, a + b and -a, the same IEEE operations as on doubles, on whole registers: Eigen's
+/// expression constructors for these were left out of line on 8-lane arrays (callgrind: a
+/// call per product, 16% of the batch engine's instructions), and plain loops were left
+/// partly scalar by GCC 12.
+SLIPSWEEP_INLINE double mul(double a, double b) { return a * b; }
+SLIPSWEEP_INLINE double add(double a, double b) { return a + b; }
+SLIPSWEEP_INLINE double neg(double a) { return -a; }
+
+namespace detail {
+enum class LaneOp { mul, add, neg };
+/// r = a op b lane by lane (b unused for neg); a may be one double for every lane.
+template <LaneOp Op, int N>
+SLIPSWEEP_INLINE void lanes_op(const double* a, bool a_scalar, const double* b, double* r) {
+#if defined(__AVX512F__)
+  if constexpr (N % 8 == 0) {
+    const __m512d va = _mm512_set1_pd(*a), sign = _mm512_set1_pd(-0.0);
+    for (int i = 0; i < N; i += 8) {
+      const __m512d x = a_scalar ? va : _mm512_loadu_pd(a + i);
+      if constexpr (Op == LaneOp::mul) _mm512_storeu_pd(r + i, _mm512_mul_pd(x, _mm512_loadu_pd(b + i)));
+      if constexpr (Op == LaneOp::add) _mm512_storeu_pd(r + i, _mm512_add_pd(x, _mm512_loadu_pd(b + i)));
+      if constexpr (Op == LaneOp::neg)
+        _mm512_storeu_pd(r + i, _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(x), _mm512_castpd_si512(sign))));
+    }
+    return;
+  }
+#endif
+#if defined(__AVX__)
+  if constexpr (N % 4 == 0) {
+    const __m256d va = _mm256_set1_pd(*a), sign = _mm256_set1_pd(-0.0);
+    for (int i = 0; i < N; i += 4) {
+      const __m256d x = a_scalar ? va : _mm256_loadu_pd(a + i);
+      if constexpr (Op == LaneOp::mul) _mm256_storeu_pd(r + i, _mm256_mul_pd(x, _mm256_loadu_pd(b + i)));
+      if constexpr (Op == LaneOp::add) _mm256_storeu_pd(r + i, _mm256_add_pd(x, _mm256_loadu_pd(b + i)));
+      if constexpr (Op == LaneOp::neg) _mm256_storeu_pd(r + i, _mm256_xor_pd(x, sign));
+    }
+    return;
+  }
+#endif
+  for (int i = 0; i < N; ++i) {
+    const double x = a[a_scalar ? 0 : i];
+    r[i] = Op == LaneOp::mul ? x * b[i] : Op == LaneOp::add ? x + b[i] : -x;
+  }
+}
+}  // namespace detail
+
+template <class T>
+  requires(!std::is_same_v<T, double>)
+SLIPSWEEP_INLINE T mul(const T& a, const T& b) {
+  T r;
+  detail::lanes_op<detail::LaneOp::mul, T::SizeAtCompileTime>(a.data(), false, b.data(), r.data());
+  return r;
+}
+template <class T>
+  requires(!std::is_same_v<T, double>)
+SLIPSWEEP_INLINE T mul(double a, const T& b) {
+  T r;
+  detail::lanes_op<detail::LaneOp::mul, T::SizeAtCompileTime>(&a, true, b.data(), r.data());
+  return r;
+}
+template <class T>
+  requires(!std::is_same_v<T, double>)
+SLIPSWEEP_INLINE T add(const T& a, const T& b) {
+  T r;
+  detail::lanes_op<detail::LaneOp::add, T::SizeAtCompileTime>(a.data(), false, b.data(), r.data());
+  return r;
+}
+template <class T>
+  requires(!std::is_same_v<T, double>)
+SLIPSWEEP_INLINE T neg(const T& a) {
+  T r;
+  detail::lanes_op<detail::LaneOp::neg, T::SizeAtCompileTime>(a.data(), false, a.data(), r.data());
+  return r;
+}
+
 /// Body state in stance, horizontal position measured from the foot, augmented with the
 /// inverse leg length u = 1/l. Carrying u as a state (u' = -(x' vx + y vy) u^3, exact for
 /// u = 1/sqrt(x'^2 + y^2)) makes the stance equations polynomial: no square root and no
@@ -87,16 +161,16 @@ struct StanceState {
   T u;   ///< inverse leg length 1/l [1/m]
 
   SLIPSWEEP_INLINE friend StanceState operator+(const StanceState& a, const StanceState& b) {
-    return {a.x + b.x, a.y + b.y, a.vx + b.vx, a.vy + b.vy, a.u + b.u};
+    return {add(a.x, b.x), add(a.y, b.y), add(a.vx, b.vx), add(a.vy, b.vy), add(a.u, b.u)};
   }
   SLIPSWEEP_INLINE friend StanceState operator*(double h, const StanceState& a) {
-    return {h * a.x, h * a.y, h * a.vx, h * a.vy, h * a.u};
+    return {mul(h, a.x), mul(h, a.y), mul(h, a.vx), mul(h, a.vy), mul(h, a.u)};
   }
   /// One step length per lane.
   SLIPSWEEP_INLINE friend StanceState operator*(const T& h, const StanceState& a)
     requires(!std::is_same_v<T, double>)
   {
-    return {h * a.x, h * a.y, h * a.vx, h * a.vy, h * a.u};
+    return {mul(h, a.x), mul(h, a.y), mul(h, a.vx), mul(h, a.vy), mul(h, a.u)};
   }
   /// y + h k with one rounding per component (the RK4 stages and combination, rk4.hpp).
   template <class Step>
@@ -109,7 +183,7 @@ struct StanceState {
 /// x' + y + vx + vy + u: not finite when any component is not (both engines' NaN check).
 template <class T>
 SLIPSWEEP_INLINE T component_sum(const StanceState<T>& s) {
-  return s.x + s.y + s.vx + s.vy + s.u;
+  return add(add(add(add(s.x, s.y), s.vx), s.vy), s.u);
 }
 
 /// The stance state at a position and velocity, with u = 1/sqrt(x'^2 + y^2).
@@ -124,30 +198,46 @@ inline double leg_length(const StanceState<double>& s) { return std::sqrt(s.x * 
 /// gait quantities track its minimum over a stance).
 template <class T>
 SLIPSWEEP_INLINE T leg_length_sq(const StanceState<T>& s) {
-  return fused(s.x, s.x, T(s.y * s.y));
+  return fused(s.x, s.x, mul(s.y, s.y));
 }
+
+/// The per-run constants of the stance equations, the one list of StanceCoeffs' members:
+/// X(member, value from the ModelParams p, doc). The struct, stance_coeffs() and the batch
+/// engine's per-lane copies (batch.hpp, batch.cpp) all expand it.
+#define SLIPSWEEP_STANCE_COEFFS(X)              \
+  X(inv_m, 1.0 / p.m, "1/m [1/kg]")             \
+  X(k, p.k, "leg stiffness [N/m]")              \
+  X(c, p.c, "leg damper [N s/m]")               \
+  X(tau, p.tau, "hip torque [N m]")             \
+  X(l0, p.l0, "leg rest length [m]")            \
+  X(g, p.g, "gravity [m/s^2]")                  \
+  X(k_m, p.k / p.m, "k/m [1/s^2]")              \
+  X(c_m, p.c / p.m, "c/m [1/s]")                \
+  X(tau_m, p.tau / p.m, "tau/m [m^2/s^2]")
 
 /// Per-run constants of the stance equations (one value per lane for T = lane type).
 template <class T>
 struct StanceCoeffs {
-  T inv_m;  ///< 1/m [1/kg]
-  T k;      ///< leg stiffness [N/m]
-  T c;      ///< leg damper [N s/m]
-  T tau;    ///< hip torque [N m]
-  T l0;     ///< leg rest length [m]
-  T g;      ///< gravity [m/s^2]
-  T k_m;    ///< k/m [1/s^2]
-  T c_m;    ///< c/m [1/s]
-  T tau_m;  ///< tau/m [m^2/s^2]
+#define SLIPSWEEP_COEFF_MEMBER(name, value, doc) T name;  ///< doc
+  SLIPSWEEP_STANCE_COEFFS(SLIPSWEEP_COEFF_MEMBER)
+#undef SLIPSWEEP_COEFF_MEMBER
 };
 
 inline StanceCoeffs<double> stance_coeffs(const ModelParams& p) {
-  return {1.0 / p.m, p.k, p.c, p.tau, p.l0, p.g, p.k / p.m, p.c / p.m, p.tau / p.m};
+  StanceCoeffs<double> c;
+#define SLIPSWEEP_COEFF_SET(name, value, doc) c.name = value;
+  SLIPSWEEP_STANCE_COEFFS(SLIPSWEEP_COEFF_SET)
+#undef SLIPSWEEP_COEFF_SET
+  return c;
 }
 
-/// True for the passive model (c = tau = 0), whose stance_rhs_passive gives the same bits as
-/// stance_rhs.
-inline bool is_passive(const StanceCoeffs<double>& p) { return p.c == 0.0 && p.tau == 0.0; }
+/// The one definition of the passive (conservative) model: no leg damper and no hip torque,
+/// c = tau = 0. Takes ModelParams or StanceCoeffs<double>. For it stance_rhs_passive gives the
+/// same bits as stance_rhs, the peak force is the spring's, and the apex map is 1-D (P_E).
+template <class P>
+inline bool is_passive(const P& p) {
+  return p.c == 0.0 && p.tau == 0.0;
+}
 
 /// Ground reaction force on the body [N]: the axial leg force F = k (l0 - l) - c ldot along
 /// the leg plus the hip torque's tangential force tau/l, written with u = 1/l:
@@ -161,14 +251,14 @@ struct GroundReaction {
 
 template <class T>
 SLIPSWEEP_INLINE GroundReaction<T> ground_reaction(const StanceCoeffs<T>& p, const StanceState<T>& s) {
-  const T u2 = s.u * s.u;
-  const T y_vy = s.y * s.vy;
+  const T u2 = mul(s.u, s.u);
+  const T y_vy = mul(s.y, s.vy);
   const T dot = fused(s.x, s.vx, y_vy);  // x' vx + y vy = l ldot
-  const T minus_c_dot = -p.c * dot;
-  const T spring = p.k * fused(p.l0, s.u, -1.0);        // k (l0/l - 1) [N/m]
+  const T minus_c_dot = mul(neg(p.c), dot);
+  const T spring = mul(p.k, fused(p.l0, s.u, -1.0));    // k (l0/l - 1) [N/m]
   const T axial_per_l = fused(minus_c_dot, u2, spring);  // F/l [N/m]
-  const T torque_per_l2 = p.tau * u2;                    // tau/l^2 [N/m]
-  const T torque_x = torque_per_l2 * s.y, minus_torque_y = -torque_per_l2 * s.x;
+  const T torque_per_l2 = mul(p.tau, u2);                // tau/l^2 [N/m]
+  const T torque_x = mul(torque_per_l2, s.y), minus_torque_y = mul(neg(torque_per_l2), s.x);
   return {fused(axial_per_l, s.x, torque_x), fused(axial_per_l, s.y, minus_torque_y)};
 }
 
@@ -177,7 +267,7 @@ SLIPSWEEP_INLINE GroundReaction<T> ground_reaction(const StanceCoeffs<T>& p, con
 template <class T>
 SLIPSWEEP_INLINE T ground_reaction_sq(const StanceCoeffs<T>& p, const StanceState<T>& s) {
   const GroundReaction<T> f = ground_reaction(p, s);
-  return fused(f.x, f.x, T(f.y * f.y));
+  return fused(f.x, f.x, mul(f.y, f.y));
 }
 
 /// Vertical ground reaction force [N], the liftoff predicate's quantity.
@@ -194,15 +284,15 @@ SLIPSWEEP_INLINE T ground_reaction_y(const StanceCoeffs<T>& p, const StanceState
 /// stance_rhs_passive.
 template <class T>
 SLIPSWEEP_INLINE StanceState<T> stance_rhs(const StanceCoeffs<T>& p, const StanceState<T>& s) {
-  const T u2 = s.u * s.u;
-  const T y_vy = s.y * s.vy;
+  const T u2 = mul(s.u, s.u);
+  const T y_vy = mul(s.y, s.vy);
   const T dot = fused(s.x, s.vx, y_vy);  // x' vx + y vy = l ldot
-  const T minus_c_dot = -p.c_m * dot;
-  const T spring = p.k_m * fused(p.l0, s.u, -1.0);  // k/m (l0 u - 1) [1/s^2]
+  const T minus_c_dot = mul(neg(p.c_m), dot);
+  const T spring = mul(p.k_m, fused(p.l0, s.u, -1.0));  // k/m (l0 u - 1) [1/s^2]
   const T f = fused(minus_c_dot, u2, spring);        // F/(l m) [1/s^2]
-  const T t = p.tau_m * u2;                          // tau/(l^2 m) [1/s^2]
-  const T t_y = t * s.y, minus_t = -t, minus_g = -p.g;
-  const T u_rate = -(dot * u2) * s.u;
+  const T t = mul(p.tau_m, u2);                      // tau/(l^2 m) [1/s^2]
+  const T t_y = mul(t, s.y), minus_t = neg(t), minus_g = neg(p.g);
+  const T u_rate = mul(neg(mul(dot, u2)), s.u);
   return {s.vx, s.vy, fused(f, s.x, t_y), fused(f, s.y, fused(minus_t, s.x, minus_g)), u_rate};
 }
 
@@ -210,13 +300,13 @@ SLIPSWEEP_INLINE StanceState<T> stance_rhs(const StanceCoeffs<T>& p, const Stanc
 ///   x'' = f x',  y'' = f y - g,  f = k/m (l0 u - 1),  u' = -(x' vx + y vy) u^3.
 template <class T>
 SLIPSWEEP_INLINE StanceState<T> stance_rhs_passive(const StanceCoeffs<T>& p, const StanceState<T>& s) {
-  const T u2 = s.u * s.u;
-  const T y_vy = s.y * s.vy;
+  const T u2 = mul(s.u, s.u);
+  const T y_vy = mul(s.y, s.vy);
   const T dot = fused(s.x, s.vx, y_vy);
-  const T f = p.k_m * fused(p.l0, s.u, -1.0);
-  const T minus_g = -p.g;
-  const T u_rate = -(dot * u2) * s.u;
-  return {s.vx, s.vy, f * s.x, fused(f, s.y, minus_g), u_rate};
+  const T f = mul(p.k_m, fused(p.l0, s.u, -1.0));
+  const T minus_g = neg(p.g);
+  const T u_rate = mul(neg(mul(dot, u2)), s.u);
+  return {s.vx, s.vy, mul(f, s.x), fused(f, s.y, minus_g), u_rate};
 }
 
 /// stance_rhs and ground_reaction_y of one state (the batch engine evaluates both at every
@@ -231,8 +321,8 @@ template <bool Passive, class T>
 SLIPSWEEP_INLINE RhsAndReaction<T> stance_rhs_and_reaction(const StanceCoeffs<T>& p, const StanceState<T>& s) {
   if constexpr (Passive) {
     // ground_reaction_y with c = tau = 0 (the same bits): k (l0 u - 1) y.
-    const T spring = p.k * fused(p.l0, s.u, -1.0);
-    return {stance_rhs_passive(p, s), spring * s.y};
+    const T spring = mul(p.k, fused(p.l0, s.u, -1.0));
+    return {stance_rhs_passive(p, s), mul(spring, s.y)};
   } else {
     return {stance_rhs(p, s), ground_reaction_y(p, s)};
   }
