@@ -84,6 +84,56 @@ EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const Stance
                        : locate_event_lookahead<false>(p, start, end, loaded, dt, event_tol);
 }
 
+/// The next step's k1 and the vertical ground reaction at the end of a step, from one
+/// evaluation, and for the general right-hand side |GRF|^2 into grf_sq (the gait sample of the
+/// next step's start, so that it is not evaluated again there). The same bits as stance_rhs,
+/// ground_reaction_y and ground_reaction_sq called one by one.
+template <bool Passive>
+SLIPSWEEP_INLINE RhsAndReaction<Lanes> step_end(const StanceCoeffs<Lanes>& c, const StanceState<Lanes>& s,
+                                                Lanes& grf_sq) {
+  if constexpr (Passive) {
+    return stance_rhs_and_reaction<true>(c, s);
+  } else {
+    const GroundReaction<Lanes> f = ground_reaction(c, s);
+    grf_sq = fused(f.x, f.x, mul(f.y, f.y));
+    return {stance_rhs(c, s), f.y};
+  }
+}
+
+/// Whether some lane has a <= 0, b <= 0 or c <= 0, or a non-finite z: mask compares and one
+/// test per register group, no horizontal reduction.
+SLIPSWEEP_INLINE bool any_attention(const Lanes& a, const Lanes& b, const Lanes& c, const Lanes& z) {
+#if defined(__AVX512F__)
+  if constexpr (kLanes % 8 == 0) {
+    const __m512d zero = _mm512_setzero_pd();
+    __mmask8 acc = 0;
+    for (int i = 0; i < kLanes; i += 8) {
+      const __m512d vz = _mm512_mul_pd(zero, _mm512_loadu_pd(z.data() + i));  // NaN iff z is not finite
+      const __m512d m = _mm512_min_pd(_mm512_min_pd(_mm512_loadu_pd(a.data() + i), _mm512_loadu_pd(b.data() + i)),
+                                      _mm512_loadu_pd(c.data() + i));
+      acc |= _mm512_cmp_pd_mask(m, zero, _CMP_LE_OQ) | _mm512_cmp_pd_mask(vz, vz, _CMP_UNORD_Q);
+    }
+    return acc != 0;
+  }
+#endif
+#if defined(__AVX__)
+  if constexpr (kLanes % 4 == 0) {
+    const __m256d zero = _mm256_setzero_pd();
+    __m256d acc = zero;
+    for (int i = 0; i < kLanes; i += 4) {
+      const __m256d vz = _mm256_mul_pd(zero, _mm256_loadu_pd(z.data() + i));
+      const __m256d m = _mm256_min_pd(_mm256_min_pd(_mm256_loadu_pd(a.data() + i), _mm256_loadu_pd(b.data() + i)),
+                                      _mm256_loadu_pd(c.data() + i));
+      acc = _mm256_or_pd(acc, _mm256_or_pd(_mm256_cmp_pd(m, zero, _CMP_LE_OQ), _mm256_cmp_pd(vz, vz, _CMP_UNORD_Q)));
+    }
+    return _mm256_movemask_pd(acc) != 0;
+  }
+#endif
+  bool any = false;
+  for (int i = 0; i < kLanes; ++i) any |= a[i] <= 0.0 || b[i] <= 0.0 || c[i] <= 0.0 || !std::isfinite(z[i]);
+  return any;
+}
+
 /// The jobs of the lanes: whole runs from a RunQueue. A lane's job is a RunTracker; the
 /// engine integrates its stances and asks the jobs what follows each one.
 class RunJobs {
@@ -161,6 +211,7 @@ class Batch {
 
   void run() {
     k1_ = stance_rhs(coeffs_, state_);  // f at the current state: k1 of the next step
+    grf_sq_ = ground_reaction_sq(coeffs_, state_);
     // The passive right-hand side while no active lane has a damper or a hip torque.
     while (active_count_ > 0) {
       if (general_count_ == 0) step<true>();
@@ -178,22 +229,22 @@ class Batch {
     const StanceState<Lanes> start = state_;
     // The gait samples: the step's start is the touchdown state or an accepted step end.
     min_leg_sq_ = min_leg_sq_.min(leg_length_sq(start));
-    if constexpr (!Passive) max_grf_sq_ = max_grf_sq_.max(ground_reaction_sq(coeffs_, start));
+    if constexpr (!Passive) max_grf_sq_ = max_grf_sq_.max(grf_sq_);  // |GRF|^2 at start
     state_ = rk4_step_from_k1(f, start, k1_, dt);
     steps_ += 1.0;
     stance_steps_ += 1.0;
-    // The next step's k1 and the vertical ground reactions of the new state, from one evaluation.
-    const RhsAndReaction<Lanes> next = stance_rhs_and_reaction<Passive>(coeffs_, state_);
+    // The next step's k1, the vertical ground reactions and (general right-hand side) |GRF|^2
+    // of the new state, from one evaluation.
+    const RhsAndReaction<Lanes> next = step_end<Passive>(coeffs_, state_, grf_sq_);
     k1_ = next.rhs;
     const Lanes& grf_y = next.ground_reaction_y;
-    // Event predicates of all lanes at once, as two vector reductions; the common step needs
-    // no lane attention. The smallest of y, GRF_y and the steps left before the timeout is
+    // Event predicates of all lanes at once, by mask compares (no horizontal reduction); the
+    // common step needs no lane attention. y, GRF_y and the steps left before the timeout are
     // > 0 in every lane without an event or a timeout; a NaN anywhere (which a minimum may
-    // drop) makes the finiteness sum NaN (0 * inf is NaN too).
+    // drop) makes the component sum plus GRF_y non-finite (0 * inf is NaN too).
     const Lanes sum = component_sum(state_);
-    const Lanes margin = state_.y.min(grf_y).min(timeout_steps_ - stance_steps_);
     const bool attention =
-        unloaded_ > 0 || margin.minCoeff() <= 0.0 || !std::isfinite((0.0 * (sum + grf_y)).sum());
+        unloaded_ > 0 || any_attention(state_.y, grf_y, timeout_steps_ - stance_steps_, add(sum, grf_y));
     if (!attention) return;  // every lane loaded, no event, finite, no timeout
     bool changed = false;
     for (int l = 0; l < kLanes; ++l) {
@@ -227,7 +278,10 @@ class Batch {
     unloaded_ = 0;
     for (int l = 0; l < kLanes; ++l) unloaded_ += active_[l] && !loaded_[l];
     // Lanes that landed again or took a new job have a new state (and maybe coefficients).
-    if (changed) k1_ = stance_rhs(coeffs_, state_);
+    if (changed) {
+      k1_ = stance_rhs(coeffs_, state_);
+      grf_sq_ = ground_reaction_sq(coeffs_, state_);
+    }
   }
 
   /// A stance of lane l ended: the next stance of the same job, or the next job.
@@ -294,6 +348,7 @@ class Batch {
   Lanes timeout_steps_ = Lanes::Zero();  // stance_timeout in steps
   Lanes min_leg_sq_ = Lanes::Zero();     // StanceSummary::min_leg_sq of the current stance
   Lanes max_grf_sq_ = Lanes::Zero();     // StanceSummary::max_grf_sq (damped or torqued lanes)
+  Lanes grf_sq_ = Lanes::Zero();         // |GRF|^2 at state_ (the next step's start sample)
   std::array<bool, kLanes> loaded_{};   // the leg has loaded in this stance (GRF_y > 0 seen)
   int unloaded_ = 0;                     // active lanes not loaded yet: they need attention
   std::array<bool, kLanes> active_{};
