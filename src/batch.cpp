@@ -54,42 +54,64 @@ struct LaneRhs {
   }
 };
 
-/// The state at the end of a step and what the checks need of it, from one evaluation: the
-/// next step's k1, the vertical ground reaction and, for the general right-hand side, |GRF|^2
-/// (the gait sample of the next step's start). The same bits as stance_rhs,
-/// ground_reaction_y and ground_reaction_sq called one by one.
-template <bool Passive>
-struct StepEnd {
-  StanceState<Lanes> rhs;
-  Lanes grf_y;
-  Lanes grf_sq;  // general right-hand side only
-};
+/// locate_event for one lane, with the other lanes used to look ahead: one vector RK4 step
+/// evaluates the next kTreeLevels levels of the bisection tree (node n of the heap-ordered
+/// tree in lane n), and bisect_event's walk down the tree takes exactly the decisions,
+/// midpoints and event state of locate_event, in kTreeLevels times fewer sequential steps.
+constexpr int kTreeLevels = std::bit_width(static_cast<unsigned>(kLanes)) - 1;  // 2^levels - 1 nodes <= lanes
 
 template <bool Passive>
-SLIPSWEEP_INLINE StepEnd<Passive> step_end(const StanceCoeffs<Lanes>& c, const StanceState<Lanes>& s) {
+EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const StanceState<double>& start,
+                                     const StanceState<double>& end, bool loaded, double dt, double event_tol) {
+  const StanceCoeffs<Lanes> c = broadcast(p);
+  const StanceState<Lanes> y = broadcast(start);
+  const LaneRhs<Passive> f{c};
+  return bisect_event<kTreeLevels>(end, loaded, dt, event_tol, [&](const auto& mid, auto& out) {
+    Lanes h = Lanes::Constant(mid[0]);  // lanes beyond the tree repeat the root
+    for (std::size_t n = 0; n < mid.size(); ++n) h[static_cast<int>(n)] = mid[n];
+    const StanceState<Lanes> trial = rk4_step(f, y, h);
+    const Lanes grf_y = stance_rhs_and_reaction<Passive>(c, trial).ground_reaction_y;
+    for (std::size_t n = 0; n < mid.size(); ++n) {
+      const int l = static_cast<int>(n);
+      out[n] = {lane_state(trial, l), grf_y[l]};
+    }
+  });
+}
+
+EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const StanceState<double>& start,
+                                     const StanceState<double>& end, bool loaded, double dt, double event_tol) {
+  return is_passive(p) ? locate_event_lookahead<true>(p, start, end, loaded, dt, event_tol)
+                       : locate_event_lookahead<false>(p, start, end, loaded, dt, event_tol);
+}
+
+/// The next step's k1 and the vertical ground reaction at the end of a step, from one
+/// evaluation, and for the general right-hand side |GRF|^2 into grf_sq (the gait sample of the
+/// next step's start, so that it is not evaluated again there). The same bits as stance_rhs,
+/// ground_reaction_y and ground_reaction_sq called one by one.
+template <bool Passive>
+SLIPSWEEP_INLINE RhsAndReaction<Lanes> step_end(const StanceCoeffs<Lanes>& c, const StanceState<Lanes>& s,
+                                                Lanes& grf_sq) {
   if constexpr (Passive) {
-    const RhsAndReaction<Lanes> r = stance_rhs_and_reaction<true>(c, s);
-    return {r.rhs, r.ground_reaction_y, {}};
+    return stance_rhs_and_reaction<true>(c, s);
   } else {
     const GroundReaction<Lanes> f = ground_reaction(c, s);
-    return {stance_rhs(c, s), f.y, fused(f.x, f.x, mul(f.y, f.y))};
+    grf_sq = fused(f.x, f.x, mul(f.y, f.y));
+    return {stance_rhs(c, s), f.y};
   }
 }
 
-/// Whether some lane needs attention after a step: an event predicate holds (y <= 0, or
-/// GRF_y <= 0 with `loaded` != 0) or z (the component sum plus GRF_y) is not finite. Mask
-/// compares and one test per register group, no horizontal reduction.
-SLIPSWEEP_INLINE bool any_event(const Lanes& y, const Lanes& grf, const Lanes& loaded, const Lanes& z) {
+/// Whether some lane has a <= 0, b <= 0 or c <= 0, or a non-finite z: mask compares and one
+/// test per register group, no horizontal reduction.
+SLIPSWEEP_INLINE bool any_attention(const Lanes& a, const Lanes& b, const Lanes& c, const Lanes& z) {
 #if defined(__AVX512F__)
   if constexpr (kLanes % 8 == 0) {
     const __m512d zero = _mm512_setzero_pd();
     __mmask8 acc = 0;
     for (int i = 0; i < kLanes; i += 8) {
       const __m512d vz = _mm512_mul_pd(zero, _mm512_loadu_pd(z.data() + i));  // NaN iff z is not finite
-      acc |= _mm512_cmp_pd_mask(_mm512_loadu_pd(y.data() + i), zero, _CMP_LE_OQ) |
-             (_mm512_cmp_pd_mask(_mm512_loadu_pd(grf.data() + i), zero, _CMP_LE_OQ) &
-              _mm512_cmp_pd_mask(_mm512_loadu_pd(loaded.data() + i), zero, _CMP_NEQ_OQ)) |
-             _mm512_cmp_pd_mask(vz, vz, _CMP_UNORD_Q);
+      const __m512d m = _mm512_min_pd(_mm512_min_pd(_mm512_loadu_pd(a.data() + i), _mm512_loadu_pd(b.data() + i)),
+                                      _mm512_loadu_pd(c.data() + i));
+      acc |= _mm512_cmp_pd_mask(m, zero, _CMP_LE_OQ) | _mm512_cmp_pd_mask(vz, vz, _CMP_UNORD_Q);
     }
     return acc != 0;
   }
@@ -100,53 +122,16 @@ SLIPSWEEP_INLINE bool any_event(const Lanes& y, const Lanes& grf, const Lanes& l
     __m256d acc = zero;
     for (int i = 0; i < kLanes; i += 4) {
       const __m256d vz = _mm256_mul_pd(zero, _mm256_loadu_pd(z.data() + i));
-      const __m256d ev = _mm256_or_pd(
-          _mm256_cmp_pd(_mm256_loadu_pd(y.data() + i), zero, _CMP_LE_OQ),
-          _mm256_and_pd(_mm256_cmp_pd(_mm256_loadu_pd(grf.data() + i), zero, _CMP_LE_OQ),
-                        _mm256_cmp_pd(_mm256_loadu_pd(loaded.data() + i), zero, _CMP_NEQ_OQ)));
-      acc = _mm256_or_pd(acc, _mm256_or_pd(ev, _mm256_cmp_pd(vz, vz, _CMP_UNORD_Q)));
+      const __m256d m = _mm256_min_pd(_mm256_min_pd(_mm256_loadu_pd(a.data() + i), _mm256_loadu_pd(b.data() + i)),
+                                      _mm256_loadu_pd(c.data() + i));
+      acc = _mm256_or_pd(acc, _mm256_or_pd(_mm256_cmp_pd(m, zero, _CMP_LE_OQ), _mm256_cmp_pd(vz, vz, _CMP_UNORD_Q)));
     }
     return _mm256_movemask_pd(acc) != 0;
   }
 #endif
   bool any = false;
-  for (int i = 0; i < kLanes; ++i)
-    any |= y[i] <= 0.0 || (loaded[i] != 0.0 && grf[i] <= 0.0) || !std::isfinite(z[i]);
+  for (int i = 0; i < kLanes; ++i) any |= a[i] <= 0.0 || b[i] <= 0.0 || c[i] <= 0.0 || !std::isfinite(z[i]);
   return any;
-}
-
-/// Whether some lane of `v` is not 0.
-SLIPSWEEP_INLINE bool any_nonzero(const Lanes& v) {
-#if defined(__AVX512F__)
-  if constexpr (kLanes % 8 == 0) {
-    __mmask8 acc = 0;
-    for (int i = 0; i < kLanes; i += 8)
-      acc |= _mm512_cmp_pd_mask(_mm512_loadu_pd(v.data() + i), _mm512_setzero_pd(), _CMP_NEQ_UQ);
-    return acc != 0;
-  }
-#endif
-#if defined(__AVX__)
-  if constexpr (kLanes % 4 == 0) {
-    __m256d acc = _mm256_setzero_pd();
-    for (int i = 0; i < kLanes; i += 4)
-      acc = _mm256_or_pd(acc, _mm256_cmp_pd(_mm256_loadu_pd(v.data() + i), _mm256_setzero_pd(), _CMP_NEQ_UQ));
-    return _mm256_movemask_pd(acc) != 0;
-  }
-#endif
-  bool any = false;
-  for (int i = 0; i < kLanes; ++i) any |= v[i] != 0.0;
-  return any;
-}
-
-/// mask != 0 ? a : b, lane by lane, per component.
-SLIPSWEEP_INLINE Lanes blend(const Lanes& mask, const Lanes& a, const Lanes& b) {
-  Lanes r;
-  for (int i = 0; i < kLanes; ++i) r.data()[i] = mask.data()[i] != 0.0 ? a.data()[i] : b.data()[i];
-  return r;
-}
-SLIPSWEEP_INLINE StanceState<Lanes> blend(const Lanes& mask, const StanceState<Lanes>& a, const StanceState<Lanes>& b) {
-  return {blend(mask, a.x, b.x), blend(mask, a.y, b.y), blend(mask, a.vx, b.vx), blend(mask, a.vy, b.vy),
-          blend(mask, a.u, b.u)};
 }
 
 /// The jobs of the lanes: whole runs from a RunQueue. A lane's job is a RunTracker; the
@@ -216,121 +201,70 @@ class StrideJobs {
 
 /// The lanes of one thread and the jobs that feed them: kLanes jobs advance together, a lane
 /// whose job ended takes the next.
-///
-/// A lane whose step ended in an event bisects it in place: its next steps are trials from the
-/// saved step start with its own step length (the midpoint of its bracket), while the other
-/// lanes keep stepping with dt; the same midpoints, decisions and event state as the scalar
-/// bisect_event. Steps are counted on one clock per batch: a lane's stance began at
-/// stance_start_, so its steps (bisection included) are clock_ - stance_start_.
 template <class Jobs>
 class Batch {
  public:
   Batch(const RunOptions& options, Jobs& jobs) : options_(options), jobs_(jobs) {
-    h_ = Lanes::Constant(options.integrator.dt);
     for (int l = 0; l < kLanes; ++l) active_[l] = refill(l);
-    after_changes(true);
+    for (int l = 0; l < kLanes; ++l) unloaded_ += active_[l] && !loaded_[l];
   }
 
   void run() {
+    k1_ = stance_rhs(coeffs_, state_);  // f at the current state: k1 of the next step
+    grf_sq_ = ground_reaction_sq(coeffs_, state_);
     // The passive right-hand side while no active lane has a damper or a hip torque.
     while (active_count_ > 0) {
-      if (bisecting_ == 0) {
-        if (general_count_ == 0) step<true, false>();
-        else step<false, false>();
-      } else {
-        if (general_count_ == 0) step<true, true>();
-        else step<false, true>();
-      }
+      if (general_count_ == 0) step<true>();
+      else step<false>();
     }
   }
 
  private:
   /// One RK4 step of every lane (idle lanes too: they integrate a resting dummy), then the
-  /// events of all lanes. Bisect: some lane is bisecting (h_ holds its trial length).
-  template <bool Passive, bool Bisect>
+  /// events of all lanes.
+  template <bool Passive>
   SLIPSWEEP_INLINE void step() {
+    const double dt = options_.integrator.dt;
     const LaneRhs<Passive> f{coeffs_};
     const StanceState<Lanes> start = state_;
-    // The gait samples: the step's start is the touchdown state or an accepted step end (a
-    // bisecting lane's start is its saved step start, sampled already: min and max repeat it).
+    // The gait samples: the step's start is the touchdown state or an accepted step end.
     min_leg_sq_ = min_leg_sq_.min(leg_length_sq(start));
-    if constexpr (!Passive) max_grf_sq_ = max_grf_sq_.max(grf_sq_);
-    if constexpr (Bisect) state_ = rk4_step_from_k1(f, start, k1_, h_);
-    else state_ = rk4_step_from_k1(f, start, k1_, options_.integrator.dt);
-    ++clock_;
-    // The next step's k1 and the vertical ground reactions of the new state, from one evaluation.
-    const StepEnd<Passive> next = step_end<Passive>(coeffs_, state_);
-    const Lanes& grf_y = next.grf_y;
-    bool attention = unloaded_ > 0 || clock_ >= min_deadline_;
-    if constexpr (!Bisect) {
-      k1_ = next.rhs;
-      if constexpr (!Passive) grf_sq_ = next.grf_sq;
-      attention = attention || any_event(state_.y, grf_y, loaded_, add(component_sum(state_), grf_y));
-    } else {
-      // Bisecting lanes: the decision at the trial (bisect_event's walk, one level per step),
-      // then back to the saved start with the next midpoint.
-      const double tol = options_.integrator.event_tol;
-      const Lanes z = add(component_sum(state_), grf_y);
-      Lanes holds, need;  // 1.0 / 0.0 per lane
-      for (int i = 0; i < kLanes; ++i) {
-        const double bis = bisect_[i];
-        const double ev = state_.y[i] <= 0.0 || (loaded_[i] != 0.0 && grf_y[i] <= 0.0) ? 1.0 : 0.0;
-        const double nonfinite = 0.0 * z[i] == 0.0 ? 0.0 : 1.0;
-        const double hold = bis * ev, miss = bis - hold;
-        hi_[i] = hold != 0.0 ? h_[i] : hi_[i];
-        lo_[i] = miss != 0.0 ? h_[i] : lo_[i];
-        holds[i] = hold;
-        const double closed = hi_[i] - lo_[i] > tol ? 0.0 : bis;
-        need[i] = closed + (1.0 - bis) * std::max(ev, nonfinite);
-      }
-      attention = attention || any_nonzero(need);
-      event_state_ = blend(holds, state_, event_state_);
-      state_ = blend(bisect_, bisect_start_, state_);
-      k1_ = blend(bisect_, bisect_k1_, next.rhs);
-      if constexpr (!Passive) grf_sq_ = blend(bisect_, grf_sq_, next.grf_sq);
-      for (int i = 0; i < kLanes; ++i)
-        h_[i] = bisect_[i] != 0.0 ? 0.5 * (lo_[i] + hi_[i]) : options_.integrator.dt;  // EventBracket::mid
-    }
-    if (attention) attend(start, grf_y);
-  }
-
-  /// The lanes that need attention after a step: stance ends, bisections begun or finished,
-  /// legs that loaded, timeouts.
-  [[gnu::noinline]] void attend(const StanceState<Lanes>& start, const Lanes& grf_y) {
-    const double dt = options_.integrator.dt, tol = options_.integrator.event_tol;
+    if constexpr (!Passive) max_grf_sq_ = max_grf_sq_.max(grf_sq_);  // |GRF|^2 at start
+    state_ = rk4_step_from_k1(f, start, k1_, dt);
+    steps_ += 1.0;
+    stance_steps_ += 1.0;
+    // The next step's k1, the vertical ground reactions and (general right-hand side) |GRF|^2
+    // of the new state, from one evaluation.
+    const RhsAndReaction<Lanes> next = step_end<Passive>(coeffs_, state_, grf_sq_);
+    k1_ = next.rhs;
+    const Lanes& grf_y = next.ground_reaction_y;
+    // Event predicates of all lanes at once, by mask compares (no horizontal reduction); the
+    // common step needs no lane attention. y, GRF_y and the steps left before the timeout are
+    // > 0 in every lane without an event or a timeout; a NaN anywhere (which a minimum may
+    // drop) makes the component sum plus GRF_y non-finite (0 * inf is NaN too).
+    const Lanes sum = component_sum(state_);
+    const bool attention =
+        unloaded_ > 0 || any_attention(state_.y, grf_y, timeout_steps_ - stance_steps_, add(sum, grf_y));
+    if (!attention) return;  // every lane loaded, no event, finite, no timeout
     bool changed = false;
     for (int l = 0; l < kLanes; ++l) {
       if (!active_[l]) continue;
-      if (bisect_[l] != 0.0) {
-        if (!(hi_[l] - lo_[l] > tol)) {
-          const StanceState<double> ev_state = lane_state(event_state_, l);
-          end_bisection(l);
-          end_event(l, EventLocation{ev_state, hi_[l], 0, ev_state.y <= 0.0});
-          changed = true;
-        }
-        continue;
-      }
-      const bool loaded = loaded_[l] != 0.0;
-      if (!std::isfinite(component_sum(lane_state(state_, l)))) {
+      const bool loaded = loaded_[l];
+      if (!std::isfinite(sum[l])) {
         end_stance(l, StanceEndKind::nonfinite, {}, {});
         changed = true;
       } else if (event_holds(state_.y[l], grf_y[l], loaded)) {
-        // The step is taken again from its start, bisecting [0, dt] (bisect_event).
-        const StanceState<double> end = lane_state(state_, l);
-        event_clock_[l] = clock_;
-        if (EventBracket{0.0, dt}.open(tol)) {
-          set_lane(event_state_, l, end);
-          set_lane(state_, l, lane_state(start, l));
-          lo_[l] = 0.0, hi_[l] = dt, h_[l] = EventBracket{0.0, dt}.mid();
-          bisect_[l] = 1.0;
-          ++bisecting_;
-        } else {
-          end_event(l, EventLocation{end, dt, 0, end.y <= 0.0});
-        }
+        const EventLocation ev = locate_event_lookahead(lane_coeffs(coeffs_, l), lane_state(start, l),
+                                                        lane_state(state_, l), loaded, dt,
+                                                        options_.integrator.event_tol);
+        steps_[l] += ev.steps;
+        StanceSummary stance{(stance_steps_[l] - 1.0) * dt, min_leg_sq_[l], max_grf_sq_[l]};
+        stance.add(lane_coeffs(coeffs_, l), runs_[l].passive(), stance.time + ev.s, ev.state);
+        end_stance(l, ev.ground ? StanceEndKind::ground : StanceEndKind::liftoff, ev.state, stance);
         changed = true;
       } else {
-        if (grf_y[l] > 0.0) loaded_[l] = 1.0;
-        if (clock_ - stance_start_[l] >= timeout_steps_[l]) {
+        if (grf_y[l] > 0.0) loaded_[l] = true;
+        if (stance_steps_[l] >= timeout_steps_[l]) {
           end_stance(l, StanceEndKind::timeout, {}, {});
           changed = true;
         }
@@ -341,47 +275,20 @@ class Batch {
       if (changed && active_count_ < kLanes)
         for (int l = 0; l < kLanes; ++l)
           if (!active_[l]) active_[l] = refill(l);
-    after_changes(changed);
-  }
-
-  /// The batch-wide bookkeeping after lanes changed: unloaded lanes, the next timeout and, for
-  /// lanes with a new state (and maybe coefficients), k1 and the saved starts.
-  void after_changes(bool changed) {
     unloaded_ = 0;
-    min_deadline_ = std::numeric_limits<std::uint64_t>::max();
-    for (int l = 0; l < kLanes; ++l) {
-      if (!active_[l] || bisect_[l] != 0.0) continue;
-      unloaded_ += loaded_[l] == 0.0;
-      if (timeout_steps_[l] <= min_deadline_ - stance_start_[l])
-        min_deadline_ = std::min(min_deadline_, stance_start_[l] + timeout_steps_[l]);
+    for (int l = 0; l < kLanes; ++l) unloaded_ += active_[l] && !loaded_[l];
+    // Lanes that landed again or took a new job have a new state (and maybe coefficients).
+    if (changed) {
+      k1_ = stance_rhs(coeffs_, state_);
+      grf_sq_ = ground_reaction_sq(coeffs_, state_);
     }
-    if (!changed) return;
-    k1_ = stance_rhs(coeffs_, state_);  // a bisecting lane's state is its saved start
-    grf_sq_ = ground_reaction_sq(coeffs_, state_);
-    bisect_start_ = state_;
-    bisect_k1_ = k1_;
-  }
-
-  void end_bisection(int l) {
-    bisect_[l] = 0.0;
-    h_[l] = options_.integrator.dt;
-    --bisecting_;
-  }
-
-  /// The event of lane l's stance, located by its bisection (event_clock_: the step that found it).
-  void end_event(int l, EventLocation ev) {
-    ev.steps = static_cast<std::uint32_t>(clock_ - event_clock_[l]);
-    const double dt = options_.integrator.dt;
-    StanceSummary stance{(static_cast<double>(event_clock_[l] - stance_start_[l]) - 1.0) * dt, min_leg_sq_[l],
-                         max_grf_sq_[l]};
-    stance.add(lane_coeffs(coeffs_, l), runs_[l].passive(), stance.time + ev.s, ev.state);
-    end_stance(l, ev.ground ? StanceEndKind::ground : StanceEndKind::liftoff, ev.state, stance);
   }
 
   /// A stance of lane l ended: the next stance of the same job, or the next job.
   void end_stance(int l, StanceEndKind kind, const StanceState<double>& end, const StanceSummary& stance) {
     RunTracker& run = runs_[l];
-    run.add_steps(clock_ - stance_start_[l]);
+    run.add_steps(static_cast<std::uint64_t>(steps_[l]));
+    steps_[l] = 0.0;
     if (jobs_.stance_ended(l, job_[l], run, kind, end, stance)) {
       begin_stance(l);
       return;
@@ -391,11 +298,12 @@ class Batch {
 
   void begin_stance(int l) {
     set_lane(state_, l, runs_[l].touchdown());
-    loaded_[l] = runs_[l].loaded_at_touchdown() ? 1.0 : 0.0;
-    stance_start_[l] = clock_;
+    loaded_[l] = runs_[l].loaded_at_touchdown();
+    steps_[l] = 0.0;  // an idle lane's count ran on while it rested
+    stance_steps_[l] = 0.0;
     min_leg_sq_[l] = std::numeric_limits<double>::infinity();
     max_grf_sq_[l] = 0.0;
-    timeout_steps_[l] = runs_[l].timeout_steps();
+    timeout_steps_[l] = static_cast<double>(runs_[l].timeout_steps());
   }
 
   /// Give lane l the next job that reaches a stance. Returns false when there is none.
@@ -413,13 +321,11 @@ class Batch {
     // An idle lane rests on a unit spring compressed to half its length, whose force
     // balances a unit gravity: its state stays finite and constant (in exact arithmetic)
     // with a ground reaction of +1, so it never raises an event or a timeout.
-    ModelParams rest;
-    rest.m = 1.0, rest.k = 1.0, rest.c = 0.0, rest.tau = 0.0, rest.l0 = 2.0, rest.g = 1.0;
-    set_lane(coeffs_, l, stance_coeffs(rest));
+    set_lane(coeffs_, l, StanceCoeffs<double>{1.0, 1.0, 0.0, 0.0, 2.0, 1.0, 1.0, 0.0, 0.0});
     set_general(l, false);
     set_lane(state_, l, {0.0, 1.0, 0.0, 0.0, 1.0});
-    timeout_steps_[l] = std::numeric_limits<std::uint64_t>::max();
-    loaded_[l] = 1.0;
+    timeout_steps_[l] = std::numeric_limits<double>::infinity();
+    loaded_[l] = true;
     return false;
   }
 
@@ -435,22 +341,16 @@ class Batch {
   StanceCoeffs<Lanes> coeffs_{};
   std::array<RunTracker, kLanes> runs_{};
   std::array<std::size_t, kLanes> job_{};
-  std::uint64_t clock_ = 0;                         // steps of this batch
-  std::array<std::uint64_t, kLanes> stance_start_{};  // clock_ at the lane's touchdown
-  std::array<std::uint64_t, kLanes> timeout_steps_{};  // stance_timeout in steps
-  std::uint64_t min_deadline_ = 0;                  // the earliest stance_start_ + timeout_steps_
-  Lanes min_leg_sq_ = Lanes::Zero();  // StanceSummary::min_leg_sq of the current stance
-  Lanes max_grf_sq_ = Lanes::Zero();  // StanceSummary::max_grf_sq (damped or torqued lanes)
-  Lanes grf_sq_ = Lanes::Zero();      // |GRF|^2 at state_ (the general right-hand side)
-  Lanes loaded_ = Lanes::Zero();      // 1: the leg has loaded in this stance (GRF_y > 0 seen)
-  int unloaded_ = 0;                  // active lanes not loaded yet: they need attention
-  // The bisection of the lanes with bisect_ = 1: bracket [lo_, hi_] on the step length, the
-  // trial length h_ (dt for the other lanes), the step start and its k1, the event state.
-  Lanes bisect_ = Lanes::Zero();
-  int bisecting_ = 0;
-  Lanes lo_ = Lanes::Zero(), hi_ = Lanes::Zero(), h_ = Lanes::Zero();
-  StanceState<Lanes> bisect_start_{}, bisect_k1_{}, event_state_{};
-  std::array<std::uint64_t, kLanes> event_clock_{};  // clock_ at the step that found the event
+  // Per-lane counters and flags as doubles (exact integers), so the common step updates
+  // them with vector operations.
+  Lanes steps_ = Lanes::Zero();          // RK4 steps of the current stance, bisection included
+  Lanes stance_steps_ = Lanes::Zero();   // full steps of the current stance
+  Lanes timeout_steps_ = Lanes::Zero();  // stance_timeout in steps
+  Lanes min_leg_sq_ = Lanes::Zero();     // StanceSummary::min_leg_sq of the current stance
+  Lanes max_grf_sq_ = Lanes::Zero();     // StanceSummary::max_grf_sq (damped or torqued lanes)
+  Lanes grf_sq_ = Lanes::Zero();         // |GRF|^2 at state_ (the next step's start sample)
+  std::array<bool, kLanes> loaded_{};   // the leg has loaded in this stance (GRF_y > 0 seen)
+  int unloaded_ = 0;                     // active lanes not loaded yet: they need attention
   std::array<bool, kLanes> active_{};
   int active_count_ = 0;
   std::array<bool, kLanes> general_{};  // the lane's job has c != 0 or tau != 0
