@@ -31,6 +31,14 @@ if(SLIPSWEEP_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# A test build: one more row in the basin and the atlas field tables (fields.hpp, atlas.hpp)
+# that no code but the tables knows, to check that a new row needs no other edit
+# (docs/architecture.md, "Add a result field"). Its files are not a product's.
+option(SLIPSWEEP_TEST_EXTRA_FIELD "Test build: one extra basin field and one extra atlas field" OFF)
+if(SLIPSWEEP_TEST_EXTRA_FIELD)
+  add_compile_definitions(SLIPSWEEP_TEST_EXTRA_FIELD)
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(HDF5 REQUIRED COMPONENTS C HL)

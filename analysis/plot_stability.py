@@ -28,7 +28,6 @@ import slipsweep_figure as fig_out  # noqa: E402
 import slipsweep_hdf5 as h5  # noqa: E402
 from slipsweep_cli import InputError, at_items  # noqa: E402
 
-KIND_ATLAS = "slipsweep fixedpoints"
 DEFAULT_FIGSIZE = (8.0, 6.0)
 MAX_PANELS = 16
 ONLY_UNSTABLE = "#8c8c8c"  # neutral dark grey
@@ -63,13 +62,13 @@ def build_parser():
 class Atlas:
     def __init__(self, path):
         self.path = path
-        f = h5.open_hdf5(path, KIND_ATLAS)
+        f = h5.open_hdf5(path, h5.KIND_ATLAS)
         self.file = f
         h5.check_input_file(path)
-        if h5.file_kind(f) != KIND_ATLAS:
+        if h5.file_kind(f) != h5.KIND_ATLAS:
             found = h5.file_kind(f)
             f.close()
-            raise InputError(f"{path}: not a stability atlas (kind {found!r}, expected {KIND_ATLAS!r}); "
+            raise InputError(f"{path}: not a stability atlas (kind {found!r}, expected {h5.KIND_ATLAS!r}); "
                              "write one with slipsweep fixedpoints")
         for name in ("fixed_point_count", "fixed_point_stable", "fixed_point_spectral_radius"):
             if name not in f:

@@ -15,8 +15,9 @@ from slipsweep_cli import InputError, one_line
 KIND_RESULT = "slipsweep result"
 KIND_TRACE = "slipsweep trace"
 KIND_RETURNMAP = "slipsweep returnmap"
+KIND_ATLAS = "slipsweep fixedpoints"  # the stability atlas (docs/file-format.md)
 SCRIPT_FOR_KIND = {KIND_RESULT: "plot_basin.py", KIND_TRACE: "plot_trajectory.py",
-                   KIND_RETURNMAP: "plot_return_map.py"}
+                   KIND_RETURNMAP: "plot_return_map.py", KIND_ATLAS: "plot_stability.py"}
 PARTIAL_SUFFIX = ".partial"  # `slipsweep run -o OUT` writes OUT.partial until the sweep is done
 
 
@@ -136,7 +137,7 @@ def is_scale(dset):
 
 
 def file_kind(f):
-    """The kind of a slipsweep HDF5 file: KIND_RESULT/TRACE/RETURNMAP, another string, or None."""
+    """The kind of a slipsweep HDF5 file: KIND_RESULT/TRACE/RETURNMAP/ATLAS, another string, or None."""
     kind = attr_str(f, "kind")
     if kind:
         return kind

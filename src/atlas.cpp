@@ -7,16 +7,26 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 namespace slipsweep {
 
-namespace {
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-}  // namespace
-
 Atlas::Atlas(std::size_t n, std::size_t k)
-    : cells(n), kept(k), count(n, 0), map_dimension(n, 0), undecided(n, 0), steps(n, 0), height(n * k, kNaN), speed(n * k, kNaN),
-      radius(n * k, kNaN), stable(n * k, 255), mult_re(n * k * 2, kNaN), mult_im(n * k * 2, kNaN) {}
+    : cells(n),
+      kept(k)
+#define SLIPSWEEP_ATLAS_INIT(name, member, stored, shape, fill, units, long_name, flags) \
+  , member(n * atlas_values(AtlasShape::shape, k), static_cast<stored_t<FieldType::stored>>(fill))
+          SLIPSWEEP_ATLAS_FIELDS(SLIPSWEEP_ATLAS_INIT)
+#undef SLIPSWEEP_ATLAS_INIT
+{
+}
+
+// The gait columns copy the RunResult member of the same name: same stored type.
+#define SLIPSWEEP_ATLAS_GAIT_CHECK(name, member, stored, shape, fill, units, long_name, flags)       \
+  static_assert(std::is_same_v<decltype(RunResult::member), stored_t<FieldType::stored>>,            \
+                #name " is not stored as RunResult::" #member);
+SLIPSWEEP_ATLAS_GAIT_FIELDS(SLIPSWEEP_ATLAS_GAIT_CHECK)
+#undef SLIPSWEEP_ATLAS_GAIT_CHECK
 
 void Atlas::set(std::size_t cell, const FixedPointResult& r) {
   count[cell] = static_cast<std::uint8_t>(std::min<std::uint32_t>(r.found, 254));
@@ -32,8 +42,11 @@ void Atlas::set(std::size_t cell, const FixedPointResult& r) {
     stable[at] = std::isnan(p.spectral_radius) ? 255 : (p.stable ? 1 : 0);
     for (std::size_t m = 0; m < 2; ++m) {
       mult_re[2 * at + m] = p.multiplier[m].real();
-      mult_im[2 * at + m] = std::isnan(p.multiplier[m].real()) ? kNaN : p.multiplier[m].imag();
+      mult_im[2 * at + m] = std::isnan(p.multiplier[m].real()) ? kNoFixedPoint : p.multiplier[m].imag();
     }
+#define SLIPSWEEP_ATLAS_GAIT_SET(name, member, stored, shape, fill, units, long_name, flags) member[at] = p.gait.member;
+    SLIPSWEEP_ATLAS_GAIT_FIELDS(SLIPSWEEP_ATLAS_GAIT_SET)
+#undef SLIPSWEEP_ATLAS_GAIT_SET
   }
 }
 

@@ -20,9 +20,9 @@ std::string atlas_summary_json(const AtlasSummary& s) {
 
 std::string fixed_point_options_json(const FixedPointOptions& f) {
   nlohmann::ordered_json j;
-  for (const FixedPointOptionInfo& o : kFixedPointOptions) {
-    if (o.count) j[std::string(o.name)] = f.*o.count;
-    else j[std::string(o.name)] = f.*o.number;
+  for (const OptionInfo<FixedPointOptions>& o : kFixedPointOptions) {
+    if (o.count) j[std::string(o.key)] = f.*o.count;  // counts as JSON integers
+    else j[std::string(o.key)] = f.*o.real;
   }
   return j.dump();
 }

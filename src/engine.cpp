@@ -205,18 +205,32 @@ RunResult simulate(const ModelParams& p, const RunOptions& o) {
   }
 }
 
-StrideOutcome stride(const ModelParams& p, const RunOptions& o) {
+namespace {
+/// One stride; with `gait` its stance is summarized and the gait quantities set.
+StrideOutcome one_stride(const ModelParams& p, const RunOptions& o, RunResult* gait) {
   StrideOutcome out;
   RunTracker run;  // its start checks and touchdown state; the classification is not used
   if (!run.start(p, o)) return out;
   StanceState<double> end{};
-  const StanceEndKind kind = integrate_stance(run.coeffs(), run.touchdown(), run.loaded_at_touchdown(), o.integrator,
+  const StanceState<double> td = run.touchdown();
+  StanceSummary stance;
+  if (gait) stance.add(run.coeffs(), run.passive(), 0.0, td);
+  const StanceEndKind kind = integrate_stance(run.coeffs(), td, run.loaded_at_touchdown(), o.integrator,
                                               run.timeout_steps(), out.steps, end,
-                                              [](double, const StanceState<double>&) {});
+                                              [&](double t, const StanceState<double>& s) {
+                                                if (gait) stance.add(run.coeffs(), run.passive(), t, s);
+                                              });
   if (kind != StanceEndKind::liftoff) return out;
   out.next = apex_after_liftoff(end, p.g);
   out.feasible = valid_next_apex(p, o, out.next);
+  // From the start apex the run itself starts at (RunTracker::start: height, start_speed).
+  if (gait && out.feasible)
+    set_gait(*gait, p, {p.apex_height, start_speed(p)}, touchdown_offset(p), touchdown_height(p), stance, end);
   return out;
 }
+}  // namespace
+
+StrideOutcome stride(const ModelParams& p, const RunOptions& o) { return one_stride(p, o, nullptr); }
+StrideOutcome stride(const ModelParams& p, const RunOptions& o, RunResult& gait) { return one_stride(p, o, &gait); }
 
 }  // namespace slipsweep

@@ -27,6 +27,68 @@ namespace slipsweep::search {
 
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+// ---- fixed numerical constants of the search ------------------------------------------------
+// Not options: each is set by the arithmetic of doubles and of the RK4 map (whose outcomes are
+// reproducible to ~1e-13 relative, the noise of fixed-step integration with bisected events),
+// not by the problem, and changing one would change every atlas file. Lengths are in units of
+// l0 and speeds of sqrt(g l0) unless said otherwise.
+
+// 1-D search (search_1d.cpp).
+/// The domain's ends are evaluated this close inside them (x l0): a few thousand ulp of l0,
+/// as close to the touchdown height as a stride can start and still differ from it.
+inline constexpr double kEndGap = 1e-12;
+/// Feasible-window ends found to this by bisection (x l0): about 30 halvings of a sample
+/// spacing, far below any window the sampling can find, far above the ulp of l0.
+inline constexpr double kWindowTol = 1e-9;
+/// |P_E(y) - y| below this at a dip without a sign change is a double root within tolerance
+/// (x l0): ten times the map's RK4 noise at unit scale, so noise alone cannot hide a pair.
+inline constexpr double kDoubleRootTol = 1e-12;
+/// Cap on the safeguarded regula falsi: the safeguard bisects whenever a step fails to halve
+/// the bracket, so the bracket halves at least every second iteration, and ~57 halvings take
+/// the widest bracket (the search interval, at most max_apex_height = 10 l0) to the spacing of
+/// doubles near l0: a refinement ends within ~115 iterations; 200 only stops a bracket stuck
+/// at that spacing (a root_tol below it).
+inline constexpr int kMaxRegulaFalsiIterations = 200;
+/// A refined root is kept when |P_E(y) - y| <= this (x l0) there: a real root's residual is
+/// about |P_E' - 1| root_tol (~1e-11 l0 at the default), while a jump of P_E (a change of the
+/// stance's event sequence) bracketed as a sign change keeps a residual of the jump's size.
+inline constexpr double kRootResidualTol = 1e-6;
+/// The multiplier's difference step as a fraction of the search interval (slope_1d says why
+/// 4e-5), and how far it may shrink (six tenfold steps) when a difference stride is infeasible.
+inline constexpr double kSlopeStep = 4e-5;
+inline constexpr double kSlopeMinStepFraction = 1e-6;
+/// Cap on the golden-section refinement of a dip: 0.618^80 ~ 2e-17 of a sample spacing, below
+/// kWindowTol for any interval, so the width test ends it first.
+inline constexpr int kMaxDipIterations = 80;
+/// A dip through a, m, b may reach zero when |g(m)| <= this many times the local change of g:
+/// a parabola through the three samples can dip by about that much below m between them.
+inline constexpr double kDipReach = 4.0;
+
+// 2-D search (fixedpoints.cpp), in the scaled variables (y/l0, vx/sqrt(g l0)).
+/// Forward-difference step of Newton's Jacobian: near sqrt(1e-13), the optimum for a map with
+/// ~1e-13 noise (truncation h P'' against noise / h); the Jacobian only steers Newton, the
+/// root's accuracy is set by F = P(z) - z and root_tol.
+inline constexpr double kNewtonJacobianStep = 1e-7;
+/// |det(DP - I)| at or below this: the Newton step is singular (a multiplier within ~1e-14 of
+/// 1, a fold) and the seed is given up; about 50 ulp of 1.
+inline constexpr double kSingularDet = 1e-14;
+/// Step halvings of the damped Newton step before the seed is given up: down to 2^-11 ~ 5e-4
+/// of the full step.
+inline constexpr int kNewtonHalvings = 12;
+/// Apexes of the run from the start apex used as seeds after the start itself: a run that
+/// settles on a stable fixed point brings the seeds near it within a few strides; one stride
+/// per seed keeps this cheap next to the Newton searches.
+inline constexpr int kRunSeeds = 6;
+/// Two Newton roots closer than this (both components) are one fixed point: far above the
+/// roots' accuracy (root_tol / l0, 1e-11 by default), far below the distance of distinct
+/// fixed points of the map.
+inline constexpr double kSameRoot = 1e-7;
+/// The multipliers' central-difference steps: from this, tenfold smaller while a difference
+/// stride is infeasible, down to kMultiplierMinStep: at 1e-5 the truncation (h^2 times the
+/// third derivative) and the noise (1e-13 / h) are near their balance (1e-13)^(1/3) ~ 5e-5.
+inline constexpr double kMultiplierStep = 1e-5;
+inline constexpr double kMultiplierMinStep = 1e-8;
+
 class Scheduler;
 struct Promise;
 using Handle = std::coroutine_handle<Promise>;

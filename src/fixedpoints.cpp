@@ -19,29 +19,10 @@
 
 namespace slipsweep {
 
-namespace {
-std::string num(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.9g", v);
-  return b;
-}
-}  // namespace
-
 void validate(const FixedPointOptions& f) {
-  auto bad = [](const std::string& name, double v, const char* rule) {
-    throw InputError(name + " = " + num(v) + ": " + rule);
-  };
-  if (f.samples < 2) bad("samples", f.samples, "must be >= 2");
-  if (f.samples > 1000000) bad("samples", f.samples, "must be <= 1000000");
-  if (f.lower_samples > 1000000) bad("lower_samples", f.lower_samples, "must be <= 1000000");
-  if (!(f.lower_fraction > 0 && f.lower_fraction < 1)) bad("lower_fraction", f.lower_fraction, "must be in (0, 1)");
-  if (!(f.end_fraction > 0 && f.end_fraction < 0.5)) bad("end_fraction", f.end_fraction, "must be in (0, 0.5)");
-  if (f.max_fixed_points < 1 || f.max_fixed_points > kMaxFixedPointsLimit)
-    bad("max_fixed_points", f.max_fixed_points, "must be in 1..16");
-  if (!(f.root_tol > 0 && f.root_tol < 1e-3)) bad("root_tol", f.root_tol, "must be in (0, 1e-3)");
-  if (f.newton_seeds > 16) bad("newton_seeds", f.newton_seeds, "must be in 0..16");
-  if (f.newton_iterations < 1 || f.newton_iterations > 1000)
-    bad("newton_iterations", f.newton_iterations, "must be in 1..1000");
+  for (const OptionInfo<FixedPointOptions>& opt : kFixedPointOptions)
+    if (const std::string bad = rule_violation(opt.key, opt.rule, opt.get(f)); !bad.empty())
+      throw OptionError(block_name(&f), opt.key, bad);
 }
 
 // ---- one stride -----------------------------------------------------------------------------
@@ -77,6 +58,17 @@ namespace search {
 
 namespace {
 Task search_cell(Scheduler& s, const ApexMap& map, const FixedPointOptions& f, FixedPointResult& res);
+
+/// The gait of one stride from each fixed point found (FixedPoint::gait), by the scalar engine
+/// (the batch engine's strides are the same bits, so a cell's result does not depend on which).
+void add_gait(const ApexMap& map, FixedPointResult& res) {
+  for (FixedPoint& fp : res.points) {
+    const ModelParams start = res.two_dimensional ? map.start(fp.apex_height, fp.apex_speed)
+                                                  : map.start_at_energy(fp.apex_height);
+    fp.gait = RunResult{};
+    (void)slipsweep::stride(start, map.options(), fp.gait);
+  }
+}
 }  // namespace
 
 void Scheduler::run_ready() {
@@ -89,12 +81,14 @@ void Scheduler::run_ready() {
                                    [&](const Cell& c) { return &c.task.handle().promise() == p; });
       const std::exception_ptr error = p->error;
       const std::size_t id = it->id;
-      const FixedPointResult result = std::move(it->result);
+      const ApexMap map = it->map;
+      FixedPointResult result = std::move(it->result);
       running_.erase(it);
       if (error) {
         ended_.clear();
         std::rethrow_exception(error);
       }
+      add_gait(map, result);
       cells_.done(id, result);
     }
     ended_.clear();
@@ -188,17 +182,17 @@ Task newton(Scheduler& s, const Map2D& P, Vec2 z, double tol, std::uint32_t iter
   Vec2 F{pz[0] - z[0], pz[1] - z[1]};
   for (std::uint32_t it = 0; it < iterations; ++it) {
     Mat2 J{};
-    std::vector<Evaluation> jev = jacobian_strides(P, z, 1e-7, false);
+    std::vector<Evaluation> jev = jacobian_strides(P, z, kNewtonJacobianStep, false);
     co_await Round{s, jev};
-    if (!jacobian_from(P, jev, pz, 1e-7, false, J, steps)) co_return;
+    if (!jacobian_from(P, jev, pz, kNewtonJacobianStep, false, J, steps)) co_return;
     const double a = J[0][0] - 1, b = J[0][1], c = J[1][0], d = J[1][1] - 1;  // DF = DP - I
     const double det = a * d - b * c;
-    if (!(std::abs(det) > 1e-14)) co_return;
+    if (!(std::abs(det) > kSingularDet)) co_return;
     const Vec2 step{-(d * F[0] - b * F[1]) / det, -(-c * F[0] + a * F[1]) / det};
     const double norm_f = std::hypot(F[0], F[1]);
     double t = 1.0;
     bool moved = false;
-    for (int k = 0; k < 12; ++k, t *= 0.5) {
+    for (int k = 0; k < kNewtonHalvings; ++k, t *= 0.5) {
       const Vec2 trial{z[0] + t * step[0], z[1] + t * step[1]};
       o = co_await P(s, trial);
       steps += o.steps;
@@ -226,7 +220,7 @@ Task newton(Scheduler& s, const Map2D& P, Vec2 z, double tol, std::uint32_t iter
 Task multipliers_2d(Scheduler& s, const Map2D& P, Vec2 z, FixedPoint& fp, std::uint64_t& steps) {
   Mat2 J{};
   bool have_j = false;
-  for (double h = 1e-5; h > 1e-8 && !have_j; h *= 0.1) {
+  for (double h = kMultiplierStep; h > kMultiplierMinStep && !have_j; h *= 0.1) {
     std::vector<Evaluation> ev = jacobian_strides(P, z, h, true);
     co_await Round{s, ev};
     have_j = jacobian_from(P, ev, z, h, true, J, steps);
@@ -262,7 +256,7 @@ Task search_2d(Scheduler& s, const ApexMap& map, const FixedPointOptions& f, Fix
   if (std::isfinite(v0) && v0 > 0) {
     Vec2 z{p.apex_height / P.ly, v0 / P.lv};
     seeds.push_back(z);
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kRunSeeds; ++i) {
       const StrideOutcome o = co_await P(s, z);
       res.steps += o.steps;
       if (!o.feasible) break;
@@ -292,7 +286,7 @@ Task search_2d(Scheduler& s, const ApexMap& map, const FixedPointOptions& f, Fix
     if (!e.found) continue;
     const Vec2& r = e.root;
     const bool seen = std::any_of(roots.begin(), roots.end(), [&](const Vec2& q) {
-      return std::abs(q[0] - r[0]) < 1e-7 && std::abs(q[1] - r[1]) < 1e-7;
+      return std::abs(q[0] - r[0]) < kSameRoot && std::abs(q[1] - r[1]) < kSameRoot;
     });
     if (!seen) roots.push_back(r);
   }

@@ -134,11 +134,6 @@ constexpr const char* kAtlasConventions =
     "(one multiplier P_E', the second NaN), else the 2-D map P(y, vx) (two eigenvalues of DP); "
     "stable when every multiplier has modulus < 1";
 
-// Field order of the atlas schema (= the member order of Atlas the codec copies).
-enum AtlasField : std::size_t {
-  kCount, kHeight, kSpeed, kMultRe, kMultIm, kRadius, kStable, kMapDim, kUndecided, kSteps, kAtlasFields
-};
-
 template <class T>
 void copy_column(std::vector<unsigned char>& col, const std::vector<T>& v) {
   col.resize(v.size() * sizeof(T));
@@ -158,24 +153,13 @@ RecordSchema atlas_schema(const Sweep& grid, bool dropped_apex_height) {
   s.dimensions = {{"fixed_point", grid.fixed_points.max_fixed_points, "1",
                    "index of the fixed point, by ascending apex height"},
                   {"multiplier", 2, "1", "index of the multiplier, by descending modulus"}};
-  const auto field = [&](const char* name, FieldType type, const char* units, const char* long_name,
-                         std::vector<std::size_t> dims, std::vector<std::string> flags = {}) {
-    s.fields.push_back({name, type, units, long_name, std::move(flags), std::move(dims)});
-  };
-  using enum FieldType;
-  field(kAtlasCountField, u8, "1", "fixed points of the apex map found in the cell", {});
-  field("fixed_point_apex_height", f64, "m", "apex height of the fixed point", {fp});
-  field("fixed_point_apex_speed", f64, "m s-1", "forward speed at the apex of the fixed point", {fp});
-  field("fixed_point_multiplier_real", f64, "1", "real part of the Floquet multiplier of the apex map", {fp, mu});
-  field("fixed_point_multiplier_imag", f64, "1", "imaginary part of the Floquet multiplier of the apex map",
-        {fp, mu});
-  field("fixed_point_spectral_radius", f64, "1", "largest modulus of the multipliers", {fp});
-  field("fixed_point_stable", u8, "1", "stability of the fixed point", {fp}, {"unstable", "stable"});
-  field("fixed_point_map_dimension", u8, "1",
-        "dimension of the apex map searched: 1 (P_E at fixed energy) or 2 (P(y, vx))", {});
-  field("fixed_point_undecided", u8, "1",
-        "1: the 1-D search met a double root within tolerance (a fold) that it did not count", {});
-  field("steps", u64, "1", "RK4 steps spent on the cell's fixed-point search", {});
+  const std::vector<std::size_t> dims_of[] = {{}, {fp}, {fp, mu}};  // by AtlasShape
+  for (const AtlasFieldInfo& info : kAtlasFields) {
+    RecordField f{std::string(info.name), info.type, std::string(info.units), std::string(info.long_name), {},
+                  dims_of[static_cast<std::size_t>(info.shape)]};
+    for (std::string_view flag : info.flags) f.flags.emplace_back(flag);
+    s.fields.push_back(std::move(f));
+  }
   s.title_suffix = kAtlasTitleSuffix;
   s.model_conventions = kAtlasConventions;
   s.attributes = {{"kind", kAtlasKind},
@@ -199,33 +183,15 @@ Columns atlas_columns(std::span<const FixedPointResult> results, std::size_t kep
   for (std::size_t j = 0; j < results.size(); ++j) a.set(j, results[j]);
   Columns c;
   c.cells = results.size();
-  c.data.resize(kAtlasFields);
-  copy_column(c.data[kCount], a.count);
-  copy_column(c.data[kHeight], a.height);
-  copy_column(c.data[kSpeed], a.speed);
-  copy_column(c.data[kMultRe], a.mult_re);
-  copy_column(c.data[kMultIm], a.mult_im);
-  copy_column(c.data[kRadius], a.radius);
-  copy_column(c.data[kStable], a.stable);
-  copy_column(c.data[kMapDim], a.map_dimension);
-  copy_column(c.data[kUndecided], a.undecided);
-  copy_column(c.data[kSteps], a.steps);
+  a.for_each_column([&](const auto& column) { copy_column(c.data.emplace_back(), column); });
   return c;
 }
 
 Atlas atlas_of(const Columns& c, std::size_t kept) {
-  if (c.data.size() != kAtlasFields) throw std::logic_error("atlas_of: not atlas columns");
+  if (c.data.size() != kAtlasFields.size()) throw std::logic_error("atlas_of: not atlas columns");
   Atlas a(c.cells, kept);
-  copy_back(a.count, c.data[kCount]);
-  copy_back(a.height, c.data[kHeight]);
-  copy_back(a.speed, c.data[kSpeed]);
-  copy_back(a.mult_re, c.data[kMultRe]);
-  copy_back(a.mult_im, c.data[kMultIm]);
-  copy_back(a.radius, c.data[kRadius]);
-  copy_back(a.stable, c.data[kStable]);
-  copy_back(a.map_dimension, c.data[kMapDim]);
-  copy_back(a.undecided, c.data[kUndecided]);
-  copy_back(a.steps, c.data[kSteps]);
+  std::size_t f = 0;
+  a.for_each_column([&](auto& column) { copy_back(column, c.data[f++]); });
   return a;
 }
 

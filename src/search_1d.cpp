@@ -21,7 +21,7 @@ Task refine_root(Scheduler& s, const ApexMap& map, Bracket& br, double tol, std:
   double a = br.a, ga = br.ga, b = br.b, gb = br.gb;
   int side = 0;  // which end was kept last (-1 a, +1 b): Illinois halves its value on repeats
   double width = b - a;
-  for (int it = 0; it < 200 && b - a > tol; ++it) {
+  for (int it = 0; it < kMaxRegulaFalsiIterations && b - a > tol; ++it) {
     double m = (a * gb - b * ga) / (gb - ga);
     if (!(m > a && m < b) || (b - a) > 0.5 * width) m = 0.5 * (a + b);  // safeguard: bisect
     width = b - a;
@@ -47,7 +47,7 @@ Task refine_root(Scheduler& s, const ApexMap& map, Bracket& br, double tol, std:
   const StrideOutcome o = co_await stride_at(s, map, root);
   steps += o.steps;
   // A jump of P_E (a change of the stance's event) brackets a sign change that is no root.
-  if (o.feasible && std::abs(o.next.height - root) <= 1e-6 * map.params().l0) br.found = true, br.root = root;
+  if (o.feasible && std::abs(o.next.height - root) <= kRootResidualTol * map.params().l0) br.found = true, br.root = root;
 }
 
 /// The multiplier P_E'(y*): central differences at h and h/2, Richardson-extrapolated (error
@@ -56,8 +56,8 @@ Task refine_root(Scheduler& s, const ApexMap& map, Bracket& br, double tol, std:
 /// bends fast (a plain central difference at this h is off by ~1e-6 there). h shrinks tenfold
 /// while one of the four strides is infeasible (a point outside the feasible set).
 Task slope_1d(Scheduler& s, const ApexMap& map, FixedPoint& fp, std::uint64_t& steps) {
-  const double h0 = 4e-5 * (map.y_upper() - map.y_touchdown()), y = fp.apex_height;
-  for (double h = std::min(h0, 0.25 * (y - map.y_touchdown())); h > h0 * 1e-6; h *= 0.1) {
+  const double h0 = kSlopeStep * (map.y_upper() - map.y_touchdown()), y = fp.apex_height;
+  for (double h = std::min(h0, 0.25 * (y - map.y_touchdown())); h > h0 * kSlopeMinStepFraction; h *= 0.1) {
     std::vector<Evaluation> ev(4);
     const double at[4] = {y + h, y - h, y + 0.5 * h, y - 0.5 * h};
     for (int i = 0; i < 4; ++i) ev[i].params = map.start_at_energy(at[i]);
@@ -103,7 +103,7 @@ struct Dip {
 /// Whether the dip of sign * g through a, m, b can reach zero: |g(m)| is no larger than a few
 /// times the local change of g (a parabola through the three samples then may dip below zero).
 bool may_cross(const Sample& a, const Sample& m, const Sample& b) {
-  return std::abs(m.g) <= 4.0 * std::max(std::abs(a.g - m.g), std::abs(b.g - m.g));
+  return std::abs(m.g) <= kDipReach * std::max(std::abs(a.g - m.g), std::abs(b.g - m.g));
 }
 
 /// Golden-section search for the extremum of g in a dip, until a sign change is found, the dip
@@ -113,7 +113,7 @@ Task refine_dip(Scheduler& s, const ApexMap& map, Dip& d, double width, double d
   constexpr double kGolden = 0.3819660112501051;
   Sample a = d.a, m = d.m, b = d.b;
   const double sign = m.g < 0 ? -1.0 : 1.0;
-  for (int it = 0; it < 80 && b.y - a.y > width; ++it) {
+  for (int it = 0; it < kMaxDipIterations && b.y - a.y > width; ++it) {
     if (std::abs(m.g) > double_tol && !may_cross(a, m, b)) co_return;
     const bool right = b.y - m.y > m.y - a.y;  // try inside the larger part
     const double x = right ? m.y + kGolden * (b.y - m.y) : m.y - kGolden * (m.y - a.y);
@@ -139,9 +139,7 @@ Task refine_dip(Scheduler& s, const ApexMap& map, Dip& d, double width, double d
 Task search_1d(Scheduler& s, const ApexMap& map, const FixedPointOptions& f, FixedPointResult& res) {
   const double lo = map.y_touchdown(), hi = map.y_upper(), l0 = map.params().l0;
   if (!(hi > lo)) co_return;
-  const double end_gap = 1e-12 * l0;     // the domain's ends are evaluated this close to them
-  const double window_tol = 1e-9 * l0;   // window ends found to this by bisection
-  const double double_tol = 1e-12 * l0;  // |g| at a dip below this: a double root within tolerance
+  const double end_gap = kEndGap * l0, window_tol = kWindowTol * l0, double_tol = kDoubleRootTol * l0;
   // Round 1: every sample of P_E and the domain's ends.
   std::vector<double> ys = sample_heights(lo, hi, f);
   if (lo + end_gap < hi - end_gap) {

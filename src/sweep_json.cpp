@@ -198,43 +198,11 @@ double max_half_period(const ModelParams& base, const std::vector<Axis>& axes) {
   return half_period(m, k);
 }
 
-/// Read "fixed_points" (the table kFixedPointOptions) into `f`; then validate(FixedPointOptions).
-/// The block goes into the normalized sweep only when given, so that the normalized form of a
-/// sweep without it (stored in basin files) does not change.
+/// Read "fixed_points" (the table kFixedPointOptions) like the other option blocks, each
+/// option checked by its rule. The block goes into the normalized sweep only when given, so
+/// that the normalized form of a sweep without it (stored in basin files) does not change.
 void read_fixed_point_options(Reader& rd, const json& root, FixedPointOptions& f, json& norm) {
-  if (!root.contains("fixed_points")) return;
-  if (!rd.attempt([&] { rd.object(root["fixed_points"], "fixed_points"); })) return;
-  const json& j = root["fixed_points"];
-  std::vector<std::string_view> names;
-  for (const FixedPointOptionInfo& o : kFixedPointOptions) names.push_back(o.name);
-  bool ok = rd.known_keys(j, "fixed_points", names);
-  json out = json::object();
-  for (const FixedPointOptionInfo& o : kFixedPointOptions) {
-    const std::string key(o.name), path = child("fixed_points", key);
-    ok &= rd.attempt([&] {
-      if (o.count != nullptr) {
-        if (j.contains(key)) {
-          const double v = rd.integer(j[key], path);
-          if (v < 0 || v > std::numeric_limits<std::uint32_t>::max()) rd.fail(path, key + " = " + fmt(v) + ": out of range");
-          f.*o.count = static_cast<std::uint32_t>(v);
-        }
-        out[key] = f.*o.count;
-      } else {
-        if (j.contains(key)) f.*o.number = rd.number(j[key], path);
-        out[key] = f.*o.number;
-      }
-    });
-  }
-  if (!ok) return;
-  rd.attempt([&] {
-    try {
-      validate(f);
-    } catch (const InputError& e) {
-      const std::string msg = e.what();
-      rd.fail(child("fixed_points", msg.substr(0, msg.find(" = "))), msg);
-    }
-  });
-  norm["fixed_points"] = out;
+  if (root.contains("fixed_points")) read_block(rd, root, f, norm);
 }
 
 /// "" when `name` can name a file in results/; else what is wrong with it.

@@ -1,12 +1,14 @@
 // The field tables of docs/file-format.md follow the record schemas row for row: the basin
-// fields of include/slipsweep/fields.hpp and the atlas fields of atlas_schema().
+// fields of include/slipsweep/fields.hpp and the atlas fields of include/slipsweep/atlas.hpp.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <cstdio>
 #include <cctype>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "slipsweep/atlas.hpp"
@@ -16,9 +18,9 @@
 using namespace slipsweep;
 
 namespace {
-/// The rows ("| `..." or "| <digit>...") between <!-- MARK --> and <!-- /MARK --> of docs/file-format.md.
-std::vector<std::string> table_rows(const std::string& mark) {
-  std::ifstream in(std::string(SLIPSWEEP_SOURCE_DIR) + "/docs/file-format.md");
+/// The rows ("| `..." or "| <digit>...") between <!-- MARK --> and <!-- /MARK --> of docs/`doc`.
+std::vector<std::string> table_rows(const std::string& mark, const std::string& doc = "file-format.md") {
+  std::ifstream in(std::string(SLIPSWEEP_SOURCE_DIR) + "/docs/" + doc);
   REQUIRE(in.good());
   std::vector<std::string> rows;
   bool inside = false;
@@ -30,35 +32,55 @@ std::vector<std::string> table_rows(const std::string& mark) {
   }
   return rows;
 }
+
+/// Whether a declared row is documented: all are, but for the rows of the test build option
+/// SLIPSWEEP_TEST_EXTRA_FIELD (fields.hpp, atlas.hpp), which docs describing the product lack.
+bool documented(std::string_view name) {
+#ifdef SLIPSWEEP_TEST_EXTRA_FIELD
+  return name != "test_extra" && name != "test_extra_atlas";
+#else
+  (void)name;
+  return true;
+#endif
+}
+
+/// The expected rows, in table order, of the documented rows of `table` (`row(info)` the line).
+template <class Table, class Row>
+std::vector<std::string> expected_rows(const Table& table, Row&& row) {
+  std::vector<std::string> out;
+  for (const auto& info : table)
+    if (documented(info.name)) out.push_back(row(info));
+  return out;
+}
 }  // namespace
 
 TEST_CASE("the field table of docs/file-format.md matches the field list", "[fields]") {
   const std::vector<std::string> rows = table_rows("fields-table");
-  REQUIRE(rows.size() == kFields.size());
-  for (std::size_t i = 0; i < kFields.size(); ++i) {
-    const FieldInfo& f = kFields[i];
-    std::ostringstream expected;
-    expected << "| `" << f.name << "` | " << field_type_name(f.type) << " | " << f.units << " | "
-             << f.long_name << " |";
-    CHECK(rows[i] == expected.str());
-  }
+  const std::vector<std::string> expected = expected_rows(kFields, [](const FieldInfo& f) {
+    std::ostringstream line;
+    line << "| `" << f.name << "` | " << field_type_name(f.type) << " | " << f.units << " | " << f.long_name << " |";
+    return line.str();
+  });
+  REQUIRE(rows.size() == expected.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) CHECK(rows[i] == expected[i]);
 }
 
 TEST_CASE("the atlas field table matches the atlas schema", "[fields]") {
   Sweep grid;
   grid.fixed_points.max_fixed_points = 3;
   const RecordSchema schema = atlas_schema(grid, false);
+  REQUIRE(schema.fields.size() == kAtlasFields.size());  // the schema is the table's
   const std::vector<std::string> rows = table_rows("atlas-fields-table");
-  REQUIRE(rows.size() == schema.fields.size());
-  for (std::size_t i = 0; i < schema.fields.size(); ++i) {
-    const RecordField& f = schema.fields[i];
+  const std::vector<std::string> expected = expected_rows(schema.fields, [&](const RecordField& f) {
     std::string dims = "grid";
     for (std::size_t d : f.dims) dims += " x " + schema.dimensions[d].name;
-    std::ostringstream expected;
-    expected << "| `" << f.name << "` | " << field_type_name(f.type) << " | " << dims << " | " << f.units << " | "
-             << f.long_name << " |";
-    CHECK(rows[i] == expected.str());
-  }
+    std::ostringstream line;
+    line << "| `" << f.name << "` | " << field_type_name(f.type) << " | " << dims << " | " << f.units << " | "
+         << f.long_name << " |";
+    return line.str();
+  });
+  REQUIRE(rows.size() == expected.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) CHECK(rows[i] == expected[i]);
 }
 
 TEST_CASE("the flag table lists every outcome and reason at its flag value", "[fields]") {
@@ -68,5 +90,19 @@ TEST_CASE("the flag table lists every outcome and reason at its flag value", "[f
     const std::string outcome = i < kOutcomeNames.size() ? std::string(kOutcomeNames[i]) + " " : "";
     const std::string reason = i < kReasonNames.size() ? std::string(kReasonNames[i]) + " " : "";
     CHECK(rows[i] == "| " + std::to_string(i) + " | " + outcome + "| " + reason + "|");
+  }
+}
+
+TEST_CASE("the fixed-point option table of docs/atlas.md matches the option table", "[fields]") {
+  const std::vector<std::string> rows = table_rows("fixed-point-options-table", "atlas.md");
+  REQUIRE(rows.size() == kFixedPointOptions.size());
+  const FixedPointOptions defaults;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const OptionInfo<FixedPointOptions>& o = kFixedPointOptions[i];
+    char value[32];
+    std::snprintf(value, sizeof value, "%.9g", o.get(defaults));
+    CHECK(rows[i] == "| `" + std::string(o.key) + "` | " + value + " | " + std::string(o.rule.text) + " | " +
+                         std::string(o.doc) + " |");
+    CHECK(satisfies(o.rule, o.get(defaults)));  // the defaults keep their own rules
   }
 }

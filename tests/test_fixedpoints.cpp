@@ -184,7 +184,7 @@ TEST_CASE("fixed points: options are validated with their names", "[fixedpoints]
   FixedPointOptions f;
   CHECK_NOTHROW(validate(f));
   f.samples = 1;
-  CHECK_THROWS_WITH(validate(f), "samples = 1: must be >= 2");
+  CHECK_THROWS_WITH(validate(f), "samples = 1: must be in 2..1000000");
   f = {};
   f.max_fixed_points = 0;
   CHECK_THROWS_WITH(validate(f), "max_fixed_points = 0: must be in 1..16");

@@ -89,6 +89,31 @@ class FixedPointsCommand(testlib.TempDirCase):
         self.assertEqual(ds.attrs["dropped_axes"], "apex_height")
         ds.close()
 
+    def test_gait_per_fixed_point(self):
+        """The gait fields per fixed point: NaN exactly where no fixed point is kept, and at the
+        stable fixed point of the Seyfarth cell the basin run's gait of the cell that settles
+        on it (its last stride starts within periodic_tol of the fixed point)."""
+        gait = ["peak_grf", "stance_time", "flight_time", "duty_factor", "stride_length",
+                "max_leg_compression", "liftoff_angle", "average_speed"]
+        basin = self.path("basin.h5")
+        self.assert_ok(testlib.slipsweep("run", self.sweep, "-o", basin, "--quiet"))
+        ds = xr.open_dataset(self.default, mask_and_scale=False)
+        found = ~np.isnan(ds.fixed_point_apex_height.values)
+        for name in gait:
+            values = ds["fixed_point_" + name].values
+            self.assertEqual(ds["fixed_point_" + name].dims, ("k", "gamma_td_deg", "fixed_point"))
+            np.testing.assert_array_equal(np.isnan(values), ~found, err_msg=name)
+        atlas = ds.sel(k=20000.0, gamma_td_deg=22.0)
+        with xr.open_dataset(basin, mask_and_scale=False) as b:
+            run = b.sel(k=20000.0, gamma_td_deg=22.0, start_apex_height=1.0)
+            self.assertEqual(int(run.outcome), 0)  # periodic, at the stable fixed point
+            self.assertAlmostEqual(float(run.apex_height), float(atlas.fixed_point_apex_height[0]), delta=1e-8)
+            for name in gait:
+                self.assertAlmostEqual(float(run[name]), float(atlas["fixed_point_" + name][0]), delta=1e-6, msg=name)
+        # a passive period-1 gait lifts off at the touchdown angle (docs/model.md)
+        self.assertAlmostEqual(float(atlas.fixed_point_liftoff_angle[0]), 22.0, delta=1e-6)
+        ds.close()
+
     def test_existing_output_needs_force(self):
         r = testlib.slipsweep("fixedpoints", self.sweep, "-o", self.path("t2.h5"), "--quiet")
         self.assert_input_error(r, "exists", "--force")
@@ -103,7 +128,7 @@ class FixedPointsCommand(testlib.TempDirCase):
         with open(bad, "w") as f:
             json.dump(dict(SWEEP, fixed_points={"samples": 1}), f)
         r = testlib.slipsweep("fixedpoints", bad, "-o", self.path("bad.h5"))
-        self.assert_input_error(r, "fixed_points.samples", "samples = 1: must be >= 2")
+        self.assert_input_error(r, "fixed_points.samples", "samples = 1: must be in 2..1000000")
         self.assertFalse(os.path.exists(self.path("bad.h5")))
         with open(bad, "w") as f:
             json.dump(dict(SWEEP, fixed_points={"sample": 100}), f)

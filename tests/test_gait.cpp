@@ -11,6 +11,7 @@
 #include <numbers>
 #include <vector>
 
+#include "slipsweep/atlas.hpp"
 #include "slipsweep/batch.hpp"
 #include "slipsweep/engine.hpp"
 #include "slipsweep/fixedpoints.hpp"
@@ -235,4 +236,61 @@ TEST_CASE("gait: both engines give the same gait bits on damped and torqued gait
     periodic_general += scalar.outcome == Outcome::periodic && cells[i].c > 0;
   }
   CHECK(periodic_general > 0);
+}
+
+namespace {
+
+/// The gait the atlas stores for every fixed point of `cell` (FixedPoint::gait) against the
+/// reference stride from that fixed point, and against the basin run started there where it is
+/// periodic (at once, even at an unstable fixed point: its last stride then starts within
+/// periodic_tol of the fixed point).
+void check_atlas_gait(const ModelParams& cell) {
+  const FixedPointResult fps = find_fixed_points(cell, RunOptions{}, FixedPointOptions{});
+  REQUIRE(!fps.points.empty());
+  int periodic_runs = 0;
+  for (const FixedPoint& fp : fps.points) {
+    INFO("fixed point at y = " << fp.apex_height << " m");
+    RunResult r = fp.gait;
+    r.reason = Reason::periodic;
+    r.apex_height = fp.apex_height;
+    r.apex_speed = fp.apex_speed;
+    check_against_reference(cell, r);
+    ModelParams start = cell;
+    start.apex_height = fp.apex_height;
+    start.energy = energy_from_speed(start, fp.apex_speed);
+    const RunResult run = simulate(start, RunOptions{});
+    if (run.reason != Reason::periodic) continue;
+    ++periodic_runs;
+    CHECK(std::abs(run.peak_grf - r.peak_grf) < 1e-7);
+    CHECK(std::abs(run.stance_time - r.stance_time) < 1e-9);
+    CHECK(std::abs(run.flight_time - r.flight_time) < 1e-7);
+    CHECK(std::abs(run.duty_factor - r.duty_factor) < 1e-7);
+    CHECK(std::abs(run.stride_length - r.stride_length) < 1e-7);
+    CHECK(std::abs(run.max_leg_compression - r.max_leg_compression) < 1e-7);
+    CHECK(std::abs(run.liftoff_angle - r.liftoff_angle) < 1e-6);
+    CHECK(std::abs(run.average_speed - r.average_speed) < 1e-7);
+  }
+  CHECK(periodic_runs > 0);
+  // In the atlas's columns: the gait of each kept fixed point, NaN past the last.
+  const std::size_t kept = fps.points.size() + 1;
+  const Atlas a = atlas_of(atlas_columns(std::span<const FixedPointResult>(&fps, 1), kept), kept);
+  for (std::size_t i = 0; i < kept; ++i) {
+    const bool has = i < fps.points.size();
+    CHECK(std::isnan(a.peak_grf[i]) != has);
+    CHECK(std::isnan(a.average_speed[i]) != has);
+    if (has) CHECK(std::memcmp(&a.stance_time[i], &fps.points[i].gait.stance_time, sizeof(double)) == 0);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("gait: the atlas's gait of each fixed point against the reference stride from it", "[gait][fixedpoints]") {
+  ModelParams p;  // the Seyfarth cell (k 20 kN/m, gamma_td 22 deg, E 1860 J)
+  p.gamma_td = 22 * kDeg;
+  SECTION("1-D map") { check_atlas_gait(p); }
+  SECTION("2-D map: damped and torqued") {
+    p.c = 5.0;
+    p.tau = 5.0;
+    check_atlas_gait(p);
+  }
 }

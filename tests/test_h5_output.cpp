@@ -1,6 +1,6 @@
 // The HDF5 result file (output.hpp): written by ResultFile, read back here with the HDF5 C API
 // and compared with the values the test put in (a known function of the flat cell index) and
-// with the layout the README documents.
+// with the layout docs/file-format.md documents.
 
 #include <hdf5.h>
 #include <hdf5_hl.h>
@@ -1456,6 +1456,23 @@ AtlasCell atlas_cell(std::size_t f) {
 }
 bool same_double(double a, double b) { return std::memcmp(&a, &b, 8) == 0 || (std::isnan(a) && std::isnan(b)); }
 
+/// The atlas fields written out by hand above (AtlasCell); every later row of the table is
+/// checked from the table: a gait row holds synthetic_gait() at the fixed points found (NaN
+/// past them), any other row its fill value (Atlas::set does not know it).
+constexpr std::size_t kHandAtlasFields = 10;
+constexpr std::string_view kGaitNames[] = {
+#define SLIPSWEEP_GAIT_NAME(name, ...) #name,
+    SLIPSWEEP_ATLAS_GAIT_FIELDS(SLIPSWEEP_GAIT_NAME)
+#undef SLIPSWEEP_GAIT_NAME
+};
+/// Value j (of atlas_values(shape, 3)) of later field k in synthetic cell f, as a double.
+double later_atlas_value(std::size_t k, std::size_t f, std::size_t j) {
+  const AtlasFieldInfo& info = kAtlasFields.at(k);
+  for (std::size_t g = 0; g < std::size(kGaitNames); ++g)
+    if (kGaitNames[g] == info.name) return j < std::min<std::size_t>(f % 5, 3) ? synthetic_gait(g, f, j) : kNaN;
+  return info.fill;
+}
+
 /// FNV-1a of cells [begin, end) as the atlas stores them, field by field in the schema's order.
 std::uint64_t expected_atlas_checksum(std::size_t begin, std::size_t end) {
   std::uint64_t h = 14695981039346656037ull;
@@ -1480,6 +1497,13 @@ std::uint64_t expected_atlas_checksum(std::size_t begin, std::size_t end) {
   for (const AtlasCell& c : cells) put(c.map_dimension, 1);
   for (const AtlasCell& c : cells) put(c.undecided, 1);
   for (const AtlasCell& c : cells) put(c.steps, 8);
+  for (std::size_t k = kHandAtlasFields; k < kAtlasFields.size(); ++k)
+    for (std::size_t f = begin; f < end; ++f)
+      for (std::size_t j = 0; j < atlas_values(kAtlasFields[k].shape, 3); ++j) {
+        const double v = later_atlas_value(k, f, j);
+        if (kAtlasFields[k].type == FieldType::f64) d(v);
+        else put(static_cast<std::uint64_t>(v), int(field_bytes(kAtlasFields[k].type)));
+      }
   return h;
 }
 }  // namespace
@@ -1569,6 +1593,13 @@ TEST_CASE("h5: an atlas file: trailing dimensions, index scales, values, checksu
         CHECK(same_double(re[6 * c + 2 * i + m], e.re[i][m]));
         CHECK(same_double(im[6 * c + 2 * i + m], e.im[i][m]));
       }
+    }
+    for (std::size_t k = kHandAtlasFields; k < kAtlasFields.size(); ++k) {
+      INFO("field " << kAtlasFields[k].name);
+      const auto v = read_all<double>(f, std::string(kAtlasFields[k].name), H5T_NATIVE_DOUBLE);
+      const std::size_t per = atlas_values(kAtlasFields[k].shape, 3);
+      REQUIRE(v.size() == 15 * per);
+      for (std::size_t j = 0; j < per; ++j) CHECK(same_double(v[per * c + j], later_atlas_value(k, c, j)));
     }
     ++cells, rk4 += e.steps, map_2d += e.map_dimension == 2;
     (any_stable ? with_stable : e.count > 0 ? only_unstable : none)++;

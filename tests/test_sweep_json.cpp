@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "slipsweep/atlas.hpp"
 #include "slipsweep/fields.hpp"
 #include "slipsweep/sweep.hpp"
 
@@ -546,7 +547,7 @@ TEST_CASE("sweep json: output size estimate and free space check", "[sweep_json]
   const std::string deep = (std::filesystem::temp_directory_path() / "slipsweep-no-such-dir/a/b/out.h5").string();
   CHECK_NOTHROW(check_output_fits(s, deep));
 
-  // 2^40 cells x per_cell B, in GB rounded to the nearest (31 B per cell: 34084860461056 B, about 34085 GB)
+  // 2^40 cells x per_cell B, in GB rounded to the nearest
   Sweep huge;
   huge.axes = {values_axis("k", Param::k, std::vector<double>(std::size_t{1} << 20, 1.0)),
                values_axis("energy", Param::energy, std::vector<double>(std::size_t{1} << 20, 1.0))};
@@ -555,9 +556,14 @@ TEST_CASE("sweep json: output size estimate and free space check", "[sweep_json]
   CHECK_THROWS_WITH(check_output_fits(huge, deep),
                     StartsWith(deep + ": the output needs about " + huge_gb + " GB but only ") &&
                         Contains("GB are free"));
-  // The atlas's 181 B per cell (3 fixed points kept): 2^40 x 181 B, about 199012 GB; a grid of
-  // 2^20 cells x 2^44 B per cell saturates instead of wrapping round.
-  CHECK_THROWS_WITH(check_output_fits(huge, deep, 181), StartsWith(deep + ": the output needs about 199012 GB"));
+  // The atlas's bytes per cell (its schema keeping 3 fixed points): 2^40 x those bytes; a grid
+  // of 2^20 cells x 2^44 B per cell saturates instead of wrapping round.
+  Sweep atlas_grid;
+  atlas_grid.fixed_points.max_fixed_points = 3;
+  const std::uint64_t atlas_per_cell = atlas_schema(atlas_grid, false).bytes_per_cell();
+  const std::string atlas_gb = std::to_string(std::llround(double(std::uint64_t{1} << 40) * double(atlas_per_cell) / 1e9));
+  CHECK_THROWS_WITH(check_output_fits(huge, deep, atlas_per_cell),
+                    StartsWith(deep + ": the output needs about " + atlas_gb + " GB"));
   Sweep wide;
   wide.axes = {values_axis("k", Param::k, std::vector<double>(std::size_t{1} << 20, 1.0))};
   CHECK_NOTHROW(check_output_fits(wide, deep, 1));

@@ -6,25 +6,15 @@
 /// streamed by chunks to OUT.partial, resumable, shardable, merged, byte-identical whatever the
 /// thread count, the schedule, interruptions and shards.
 ///
-/// File layout (names fixed; analysis/plot_stability.py reads them):
-///   /<coordinate>                     the sweep's axes as dimension scales (an apex_height
-///                                     axis is dropped: it does not change the map)
-///   /fixed_point, /multiplier         index dimension scales (max_fixed_points, 2)
-///   fixed_point_count                 uint8   grid                    fixed points found
-///   fixed_point_apex_height           float64 grid x fixed_point      y* [m], ascending, NaN if none
-///   fixed_point_apex_speed            float64 grid x fixed_point      vx* [m/s]
-///   fixed_point_multiplier_real/imag  float64 grid x fixed_point x multiplier
-///   fixed_point_spectral_radius       float64 grid x fixed_point
-///   fixed_point_stable                uint8   grid x fixed_point      1 stable, 0 unstable, 255 none
-///   fixed_point_map_dimension         uint8   grid                    1 (P_E) or 2 (P(y, vx))
-///   fixed_point_undecided             uint8   grid                    1: a double root not counted
-///   steps                             uint64  grid                    RK4 steps spent on the cell
-///   /progress                         done flags and checksums per chunk, as in basin files
-///   root attributes: title, sweep, slipsweep_version, model_conventions, Conventions, kind
-///   ("slipsweep fixedpoints"), fixed_point_options (JSON), dropped_axes, complete, summary
+/// The file layout (datasets, dimensions, attributes) is written out once, in
+/// docs/file-format.md ("The stability atlas"), whose field table tests/test_fields_doc.cpp
+/// checks against SLIPSWEEP_ATLAS_FIELDS below.
 
+#include <array>
 #include <cstdint>
+#include <limits>
 #include <span>
+#include <string_view>
 #include <string>
 #include <vector>
 
@@ -34,20 +24,115 @@
 
 namespace slipsweep {
 
-/// The atlas of `cells` cells keeping `kept` fixed points each, C order: the per-field columns of
-/// the atlas schema (in its field order: count, height, speed, mult_re, mult_im, radius, stable,
-/// map_dimension, undecided, steps).
+/// Where an atlas field has values: one per cell, one per kept fixed point, or two (the
+/// multipliers) per kept fixed point. The trailing dimensions of the file follow from it.
+enum class AtlasShape : std::uint8_t { cell, point, point_multiplier };
+
+/// Values per cell of a field of shape `s` when `kept` fixed points are kept per cell.
+constexpr std::size_t atlas_values(AtlasShape s, std::size_t kept) {
+  return s == AtlasShape::cell ? 1 : s == AtlasShape::point ? kept : 2 * kept;
+}
+
+/// CF flags of fixed_point_stable (255, the fill value, past the last fixed point).
+inline constexpr std::array<std::string_view, 2> kStableFlags{"unstable", "stable"};
+/// The fill value of float64 atlas fields: no fixed point there, or a cell not computed.
+inline constexpr double kNoFixedPoint = std::numeric_limits<double>::quiet_NaN();
+
+/// The gait quantities of the stride from each kept fixed point (docs/model.md, "Gait
+/// quantities"): X(name, RunResult gait member = Atlas member, stored type, shape, fill,
+/// units, long_name, flags). Their values are those of the basin fields of the same member
+/// for a run that starts at the fixed point (FixedPoint::gait).
+#define SLIPSWEEP_ATLAS_GAIT_FIELDS(X)                                                                          \
+  X(fixed_point_peak_grf, peak_grf, f64, point, kNoFixedPoint, "1",                                            \
+    "peak ground reaction force of the stride from the fixed point, in body weights m g", kNoFlags)           \
+  X(fixed_point_stance_time, stance_time, f64, point, kNoFixedPoint, "s",                                       \
+    "stance time of the stride from the fixed point", kNoFlags)                                               \
+  X(fixed_point_flight_time, flight_time, f64, point, kNoFixedPoint, "s",                                       \
+    "flight time of the stride from the fixed point, apex to touchdown plus liftoff to apex", kNoFlags)       \
+  X(fixed_point_duty_factor, duty_factor, f64, point, kNoFixedPoint, "1",                                       \
+    "stance time over stride time of the stride from the fixed point", kNoFlags)                              \
+  X(fixed_point_stride_length, stride_length, f64, point, kNoFixedPoint, "m",                                   \
+    "forward distance from apex to apex of the stride from the fixed point", kNoFlags)                        \
+  X(fixed_point_max_leg_compression, max_leg_compression, f64, point, kNoFixedPoint, "m",                       \
+    "l0 minus the smallest leg length in the stance of the stride from the fixed point", kNoFlags)            \
+  X(fixed_point_liftoff_angle, liftoff_angle, f64, point, kNoFixedPoint, "degree",                              \
+    "leg angle from the vertical at the liftoff of the stride from the fixed point, foot behind", kNoFlags)   \
+  X(fixed_point_average_speed, average_speed, f64, point, kNoFixedPoint, "m s-1",                               \
+    "stride length over stride time of the stride from the fixed point", kNoFlags)
+
+#ifdef SLIPSWEEP_TEST_EXTRA_FIELD
+/// The test build's extra atlas field (CMake option SLIPSWEEP_TEST_EXTRA_FIELD): a row no
+/// code but the table knows, to show that a new row needs no other edit.
+#define SLIPSWEEP_ATLAS_TEST_EXTRA_FIELD(X) \
+  X(test_extra_atlas, test_extra_atlas, u32, point, 7, "1", "a field of the test build only", kNoFlags)
+#else
+#define SLIPSWEEP_ATLAS_TEST_EXTRA_FIELD(X)
+#endif
+
+/// The atlas fields, one table: X(name, Atlas member, stored type, shape, fill value (a cell
+/// not computed, a fixed point past the last found), units (UDUNITS), long_name, CF flag names
+/// or kNoFlags). Order = dataset and checksum order. The Atlas struct, the schema
+/// (atlas_schema), the codec (atlas_columns, atlas_of) and the docs check follow it; what a
+/// FixedPointResult puts into each field is Atlas::set (atlas.cpp).
+#define SLIPSWEEP_ATLAS_FIELDS(X)                                                                               \
+  X(fixed_point_count, count, u8, cell, 0, "1", "fixed points of the apex map found in the cell", kNoFlags)    \
+  X(fixed_point_apex_height, height, f64, point, kNoFixedPoint, "m", "apex height of the fixed point", kNoFlags) \
+  X(fixed_point_apex_speed, speed, f64, point, kNoFixedPoint, "m s-1",                                         \
+    "forward speed at the apex of the fixed point", kNoFlags)                                                  \
+  X(fixed_point_multiplier_real, mult_re, f64, point_multiplier, kNoFixedPoint, "1",                           \
+    "real part of the Floquet multiplier of the apex map", kNoFlags)                                           \
+  X(fixed_point_multiplier_imag, mult_im, f64, point_multiplier, kNoFixedPoint, "1",                           \
+    "imaginary part of the Floquet multiplier of the apex map", kNoFlags)                                      \
+  X(fixed_point_spectral_radius, radius, f64, point, kNoFixedPoint, "1", "largest modulus of the multipliers", \
+    kNoFlags)                                                                                                  \
+  X(fixed_point_stable, stable, u8, point, 255, "1", "stability of the fixed point", kStableFlags)            \
+  X(fixed_point_map_dimension, map_dimension, u8, cell, 0, "1",                                                \
+    "dimension of the apex map searched: 1 (P_E at fixed energy) or 2 (P(y, vx))", kNoFlags)                   \
+  X(fixed_point_undecided, undecided, u8, cell, 0, "1",                                                        \
+    "1: the 1-D search met a double root within tolerance (a fold) that it did not count", kNoFlags)           \
+  X(steps, steps, u64, cell, 0, "1", "RK4 steps spent on the cell's fixed-point search", kNoFlags)             \
+  SLIPSWEEP_ATLAS_GAIT_FIELDS(X)                                                                               \
+  SLIPSWEEP_ATLAS_TEST_EXTRA_FIELD(X)
+
+/// One row of the atlas table.
+struct AtlasFieldInfo {
+  std::string_view name;
+  FieldType type;
+  AtlasShape shape;
+  double fill;  ///< the value before Atlas::set (exact in every stored type)
+  std::string_view units;
+  std::string_view long_name;
+  std::span<const std::string_view> flags;
+};
+
+inline constexpr std::array kAtlasFields{
+#define SLIPSWEEP_ATLAS_INFO(name, member, stored, shape, fill, units, long_name, flags) \
+  AtlasFieldInfo{#name, FieldType::stored, AtlasShape::shape, double(fill), units, long_name,               \
+                 std::span<const std::string_view>(flags)},
+    SLIPSWEEP_ATLAS_FIELDS(SLIPSWEEP_ATLAS_INFO)
+#undef SLIPSWEEP_ATLAS_INFO
+};
+
+/// The atlas of `cells` cells keeping `kept` fixed points each, C order: one column per row of
+/// SLIPSWEEP_ATLAS_FIELDS, of its stored type, cells x atlas_values(shape, kept) values.
 struct Atlas {
   std::size_t cells = 0, kept = 0;
-  std::vector<std::uint8_t> count, map_dimension, undecided;  // [cells]
-  std::vector<std::uint64_t> steps;                 // [cells]
-  std::vector<double> height, speed, radius;        // [cells * kept]
-  std::vector<std::uint8_t> stable;                 // [cells * kept]
-  std::vector<double> mult_re, mult_im;             // [cells * kept * 2]
+#define SLIPSWEEP_ATLAS_MEMBER(name, member, stored, shape, fill, units, long_name, flags) \
+  std::vector<stored_t<FieldType::stored>> member;
+  SLIPSWEEP_ATLAS_FIELDS(SLIPSWEEP_ATLAS_MEMBER)
+#undef SLIPSWEEP_ATLAS_MEMBER
 
+  /// `cells` cells, every value its field's fill value.
   Atlas(std::size_t cells, std::size_t kept);
   /// Store the result of cell `cell`.
   void set(std::size_t cell, const FixedPointResult& r);
+  /// Call `f(column)` for every column, in table order.
+  template <class F>
+  void for_each_column(F&& f) {
+#define SLIPSWEEP_ATLAS_VISIT(name, member, stored, shape, fill, units, long_name, flags) f(member);
+    SLIPSWEEP_ATLAS_FIELDS(SLIPSWEEP_ATLAS_VISIT)
+#undef SLIPSWEEP_ATLAS_VISIT
+  }
 };
 
 /// Totals of an atlas (its `summary` attribute, atlas_summary_json).

@@ -252,5 +252,9 @@ inline bool valid_next_apex(const ModelParams& p, const RunOptions& o, const Ape
 
 /// One stride with the scalar engine (the reference of the batched strides, batch.hpp).
 StrideOutcome stride(const ModelParams& p, const RunOptions& o);
+/// The same stride (same bits), and when it is feasible its gait quantities (set_gait, as a
+/// periodic run stores for its last stride) in the gait fields of `gait`, which keep their
+/// values (NaN for a fresh RunResult) otherwise.
+StrideOutcome stride(const ModelParams& p, const RunOptions& o, RunResult& gait);
 
 }  // namespace slipsweep

@@ -28,6 +28,16 @@ inline constexpr std::array<std::string_view, 0> kNoFlags{};
 /// (reason periodic or converging) and are NaN for every other run.
 inline constexpr double kNotPeriodic = std::numeric_limits<double>::quiet_NaN();
 
+#ifdef SLIPSWEEP_TEST_EXTRA_FIELD
+/// The test build's extra result field (CMake option SLIPSWEEP_TEST_EXTRA_FIELD): a row that no
+/// code but the table knows (neither engine sets it, so it keeps its initial value), to show
+/// that a new row needs no other edit; not in docs/file-format.md (tests/test_fields_doc.cpp).
+#define SLIPSWEEP_TEST_EXTRA_RESULT_FIELD(X) \
+  X(test_extra, std::uint32_t, 7, u32, "1", "a field of the test build only", kNoFlags)
+#else
+#define SLIPSWEEP_TEST_EXTRA_RESULT_FIELD(X)
+#endif
+
 // X(name, C++ member type, initial value, stored type, units (UDUNITS, "1" = dimensionless),
 //   long_name, CF flag names (flag k means names[k]) or kNoFlags). Order = dataset and checksum order.
 #define SLIPSWEEP_RESULT_FIELDS(X)                                                                              \
@@ -54,7 +64,8 @@ inline constexpr double kNotPeriodic = std::numeric_limits<double>::quiet_NaN();
   X(liftoff_angle, double, kNotPeriodic, f64, "degree",                                                         \
     "leg angle from the vertical at the liftoff of the last stride, foot behind", kNoFlags)                     \
   X(average_speed, double, kNotPeriodic, f64, "m s-1",                                                          \
-    "stride length over stride time of the last stride", kNoFlags)
+    "stride length over stride time of the last stride", kNoFlags)                                              \
+  SLIPSWEEP_TEST_EXTRA_RESULT_FIELD(X)
 
 /// The result of one run: one cell of a sweep, one member per row of SLIPSWEEP_RESULT_FIELDS
 /// (strides: number of the stride in which the run ended, stride 1 starting at the start apex;

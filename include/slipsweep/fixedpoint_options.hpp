@@ -1,50 +1,74 @@
 #pragma once
 /// @file fixedpoint_options.hpp
-/// Options of the fixed-point search (`slipsweep fixedpoints`, `returnmap`): the "fixed_points"
-/// block of a sweep file, as plain data with one table row per option (read generically by
-/// sweep_json.cpp) and validation. The search itself is in fixedpoints.hpp.
+/// Options of the fixed-point search (`slipsweep fixedpoints`, `returnmap`, `boundaries`): the
+/// "fixed_points" block of a sweep file, declared once like the integrator and classify
+/// options of model.hpp (struct member, JSON key, default, Rule, doc), read generically by
+/// sweep_json.cpp and stored as the atlas's fixed_point_options attribute in table order. The
+/// search itself is in fixedpoints.hpp; its fixed numerical constants, with where each number
+/// comes from, are in src/fixedpoint_search.hpp.
 
 #include <array>
 #include <cstdint>
+#include <span>
 #include <string_view>
 
-namespace slipsweep {
+#include "slipsweep/model.hpp"
 
-/// Options of the fixed-point search; the defaults need no tuning (fixedpoints.hpp says what
-/// the default 1-D sampling resolves and what it can miss).
-struct FixedPointOptions {
-  std::uint32_t samples = 100;        ///< uniform samples of P_E: spacing 1/samples of the search interval, >= 2
-  std::uint32_t lower_samples = 50;   ///< extra samples over the lowest lower_fraction of the interval
-  double lower_fraction = 0.05;       ///< part of the interval above l0 cos(gamma_td) sampled densely, in (0, 1)
-  double end_fraction = 0.001;        ///< one sample this far (relative) inside each end, in (0, 0.5)
-  std::uint32_t max_fixed_points = 4; ///< fixed points kept per cell (the lowest), 1..16
-  double root_tol = 1e-11;            ///< root bracket width / last Newton step [m; m/s for vx], in (0, 1e-3)
-  std::uint32_t newton_seeds = 3;     ///< seed grid per (y, vx) dimension for 2-D cells, 0..16
-  std::uint32_t newton_iterations = 40; ///< Newton iterations per seed, 1..1000
-};
+namespace slipsweep {
 
 /// Most fixed points a file can keep per cell (FixedPointOptions::max_fixed_points <= this).
 inline constexpr std::uint32_t kMaxFixedPointsLimit = 16;
 
-/// One row of the option table: the JSON key and the member (a count or a number).
-struct FixedPointOptionInfo {
-  std::string_view name;
-  std::uint32_t FixedPointOptions::*count = nullptr;  ///< set for integer options
-  double FixedPointOptions::*number = nullptr;        ///< set for real options
+/// X(type, name, default, rule, doc): the fixed-point search. The defaults need no tuning
+/// (fixedpoints.hpp says what the default 1-D sampling resolves and what it can miss).
+#define SLIPSWEEP_FIXED_POINT_OPTIONS(X)                                                                      \
+  X(std::uint32_t, samples, 100,                                                                            \
+    (::slipsweep::Rule{::slipsweep::RuleKind::in_range, 2, 1000000, "must be in 2..1000000"}),              \
+    "uniform samples of P_E: spacing 1/samples of the search interval")                                     \
+  X(std::uint32_t, lower_samples, 50,                                                                       \
+    (::slipsweep::Rule{::slipsweep::RuleKind::in_range, 0, 1000000, "must be in 0..1000000"}),              \
+    "extra samples over the lowest lower_fraction of the interval")                                         \
+  X(double, lower_fraction, 0.05, (::slipsweep::Rule{::slipsweep::RuleKind::between, 0, 1, "must be in (0, 1)"}), \
+    "part of the interval above l0 cos(gamma_td) sampled densely")                                          \
+  X(double, end_fraction, 0.001,                                                                            \
+    (::slipsweep::Rule{::slipsweep::RuleKind::between, 0, 0.5, "must be in (0, 0.5)"}),                     \
+    "one sample this far (relative) inside each end of the interval")                                       \
+  X(std::uint32_t, max_fixed_points, 4,                                                                     \
+    (::slipsweep::Rule{::slipsweep::RuleKind::in_range, 1, ::slipsweep::kMaxFixedPointsLimit,               \
+                       "must be in 1..16"}),                                                                \
+    "fixed points kept per cell (the lowest)")                                                              \
+  X(double, root_tol, 1e-11, (::slipsweep::Rule{::slipsweep::RuleKind::between, 0, 1e-3, "must be in (0, 1e-3)"}), \
+    "root bracket width / last Newton step [m; m/s for vx]")                                                \
+  X(std::uint32_t, newton_seeds, 3,                                                                         \
+    (::slipsweep::Rule{::slipsweep::RuleKind::in_range, 0, 16, "must be in 0..16"}),                        \
+    "seed grid per (y, vx) dimension for 2-D cells")                                                        \
+  X(std::uint32_t, newton_iterations, 40,                                                                   \
+    (::slipsweep::Rule{::slipsweep::RuleKind::in_range, 1, 1000, "must be in 1..1000"}),                    \
+    "Newton iterations per seed")
+
+/// Options of the fixed-point search (see SLIPSWEEP_FIXED_POINT_OPTIONS).
+struct FixedPointOptions {
+#define SLIPSWEEP_FP_OPTION_MEMBER(type, name, def, rule, doc) type name = def;
+  SLIPSWEEP_FIXED_POINT_OPTIONS(SLIPSWEEP_FP_OPTION_MEMBER)
+#undef SLIPSWEEP_FP_OPTION_MEMBER
 };
 
-inline constexpr std::array<FixedPointOptionInfo, 8> kFixedPointOptions{{
-    {"samples", &FixedPointOptions::samples, nullptr},
-    {"lower_samples", &FixedPointOptions::lower_samples, nullptr},
-    {"lower_fraction", nullptr, &FixedPointOptions::lower_fraction},
-    {"end_fraction", nullptr, &FixedPointOptions::end_fraction},
-    {"max_fixed_points", &FixedPointOptions::max_fixed_points, nullptr},
-    {"root_tol", nullptr, &FixedPointOptions::root_tol},
-    {"newton_seeds", &FixedPointOptions::newton_seeds, nullptr},
-    {"newton_iterations", &FixedPointOptions::newton_iterations, nullptr},
-}};
+/// The fixed-point options' table (JSON key, member, rule, doc), in declaration order.
+inline constexpr std::array kFixedPointOptions = [] {
+  using Block = FixedPointOptions;
+#define SLIPSWEEP_FP_OPTION_INFO(type, name, def, rule, doc) OptionInfo<Block>{#name, &Block::name, rule, doc},
+  return std::array{SLIPSWEEP_FIXED_POINT_OPTIONS(SLIPSWEEP_FP_OPTION_INFO)};
+#undef SLIPSWEEP_FP_OPTION_INFO
+}();
 
-/// Throws InputError naming the first bad option ("samples = 1: must be >= 2").
+/// The table and the JSON name of the block (as option_table / block_name in model.hpp).
+constexpr std::span<const OptionInfo<FixedPointOptions>> option_table(const FixedPointOptions*) {
+  return kFixedPointOptions;
+}
+constexpr std::string_view block_name(const FixedPointOptions*) { return "fixed_points"; }
+
+/// Throws OptionError (block "fixed_points") naming the first option that breaks its rule
+/// ("samples = 1: must be in 2..1000000").
 void validate(const FixedPointOptions& f);
 
 }  // namespace slipsweep

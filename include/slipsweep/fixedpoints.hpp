@@ -47,6 +47,7 @@ class ApexMap {
   ModelParams start_at_energy(double y) const;
 
   const ModelParams& params() const { return p_; }
+  const RunOptions& options() const { return o_; }
   double y_touchdown() const { return y_td_; }  ///< l0 cos gamma_td [m]
   double y_upper() const { return y_hi_; }      ///< min(E/(m g), max_apex_height l0) [m]
   bool conservative() const { return p_.c == 0.0 && p_.tau == 0.0; }
@@ -66,6 +67,11 @@ struct FixedPoint {
   std::complex<double> multiplier[2];
   double spectral_radius = 0;  ///< largest modulus of the multipliers
   bool stable = false;         ///< spectral_radius < 1
+  /// The gait quantities (RunResult's gait fields, the others unused) of one stride from the
+  /// fixed point: from y* at the cell's energy on the 1-D map, from (y*, vx*) on the 2-D map;
+  /// NaN when that stride is not feasible. Its RK4 steps are not counted in
+  /// FixedPointResult::steps (the search's).
+  RunResult gait;
 };
 
 /// All fixed points found in one cell.

@@ -69,10 +69,17 @@ inline void write_unit(ResultFile& file, std::size_t unit) {
   file.write_unit(unit, rs);
 }
 
+/// The synthetic value of gait row g (0 = the first row of SLIPSWEEP_ATLAS_GAIT_FIELDS) of
+/// fixed point i of cell f: 10 (g + 1) + 0.001 f + 0.1 i.
+inline double synthetic_gait(std::size_t g, std::size_t f, std::size_t i) {
+  return 10.0 * double(g + 1) + 0.001 * double(f) + 0.1 * double(i);
+}
+
 /// The synthetic fixed points of cell `f`: found = f % 5 distinct fixed points (more than
 /// max_fixed_points = 3 for f % 5 = 4), map 2-D for odd f; fixed point i at apex height
 /// 0.9 + 0.001 f + 0.1 i, speed 5 - 0.01 f, multipliers (0.5 - 0.2 i) +- 0.1 i j (the second NaN
-/// on the 1-D map), spectral radius their modulus, stable when it is < 1; steps 2^40 + 11 f; undecided for f % 4 = 2.
+/// on the 1-D map), spectral radius their modulus, stable when it is < 1, gait synthetic_gait();
+/// steps 2^40 + 11 f; undecided for f % 4 = 2.
 inline FixedPointResult synthetic_fixed_points(std::size_t f) {
   FixedPointResult r;
   r.two_dimensional = f % 2 == 1;
@@ -89,6 +96,10 @@ inline FixedPointResult synthetic_fixed_points(std::size_t f) {
                                         : std::complex<double>(std::numeric_limits<double>::quiet_NaN(), 0.0);
     p.spectral_radius = std::abs(p.multiplier[0]);
     p.stable = p.spectral_radius < 1;
+    std::size_t g = 0;
+#define SLIPSWEEP_SYNTHETIC_GAIT(name, member, ...) p.gait.member = synthetic_gait(g++, f, i);
+    SLIPSWEEP_ATLAS_GAIT_FIELDS(SLIPSWEEP_SYNTHETIC_GAIT)
+#undef SLIPSWEEP_SYNTHETIC_GAIT
     r.points.push_back(p);
   }
   return r;
