@@ -132,3 +132,12 @@ if(SLIPSWEEP_PYTHON AND TARGET slipsweep_python)
   set_tests_properties(python_module PROPERTIES LABELS python TIMEOUT 600
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SLIPSWEEP_CLI=$<TARGET_FILE:slipsweep>")
 endif()
+
+# The test build of SLIPSWEEP_TEST_EXTRA_FIELD (CMakeLists.txt): the Python tests learn of its
+# undocumented extra row from this variable (testlib.test_extra_fields).
+if(SLIPSWEEP_TEST_EXTRA_FIELD)
+  get_directory_property(SLIPSWEEP_DIRECTORY_TESTS TESTS)
+  if(SLIPSWEEP_DIRECTORY_TESTS)
+    set_property(TEST ${SLIPSWEEP_DIRECTORY_TESTS} APPEND PROPERTY ENVIRONMENT SLIPSWEEP_TEST_EXTRA_FIELD=1)
+  endif()
+endif()

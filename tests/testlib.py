@@ -44,10 +44,27 @@ ARGS = {}  # the positional arguments given to main(), by name
 _slipsweep_path = None
 
 
+STORED = {"u8": "uint8", "u32": "uint32", "u64": "uint64", "f64": "float64"}
+
+
+def test_extra_fields():
+    """The row of the test build option SLIPSWEEP_TEST_EXTRA_FIELD (set in the environment of
+    the tests of such a build), as (name, stored type, units), read from its declaration in
+    include/slipsweep/fields.hpp; [] in every other build."""
+    if os.environ.get("SLIPSWEEP_TEST_EXTRA_FIELD") != "1":
+        return []
+    import re
+    with open(os.path.join(ROOT, "include", "slipsweep", "fields.hpp"), encoding="utf-8") as f:
+        m = re.search(r'#define SLIPSWEEP_TEST_EXTRA_RESULT_FIELD\(X\)\s*\\\s*X\((\w+), [^,]+, [^,]+, (\w+), "([^"]*)"',
+                      f.read())
+    return [(m.group(1), STORED[m.group(2)], m.group(3))]
+
+
 def result_fields():
     """The basin result fields as [(name, stored type, units)] in table order, read from the
     field table of docs/file-format.md (tests/test_fields_doc.cpp checks it against
-    include/slipsweep/fields.hpp), so that no test lists the fields by hand."""
+    include/slipsweep/fields.hpp), so that no test lists the fields by hand; in the test build
+    of SLIPSWEEP_TEST_EXTRA_FIELD its undocumented row follows (test_extra_fields)."""
     rows, inside = [], False
     with open(os.path.join(ROOT, "docs", "file-format.md"), encoding="utf-8") as doc:
         for line in doc.read().splitlines():
@@ -58,7 +75,7 @@ def result_fields():
             elif inside and line.startswith("| `"):
                 cells = [c.strip() for c in line.strip("|").split("|")]
                 rows.append((cells[0].strip("`"), cells[1], cells[2]))
-    return rows
+    return rows + test_extra_fields()
 
 
 def require(*packages):
