@@ -67,6 +67,8 @@ add_library(slipsweep_core
   src/boundaries.cpp
   src/boundaries_2d.cpp
   src/boundaries_existence.cpp
+  src/boundaries_records.cpp
+  src/boundaries_run.cpp
   src/h5_boundaries.cpp
   src/records.cpp
   src/files.cpp

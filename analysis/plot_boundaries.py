@@ -37,6 +37,40 @@ def text(v):
     return v.decode() if isinstance(v, bytes) else str(v)
 
 
+def flags(ds):
+    """The CF flag names of a dataset, by value."""
+    return text(ds.attrs["flag_meanings"]).split()
+
+
+def read_rows(f, others):
+    """The file's rows (one cell per row of the sweep, records in slots with counts) flattened:
+    the boundary records (with the row's index and its values of the other axes) and the branch
+    points (row, branch, param, apex_height, apex_speed, multiplier, stable)."""
+    counts = f["boundary_count"][()].reshape(-1)
+    rows = counts.size
+    coords = np.meshgrid(*[f[n][()] for n in others], indexing="ij") if others else []
+    row_of = {n: c.reshape(-1) for n, c in zip(others, coords)}
+    slots = f["value"].shape[-1]
+    kinds = flags(f["kind"])
+    pick = np.arange(slots)[None, :] < np.minimum(counts, slots)[:, None]
+    recs = {"row": np.repeat(np.arange(rows), slots).reshape(rows, slots)[pick]}
+    for name in ("value", "apex_height", "apex_speed", "multiplier_real", "multiplier_imag"):
+        recs[name] = f[name][()].reshape(rows, slots)[pick]
+    recs["kind"] = np.array([kinds[k] for k in f["kind"][()].reshape(rows, slots)[pick]], dtype=object)
+    for n in others:
+        recs[n] = row_of[n][recs["row"]]
+    points = f["branch_param"].shape[-1]
+    branch = f["branch"][()].reshape(rows, points)
+    have = branch != 255
+    b = {"row": np.repeat(np.arange(rows), points).reshape(rows, points)[have], "branch": branch[have]}
+    for name in ("param", "apex_height", "apex_speed", "stable"):
+        b[name] = f["branch_" + name][()].reshape(rows, points)[have]
+    b["multiplier"] = f["branch_multiplier_real"][()].reshape(rows, points)[have]
+    for n in others:
+        b[n] = row_of[n][b["row"]]
+    return recs, b
+
+
 def build_parser():
     p = cli.ArgumentParser(description="Plot the boundaries of `slipsweep boundaries`: over the plane of "
                                        "the sweep, or one row's bifurcation diagram (--row).")
@@ -59,11 +93,9 @@ def main():
         units = text(f.attrs.get("param_units", ""))
         names = [a["param"] for a in sweep["axes"] if a["param"] != "apex_height"]
         others = names[:-1]
-        value = f["value"][()]
-        kind = np.array([text(k) for k in f["kind"][()]])
-        height = f["apex_height"][()]
-        row_values = {n: f[n][()] for n in others}
-        b = {k: f["branches"][k][()] for k in f["branches"]}
+        recs, b = read_rows(f, others)
+        value, kind, height = recs["value"], recs["kind"], recs["apex_height"]
+        row_values = {n: recs[n] for n in others}
     fig = fig_out.new_figure(args, (8.0, 6.0))
     ax = fig.subplots()
     xlabel = f"{param} [{units}]" if units else param
@@ -71,7 +103,7 @@ def main():
     if args.row is not None:
         sel = b["row"] == args.row
         if not sel.any():
-            raise InputError(f"--row {args.row}: no branch in that row (rows 0..{int(b['row'].max())})")
+            raise InputError(f"--row {args.row}: no branch in that row (rows 0..{int(b['row'].max()) if b['row'].size else 0})")
         for br in np.unique(b["branch"][sel]):
             s = sel & (b["branch"] == br)
             p, y, st = b["param"][s], b["apex_height"][s], b["stable"][s] == 1
@@ -80,12 +112,10 @@ def main():
                 ax.plot(p, yy, style, color="k", lw=1.2)
         ax.set_ylabel("fixed point apex height y* [m]")
         title = f"row {args.row}: fixed points (stable solid, unstable dashed)"
-        # the row's records: those with its values of the other axes
-        picked = np.ones(len(value), bool)
+        # the row's records
+        picked = recs["row"] == args.row
         for n in others:
-            here = b[n][sel][0]
-            picked &= row_values[n] == here
-            title += f", {n} = {here:g}"
+            title += f", {n} = {b[n][sel][0]:g}"
         for k, (m, c) in MARKERS.items():
             s = picked & (kind == k)
             if s.any():

@@ -27,8 +27,53 @@ const char* boundary_kind_name(BoundaryKind k) {
   return "?";
 }
 
-namespace {
+void add_stable_runs(const std::vector<RunItem>& items, double span, double l0, RowBoundaries& out) {
+  const RunItem* before = nullptr;  // the last event met
+  const RunItem* start = nullptr;   // the event before the run
+  bool in_run = false;
+  for (const RunItem& it : items) {
+    if (it.is_event) {
+      if (in_run && start) {
+        const Boundary &a = start->event, &b = it.event;
+        const bool a_low = a.value <= b.value;
+        const Boundary &lo = a_low ? a : b, &hi = a_low ? b : a;
+        out.stable.push_back({lo.value, hi.value, lo.kind, hi.kind});
+        for (const Boundary* e : {&lo, &hi}) {
+          if (e->kind == BoundaryKind::range) continue;
+          Boundary bd = *e;
+          bd.stable_above = e == &lo;
+          const bool dup = std::any_of(out.boundaries.begin(), out.boundaries.end(), [&](const Boundary& q) {
+            return q.kind == bd.kind && std::abs(q.value - bd.value) < 1e-7 * span &&
+                   std::abs(q.apex_height - bd.apex_height) < 1e-6 * l0;
+          });
+          if (!dup) out.boundaries.push_back(bd);
+        }
+      }
+      in_run = false, before = &it;
+      continue;
+    }
+    if (it.stable && !in_run) in_run = true, start = before;
+    else if (!it.stable && in_run) in_run = false;  // lost without a located event
+  }
+}
 
+void finish_row(RowBoundaries& out) {
+  const auto by_value = [](const Boundary& a, const Boundary& b) { return a.value < b.value; };
+  std::sort(out.boundaries.begin(), out.boundaries.end(), by_value);
+  std::sort(out.bifurcations.begin(), out.bifurcations.end(), by_value);
+  std::sort(out.stable.begin(), out.stable.end(), [](const StableInterval& a, const StableInterval& b) { return a.lo < b.lo; });
+  std::vector<StableInterval> merged;
+  for (const StableInterval& iv : out.stable) {
+    if (!merged.empty() && iv.lo <= merged.back().hi) {
+      if (iv.hi > merged.back().hi) merged.back().hi = iv.hi, merged.back().hi_kind = iv.hi_kind;
+    } else {
+      merged.push_back(iv);
+    }
+  }
+  out.stable = merged;
+}
+
+namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 /// The map P_E of one row as a function of (y, p): p is the last axis' value in its units.
@@ -167,29 +212,6 @@ class Tracer {
   RowMap& m_;
   double lo_, hi_, span_, ys_, hy_, hp_;
 };
-
-/// Root of f by the Illinois method in [a, b] (f(a) f(b) < 0) to |b - a| <= tol; NaN on failure.
-template <class F>
-double illinois(F&& f, double a, double fa, double b, double fb, double tol) {
-  int side = 0;
-  for (int it = 0; it < 200 && std::abs(b - a) > tol; ++it) {
-    double m = (a * fb - b * fa) / (fb - fa);
-    if (!(m > std::min(a, b) && m < std::max(a, b))) m = 0.5 * (a + b);
-    double fm;
-    if (!f(m, fm)) return kNaN;
-    if (fm == 0) return m;
-    if ((fm < 0) == (fa < 0)) {
-      a = m, fa = fm;
-      if (side == -1) fb *= 0.5;
-      side = -1;
-    } else {
-      b = m, fb = fm;
-      if (side == +1) fa *= 0.5;
-      side = +1;
-    }
-  }
-  return 0.5 * (a + b);
-}
 
 /// A located change of stability on a branch, or one of its ends.
 struct Event {
@@ -394,19 +416,17 @@ bool covered(const std::vector<BranchPoint>& b, double p, double y, double l0) {
 
 }  // namespace
 
-RowBoundaries solve_row(const Sweep& grid, std::size_t row) {
+RowBoundaries solve_row(const Sweep& grid, std::size_t row, std::span<const FixedPointResult> seeds) {
   const Axis& axis = grid.axes.back();
   const std::size_t n = axis.values.size();
   const double lo = std::min(axis.values.front(), axis.values.back()), hi = std::max(axis.values.front(), axis.values.back());
   RowBoundaries out;
   out.row_values = row_values(grid, row);
   RowMap map(grid, row);
-  RowSeedQueue seeds(grid, row * n, n);
-  find_fixed_points(grid.options, grid.fixed_points, seeds, true);
   RowSolver solver(map, lo, hi);
   std::vector<std::vector<Item>> branches;
   for (std::size_t j = 0; j < n; ++j)
-    for (const FixedPoint& fp : seeds.results[j].points) {
+    for (const FixedPoint& fp : seeds[j].points) {
       const double p = axis.values[j];
       bool seen = false;
       for (const auto& b : out.branches) seen = seen || covered(b, p, fp.apex_height, map.l0());
@@ -433,146 +453,24 @@ RowBoundaries solve_row(const Sweep& grid, std::size_t row) {
       out.branches.push_back(pts);
       branches.push_back(std::move(items));
     }
-  // Stable runs of every branch: their ends are the boundaries.
+  // The stable runs of every branch, from event to event: their ends are the boundaries.
   for (const std::vector<Item>& items : branches) {
-    const Event* start = nullptr;  // the event before the run
-    bool in_run = false;
-    const Event* before = nullptr;
-    std::vector<std::pair<const Event*, const Event*>> runs;
+    std::vector<RunItem> run;
     for (const Item& it : items) {
-      if (it.is_event) {
-        if (in_run) {
-          runs.push_back({start, &it.event});
-          in_run = false;
-        }
-        before = &it.event;
+      if (!it.is_event) {
+        run.push_back({false, stable_node(it.node), {}});
         continue;
       }
-      if (stable_node(it.node) && !in_run) in_run = true, start = before;
-      else if (!stable_node(it.node) && in_run) {  // lost without a located event
-        runs.push_back({start, nullptr});
-        in_run = false;
-      }
+      const Event& e = it.event;
+      run.push_back({true, false, {e.p, e.kind, e.y, map.speed(e.y, e.p), e.multiplier, 0.0, false}});
     }
-    for (const auto& [a, b] : runs) {
-      if (!a || !b) continue;
-      StableInterval iv;
-      const Event &lo_e = a->p <= b->p ? *a : *b, &hi_e = a->p <= b->p ? *b : *a;
-      iv.lo = lo_e.p, iv.hi = hi_e.p, iv.lo_kind = lo_e.kind, iv.hi_kind = hi_e.kind;
-      out.stable.push_back(iv);
-      for (const Event* e : {&lo_e, &hi_e}) {
-        if (e->kind == BoundaryKind::range) continue;
-        Boundary bd{e->p, e->kind, e->y, map.speed(e->y, e->p), e->multiplier, 0.0, e == &lo_e};
-        const bool dup = std::any_of(out.boundaries.begin(), out.boundaries.end(), [&](const Boundary& q) {
-          return q.kind == bd.kind && std::abs(q.value - bd.value) < 1e-7 * (hi - lo) &&
-                 std::abs(q.apex_height - bd.apex_height) < 1e-6 * map.l0();
-        });
-        if (!dup) out.boundaries.push_back(bd);
-      }
-    }
+    add_stable_runs(run, hi - lo, map.l0(), out);
   }
-  std::sort(out.boundaries.begin(), out.boundaries.end(), [](const Boundary& a, const Boundary& b) { return a.value < b.value; });
-  // The union of the stable intervals.
-  std::sort(out.stable.begin(), out.stable.end(), [](const StableInterval& a, const StableInterval& b) { return a.lo < b.lo; });
-  std::vector<StableInterval> merged;
-  for (const StableInterval& iv : out.stable) {
-    if (!merged.empty() && iv.lo <= merged.back().hi) {
-      if (iv.hi > merged.back().hi) merged.back().hi = iv.hi, merged.back().hi_kind = iv.hi_kind;
-    } else {
-      merged.push_back(iv);
-    }
-  }
-  out.stable = merged;
+  finish_row(out);
   out.strides = map.strides;
   out.steps = map.steps;
-  for (const FixedPointResult& s : seeds.results) out.steps += s.steps;
+  for (const FixedPointResult& s : seeds) out.steps += s.steps;
   return out;
-}
-
-namespace {
-
-std::string format_value(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
-}
-
-}  // namespace
-
-BoundaryResult find_boundaries(const Sweep& sweep, const BoundaryOptions& options) {
-  bool dropped = false;
-  const Sweep grid = atlas_sweep(sweep, dropped);
-  if (grid.axes.empty()) throw InputError("boundaries: the sweep '" + sweep.name + "' has no axis to follow");
-  const Axis& last = grid.axes.back();
-  if (dropped && sweep.axes.back().param == Param::apex_height)
-    throw InputError("boundaries: the last axis is apex_height, which does not change the apex map");
-  if (last.values.size() < 2)
-    throw InputError("boundaries: the last axis " + last.name + " has " + std::to_string(last.values.size()) +
-                     " value; give it at least 2");
-  if (!(std::abs(last.values.back() - last.values.front()) > 0))
-    throw InputError("boundaries: the last axis " + last.name + " spans no range (its first and last values are equal)");
-  BoundaryResult r;
-  r.param = last.name, r.units = last.units;
-  r.lo = std::min(last.values.front(), last.values.back()), r.hi = std::max(last.values.front(), last.values.back());
-  for (std::size_t a = 0; a + 1 < grid.axes.size(); ++a) r.row_params.push_back(grid.axes[a].name);
-  const std::size_t rows = grid.cell_count() / last.values.size();
-  std::vector<char> two_d(rows, 0);  // the row's map: P(y, vx) (all cells with c or tau nonzero) or P_E
-  for (std::size_t c = 0; c < grid.cell_count(); ++c) {
-    const ModelParams p = grid.cell_params(c);
-    const char d = p.c != 0.0 || p.tau != 0.0, first = c % last.values.size() == 0;
-    if (!first && d != two_d[c / last.values.size()])
-      throw InputError("boundaries: the row of cell " + std::to_string(c) + " mixes cells with c = tau = 0 and cells with c or tau nonzero (the 1-D and the 2-D map): give " + last.name + " a range on one side");
-    two_d[c / last.values.size()] = d;
-  }
-  r.rows.resize(rows);
-  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-  const std::size_t threads = std::min<std::size_t>(rows, options.threads > 0 ? options.threads : hw);
-  std::atomic<std::size_t> next{0}, done{0};
-  std::vector<std::thread> pool;
-  std::exception_ptr error;
-  std::atomic<bool> failed{false};
-  for (std::size_t t = 0; t < threads; ++t)
-    pool.emplace_back([&] {
-      for (std::size_t i; !failed && (i = next++) < rows;) {
-        try {
-          r.rows[i] = two_d[i] ? solve_row_2d(grid, i) : solve_row(grid, i);
-        } catch (...) {
-          if (!failed.exchange(true)) error = std::current_exception();
-        }
-        const std::size_t d = ++done;
-        if (!options.quiet) std::fprintf(stderr, "\rboundaries: %zu/%zu rows", d, rows);
-      }
-    });
-  for (std::thread& t : pool) t.join();
-  if (!options.quiet) std::fprintf(stderr, "\n");
-  if (error) std::rethrow_exception(error);
-  if (grid.axes.size() == 2) r.existence = existence_limits(grid, r.rows);
-  return r;
-}
-
-std::string describe_row(const BoundaryResult& r, std::size_t row) {
-  const RowBoundaries& b = r.rows[row];
-  std::string s;
-  for (std::size_t a = 0; a < r.row_params.size(); ++a)
-    s += (a ? ", " : "") + r.row_params[a] + " = " + format_value(b.row_values[a]);
-  if (s.empty()) s = "the row";
-  if (b.stable.empty())
-    return s + ": no stable fixed point for " + r.param + " in [" + format_value(r.lo) + ", " + format_value(r.hi) + "]";
-  s += ": stable for " + r.param + " in ";
-  for (std::size_t i = 0; i < b.stable.size(); ++i) {
-    const StableInterval& iv = b.stable[i];
-    s += (i ? ", [" : "[") + format_value(iv.lo) + ", " + format_value(iv.hi) + "] (" + boundary_kind_name(iv.lo_kind) +
-         " .. " + boundary_kind_name(iv.hi_kind) + ")";
-  }
-  return s;
-}
-
-std::string describe_limit(const BoundaryResult& r, const ExistenceLimit& e) {
-  char b[256];
-  std::snprintf(b, sizeof b, "%s: a stable interval of %s exists %s %s = %.9g (between the rows at %s and %s)",
-                r.row_params.at(0).c_str(), r.param.c_str(), e.stable_above ? "above" : "below",
-                r.row_params.at(0).c_str(), e.value, format_value(e.row_lo).c_str(), format_value(e.row_hi).c_str());
-  return b;
 }
 
 }  // namespace slipsweep

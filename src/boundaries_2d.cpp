@@ -175,29 +175,6 @@ class Tracer2D {
   RowMap2D& m_;
 };
 
-/// Root of f on [0, b] (f(0) f(b) < 0) by the Illinois method to tol; NaN on failure.
-template <class F>
-double illinois(F&& f, double a, double fa, double b, double fb, double tol) {
-  int side = 0;
-  for (int it = 0; it < 200 && std::abs(b - a) > tol; ++it) {
-    double m = (a * fb - b * fa) / (fb - fa);
-    if (!(m > std::min(a, b) && m < std::max(a, b))) m = 0.5 * (a + b);
-    double fm;
-    if (!f(m, fm)) return kNaN;
-    if (fm == 0) return m;
-    if ((fm < 0) == (fa < 0)) {
-      a = m, fa = fm;
-      if (side == -1) fb *= 0.5;
-      side = -1;
-    } else {
-      b = m, fb = fm;
-      if (side == +1) fa *= 0.5;
-      side = +1;
-    }
-  }
-  return 0.5 * (a + b);
-}
-
 /// An item along a branch: a node or a located event (stable_above set once the run is known).
 struct Item2 {
   bool is_event = false;
@@ -309,15 +286,13 @@ bool covered(const std::vector<BranchPoint>& b, double p, double y, double vx, d
 
 }  // namespace
 
-RowBoundaries solve_row_2d(const Sweep& grid, std::size_t row) {
+RowBoundaries solve_row_2d(const Sweep& grid, std::size_t row, std::span<const FixedPointResult> seeds) {
   const Axis& axis = grid.axes.back();
   const std::size_t n = axis.values.size();
   const double lo = std::min(axis.values.front(), axis.values.back()), hi = std::max(axis.values.front(), axis.values.back());
   RowBoundaries out;
   out.row_values = row_values(grid, row);
   RowMap2D map(grid, row, lo, hi);
-  RowSeedQueue seeds(grid, row * n, n);
-  find_fixed_points(grid.options, grid.fixed_points, seeds, true);
   RowSolver2D solver(map);
   const double ly = map.y_of(1.0), lv = map.vx_of(1.0);
   const auto point = [&](const Node& q) {
@@ -325,7 +300,7 @@ RowBoundaries solve_row_2d(const Sweep& grid, std::size_t row) {
   };
   std::vector<std::vector<Item2>> branches;
   for (std::size_t j = 0; j < n; ++j)
-    for (const FixedPoint& fp : seeds.results[j].points) {
+    for (const FixedPoint& fp : seeds[j].points) {
       const double p = axis.values[j];
       bool seen = false;
       for (const auto& b : out.branches) seen = seen || covered(b, p, fp.apex_height, fp.apex_speed, ly, lv);
@@ -349,51 +324,23 @@ RowBoundaries solve_row_2d(const Sweep& grid, std::size_t row) {
     }
   // The stable runs of every branch, from event to event: their ends are the boundaries.
   for (const std::vector<Item2>& items : branches) {
-    const Item2* before = nullptr;
-    const Item2* start = nullptr;
-    bool in_run = false;
+    std::vector<RunItem> run;
     for (const Item2& it : items) {
-      if (it.is_event) {
-        if (in_run && start) {
-          const Item2 *a = start, *b = &it;
-          const double pa = map.p_of(a->node.u[2]), pb = map.p_of(b->node.u[2]);
-          const bool a_low = pa <= pb;
-          out.stable.push_back({std::min(pa, pb), std::max(pa, pb), (a_low ? a : b)->kind, (a_low ? b : a)->kind});
-          for (const Item2* e : {a, b}) {
-            if (e->kind == BoundaryKind::range) continue;
-            const BranchPoint q = point(e->node);
-            const double mr = e->kind == BoundaryKind::graze ? kNaN : e->node.critical(e->kind).real();
-            const double mi = e->kind == BoundaryKind::graze ? kNaN : e->node.critical(e->kind).imag();
-            Boundary bd{q.param, e->kind, q.apex_height, q.apex_speed, mr, mi, (e == a) == a_low};
-            const bool dup = std::any_of(out.boundaries.begin(), out.boundaries.end(), [&](const Boundary& x) {
-              return x.kind == bd.kind && std::abs(x.value - bd.value) < 1e-7 * (hi - lo) &&
-                     std::abs(x.apex_height - bd.apex_height) < 1e-6 * ly;
-            });
-            if (!dup) out.boundaries.push_back(bd);
-          }
-        }
-        in_run = false, before = &it;
+      if (!it.is_event) {
+        run.push_back({false, it.node.stable(), {}});
         continue;
       }
-      if (it.node.stable() && !in_run) in_run = true, start = before;
-      else if (!it.node.stable() && in_run) in_run = false;  // lost without a located event
+      const BranchPoint q = point(it.node);
+      const bool graze = it.kind == BoundaryKind::graze;
+      const std::complex<double> mu = graze ? std::complex<double>(kNaN, kNaN) : it.node.critical(it.kind);
+      run.push_back({true, false, {q.param, it.kind, q.apex_height, q.apex_speed, mu.real(), mu.imag(), false}});
     }
+    add_stable_runs(run, hi - lo, ly, out);
   }
-  std::sort(out.boundaries.begin(), out.boundaries.end(), [](const Boundary& a, const Boundary& b) { return a.value < b.value; });
-  std::sort(out.bifurcations.begin(), out.bifurcations.end(), [](const Boundary& a, const Boundary& b) { return a.value < b.value; });
-  std::sort(out.stable.begin(), out.stable.end(), [](const StableInterval& a, const StableInterval& b) { return a.lo < b.lo; });
-  std::vector<StableInterval> merged;
-  for (const StableInterval& iv : out.stable) {
-    if (!merged.empty() && iv.lo <= merged.back().hi) {
-      if (iv.hi > merged.back().hi) merged.back().hi = iv.hi, merged.back().hi_kind = iv.hi_kind;
-    } else {
-      merged.push_back(iv);
-    }
-  }
-  out.stable = merged;
+  finish_row(out);
   out.strides = map.strides;
   out.steps = map.steps;
-  for (const FixedPointResult& s : seeds.results) out.steps += s.steps;
+  for (const FixedPointResult& s : seeds) out.steps += s.steps;
   return out;
 }
 

@@ -2,6 +2,10 @@
 // The boundaries of one row (boundaries.cpp) and the existence limits along an outer axis
 // (boundaries_existence.cpp); internal to the library.
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <span>
 #include <vector>
 
 #include "slipsweep/boundaries.hpp"
@@ -9,36 +13,88 @@
 
 namespace slipsweep {
 
-/// The boundaries of row `row` of `grid` (an atlas sweep, at least one axis): seeds from the
-/// atlas search at the last axis' grid values, branches, events, stable intervals.
-RowBoundaries solve_row(const Sweep& grid, std::size_t row);
+/// The seeds of rows: the atlas search (batched strides) of every cell of the rows `rows` of
+/// `grid` (each n = the last axis' size cells), on `threads` threads (0 or 1: the caller's); the
+/// results of row rows[i] at [i * n, (i + 1) * n). Several rows in one search keep the lanes of
+/// the batch engine full longer than one row does (its last cells run alone); a cell's result
+/// does not depend on the rows searched with it nor on the threads.
+std::vector<FixedPointResult> row_seeds(const Sweep& grid, const std::vector<std::size_t>& rows, int threads = 1);
+
+/// The boundaries of row `row` of `grid` (an atlas sweep, at least one axis) from its seeds
+/// (row_seeds, the row's n results): branches, events, stable intervals.
+RowBoundaries solve_row(const Sweep& grid, std::size_t row, std::span<const FixedPointResult> seeds);
 
 /// The same for a row of non-conservative cells, on the 2-D map P(y, vx) (boundaries_2d.cpp).
-RowBoundaries solve_row_2d(const Sweep& grid, std::size_t row);
+RowBoundaries solve_row_2d(const Sweep& grid, std::size_t row, std::span<const FixedPointResult> seeds);
 
-/// The existence limits along the outer axis of a 2-axis grid whose rows are `rows`.
-std::vector<ExistenceLimit> existence_limits(const Sweep& grid, const std::vector<RowBoundaries>& rows);
+/// The existence limits along the outer axis of a 2-axis grid whose rows are `rows`; each trial
+/// row's seeds on `threads` threads.
+std::vector<ExistenceLimit> existence_limits(const Sweep& grid, const std::vector<RowBoundaries>& rows,
+                                             int threads = 1);
 
-/// The cells of one row (cells first .. first + n of the grid) for the atlas search of its
-/// seeds, the search's results by position on the last axis (1-D and 2-D rows alike).
+/// The cells `cells` of `grid` for the atlas search of seeds, the results by position.
 class RowSeedQueue final : public FixedPointQueue {
  public:
-  RowSeedQueue(const Sweep& grid, std::size_t first, std::size_t n) : grid_(grid), first_(first), results(n) {}
+  RowSeedQueue(const Sweep& grid, std::vector<std::size_t> cells)
+      : grid_(grid), cells_(std::move(cells)), results(cells_.size()) {}
   bool next(std::size_t& id, ModelParams& params) override {
     if (next_ == results.size()) return false;
     id = next_++;
-    params = grid_.cell_params(first_ + id);
+    params = grid_.cell_params(cells_[id]);
     return true;
   }
   void done(std::size_t id, const FixedPointResult& r) override { results[id] = r; }
 
  private:
   const Sweep& grid_;
-  std::size_t first_, next_ = 0;
+  std::vector<std::size_t> cells_;
+  std::size_t next_ = 0;
 
  public:
   std::vector<FixedPointResult> results;
 };
+
+/// One item along a traced branch, in the order met, for the stable-run logic shared by the 1-D
+/// and the 2-D rows: a point of the branch (stable or not) or a located event (its boundary
+/// record in `event`: value, kind, fixed point, critical multiplier; stable_above is set here).
+struct RunItem {
+  bool is_event = false;
+  bool stable = false;  ///< a point: its fixed point is stable
+  Boundary event;
+};
+
+/// The stable runs of one branch, from event to event: each run between two located events is
+/// a stable interval of `out` and its ends that are events (not `range`) boundary records (a
+/// record equal to one already there, the same kind within 1e-7 span and 1e-6 l0, is not added
+/// twice). A run lost without a located event, or not begun at one, gives nothing.
+void add_stable_runs(const std::vector<RunItem>& items, double span, double l0, RowBoundaries& out);
+
+/// Sort the boundaries and bifurcations by value and merge the stable intervals into their union.
+void finish_row(RowBoundaries& out);
+
+/// Root of f by the Illinois method in [a, b] (f(a) f(b) < 0) to |b - a| <= tol; NaN when an
+/// evaluation fails (f(x, v) returns false). The 1-D and the 2-D rows locate their events with it.
+template <class F>
+double illinois(F&& f, double a, double fa, double b, double fb, double tol) {
+  int side = 0;
+  for (int it = 0; it < 200 && std::abs(b - a) > tol; ++it) {
+    double m = (a * fb - b * fa) / (fb - fa);
+    if (!(m > std::min(a, b) && m < std::max(a, b))) m = 0.5 * (a + b);
+    double fm;
+    if (!f(m, fm)) return std::numeric_limits<double>::quiet_NaN();
+    if (fm == 0) return m;
+    if ((fm < 0) == (fa < 0)) {
+      a = m, fa = fm;
+      if (side == -1) fb *= 0.5;
+      side = -1;
+    } else {
+      b = m, fb = fm;
+      if (side == +1) fa *= 0.5;
+      side = +1;
+    }
+  }
+  return 0.5 * (a + b);
+}
 
 /// The values of the other axes (all but the last) of row `row`.
 inline std::vector<double> row_values(const Sweep& grid, std::size_t row) {

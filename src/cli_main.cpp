@@ -334,7 +334,9 @@ int cmd_validate(const std::string& sweep_path, int threads) {
 
 int cmd_status(const std::string& path) {
   const FileStatus s = read_status(path);
-  const std::string kind = s.command == "fixedpoints" ? "stability atlas of sweep" : "sweep";
+  const std::string kind = s.command == "fixedpoints"  ? "stability atlas of sweep"
+                           : s.command == "boundaries" ? "stability boundaries of sweep"
+                                                       : "sweep";
   if (s.shard.sharded()) {  // a shard: its own chunks
     const std::string resume = "slipsweep " + s.command + " SWEEP --shard " + s.shard.text() + " --resume";
     const std::string state = s.complete                             ? "complete"
@@ -434,27 +436,31 @@ std::size_t resolve_at(const Sweep& sweep, const std::string& text) {
 }
 
 /// The default atlas path: the sweep's output with "_fixedpoints" before ".h5".
-std::string atlas_path(const std::string& output) {
+std::string product_path(const std::string& output, const std::string& suffix) {
   const std::string ext = ".h5";
   if (output.size() > ext.size() && output.compare(output.size() - ext.size(), ext.size(), ext) == 0)
-    return output.substr(0, output.size() - ext.size()) + "_fixedpoints" + ext;
-  return output + "_fixedpoints.h5";
+    return output.substr(0, output.size() - ext.size()) + suffix + ext;
+  return output + suffix + ext;
 }
+std::string atlas_path(const std::string& output) { return product_path(output, "_fixedpoints"); }
+std::string boundaries_path(const std::string& output) { return product_path(output, "_boundaries"); }
 
 /// slipsweep merge: `files` = OUT.h5 SHARD..., or --sweep SWEEP --shards N [-o OUT] [--fixedpoints].
 int cmd_merge(const std::vector<std::string>& files, const std::string& sweep_path, std::size_t shards,
-              std::string out, bool force, bool atlas) {
+              std::string out, bool force, bool atlas, bool boundaries) {
   MergeOptions options;
   options.force = force;
   options.sweep_path = sweep_path;
+  if (atlas && boundaries) throw InputError("merge: give --fixedpoints or --boundaries, not both");
   if (atlas) options.command = "fixedpoints";
+  if (boundaries) options.command = "boundaries";
   MergeReport report;
   if (!sweep_path.empty()) {
     if (!files.empty())
       throw InputError("merge: give either OUT.h5 SHARD... or --sweep SWEEP --shards N, not both ('" + files[0] + "')");
     if (shards == 0) throw InputError("merge --sweep " + sweep_path + ": --shards N is required (N >= 1)");
     const Sweep sweep = load_sweep(sweep_path);
-    if (out.empty()) out = atlas ? atlas_path(sweep.output) : sweep.output;
+    if (out.empty()) out = atlas ? atlas_path(sweep.output) : boundaries ? boundaries_path(sweep.output) : sweep.output;
     report = merge_sweep_shards(out, sweep, shards, options);
   } else {
     if (shards != 0 || !out.empty()) throw InputError("merge: --shards and -o go with --sweep SWEEP");
@@ -587,24 +593,51 @@ int cmd_returnmap(const std::string& sweep_path, const std::string& at, const st
 }
 
 /// Stability boundaries along the sweep's last axis (boundaries.hpp), written to `out` (CSV or
-/// HDF5 by extension; default: the sweep's output with _boundaries.h5 for .h5).
-int cmd_boundaries(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force) {
+/// HDF5 by extension; default: the sweep's output with _boundaries.h5 for .h5). An HDF5 output
+/// is a result file of the registered kind: --shard, --resume and merge as for fixedpoints.
+int cmd_boundaries(const std::string& sweep_path, std::string out, int threads, bool quiet, bool force, bool resume,
+                   double checkpoint_seconds, unsigned grace_seconds, const std::string& shard_text) {
+  const ShardSpec shard = shard_text.empty() ? ShardSpec{} : parse_shard(shard_text, std::getenv);
   const Sweep sweep = load(sweep_path);
-  if (out.empty()) {
-    out = sweep.output;
-    const std::size_t dot = out.rfind(".h5");
-    out = (dot == std::string::npos ? out : out.substr(0, dot)) + "_boundaries.h5";
+  if (out.empty()) out = boundaries_path(sweep.output);
+  const bool csv = out.ends_with(".csv");
+  if (!csv && !out.ends_with(".h5") && !out.ends_with(".hdf5"))
+    throw InputError("-o " + out + ": unknown extension (use .h5, .hdf5 or .csv)");
+  if (csv && (shard.sharded() || resume))
+    throw InputError("boundaries: --shard and --resume write an HDF5 result file, not " + out);
+  BoundaryResult r;
+  if (csv) {
+    refuse_overwriting_input(out, sweep_path);
+    const SeriesOutput output(out, force);  // claimed before the work
+    r = find_boundaries(sweep, {threads, quiet});
+    write_boundaries(output, r, sweep.normalized_json);
+  } else {
+    const BoundarySetup setup = boundaries_setup(sweep);
+    const std::string again = "-o " + out + (shard.sharded() ? " --shard " + shard.text() : std::string()) + set_args();
+    if (shard.sharded()) out = shard_path(out, shard);
+    refuse_overwriting_input(out, sweep_path);
+    install_signal_handlers(sweep_path, out, again, grace_seconds, "boundaries");
+    ResultFile file = resume ? ResultFile::resume(out, setup.rows, shard, setup.schema)
+                             : ResultFile::create(out, setup.rows, force, 1, shard, setup.schema);
+    RunnerOptions options;
+    options.threads = threads, options.quiet = quiet, options.checkpoint_seconds = checkpoint_seconds;
+    options.stop = &g_signal;
+    std::vector<std::pair<std::size_t, RowBoundaries>> session;
+    const SweepSummary run = run_boundaries(setup, file, options, session);
+    if (run.low_disk || run.interrupted) {
+      const FileStatus st = own_status(out + ".partial");
+      std::fprintf(stderr, "slipsweep: %s: %zu of %zu rows are on disk in %s.partial\nresume with: slipsweep "
+                   "boundaries %s %s --resume\n", run.low_disk ? "failed: the disk is nearly full" : "interrupted",
+                   st.cells_done, st.cells_total, out.c_str(), sweep_path.c_str(), again.c_str());
+      return run.low_disk ? 1 : 128 + g_signal.load();
+    }
+    file.finish_records();
+    r = boundary_report(setup, std::move(session), threads);
   }
-  refuse_overwriting_input(out, sweep_path);
-  const SeriesOutput output(out, force);  // claimed before the work
-  BoundaryOptions options;
-  options.threads = threads;
-  options.quiet = quiet;
-  const BoundaryResult r = find_boundaries(sweep, options);
-  write_boundaries(output, r, sweep.normalized_json);
   std::size_t count = 0;
   for (const RowBoundaries& row : r.rows) count += row.boundaries.size();
-  std::printf("%s: wrote %s (%zu boundaries in %zu rows)\n", sweep.name.c_str(), out.c_str(), count, r.rows.size());
+  std::printf("%s: wrote %s (%zu boundaries in %zu rows%s)\n", sweep.name.c_str(), out.c_str(), count, r.rows.size(),
+              csv ? "" : " computed now");
   for (std::size_t i = 0; i < r.rows.size(); ++i) std::printf("%s\n", describe_row(r, i).c_str());
   for (const ExistenceLimit& e : r.existence) std::printf("%s\n", describe_limit(r, e).c_str());
   return 0;
@@ -721,6 +754,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> merge_files;  // merge OUT.h5 SHARD...
   std::size_t merge_shard_count = 0;     // merge --shards N
   bool merge_atlas = false;              // merge --fixedpoints
+  bool merge_boundaries = false;         // merge --boundaries
   BenchOptions bench;
 
   auto* run = app.add_subcommand("run", "Run a sweep and write its HDF5 basin maps");
@@ -761,6 +795,9 @@ int main(int argc, char** argv) {
                   "The shards are of a stability atlas (fixedpoints --shard I/N): with --sweep, the default output "
                   "is the atlas's (the sweep's output with _fixedpoints before .h5); the kind is also read from the "
                   "shard files");
+  merge->add_flag("--boundaries", merge_boundaries,
+                  "The shards are of stability boundaries (boundaries --shard I/N): with --sweep, the default output "
+                  "is the sweep's output with _boundaries before .h5");
 
   auto* validate = app.add_subcommand("validate", "Check a sweep file; print grid size, output size, run time");
   validate->add_option("sweep", sweep_path, "Sweep JSON file")->required();
@@ -806,11 +843,10 @@ int main(int argc, char** argv) {
   auto* boundaries = app.add_subcommand(
       "boundaries", "Locate flip, fold and graze boundaries of the stable fixed points along the sweep's last axis");
   boundaries->add_option("sweep", sweep_path, "Sweep JSON file")->required();
-  boundaries->add_option("-o,--output", out, "Output .h5 or .csv (default: the sweep's output with _boundaries.h5)");
-  boundaries->add_option("--threads", threads, "Threads, one row each (default: all cores)")
-      ->check(bounded(1, max_threads(), true));
-  boundaries->add_flag("--quiet", quiet, "No progress line");
-  boundaries->add_flag("--force", force, "Overwrite an existing output");
+  boundaries->add_option("-o,--output", out,
+                         "Output .h5 (a result file: --shard, --resume) or .csv (default: the sweep's output with "
+                         "_boundaries before .h5)");
+  add_streaming_options(boundaries, "slipsweep merge --boundaries");
 
   auto* benchcmd = app.add_subcommand("bench", "Throughput benchmark: kernel ceiling, scalar vs batch, threads");
   benchcmd->add_option("--sweep", bench.sweep_path,
@@ -845,7 +881,8 @@ int main(int argc, char** argv) {
       if (*run)
         return cmd_run(sweep_path, out, threads, quiet, force, resume, engine, checkpoint_seconds, grace_seconds,
                        shard_text, verbose);
-      if (*merge) return cmd_merge(merge_files, sweep_path, merge_shard_count, out, force, merge_atlas);
+      if (*merge)
+        return cmd_merge(merge_files, sweep_path, merge_shard_count, out, force, merge_atlas, merge_boundaries);
       if (*validate) return cmd_validate(sweep_path, threads);
       if (*status) return cmd_status(file);
       if (*trace) {
@@ -856,7 +893,9 @@ int main(int argc, char** argv) {
       if (*fixedpoints)
         return cmd_fixedpoints(sweep_path, out, threads, quiet, force, resume, checkpoint_seconds, grace_seconds,
                                shard_text);
-      if (*boundaries) return cmd_boundaries(sweep_path, out, threads, quiet, force);
+      if (*boundaries)
+        return cmd_boundaries(sweep_path, out, threads, quiet, force, resume, checkpoint_seconds, grace_seconds,
+                              shard_text);
       if (*benchcmd) return run_bench(bench);
     } catch (const InputError& e) {
       std::cerr << "slipsweep: error: " << e.what() << "\n";

@@ -127,7 +127,8 @@ ProductTimeEstimate estimate_boundaries_time(const Sweep& sweep, int threads, do
         const bool two_d = q.c != 0.0 || q.tau != 0.0;
         if (two_d != (q_end.c != 0.0 || q_end.tau != 0.0)) continue;  // a mixed row: boundaries refuses it
         try {
-          const RowBoundaries b = two_d ? solve_row_2d(grid, r) : solve_row(grid, r);
+          const std::vector<FixedPointResult> seeds = row_seeds(grid, {r});
+          const RowBoundaries b = two_d ? solve_row_2d(grid, r, seeds) : solve_row(grid, r, seeds);
           has_stable[i] = {r, !b.stable.empty()}, solved[i] = 1;
         } catch (...) {  // no estimate from this row (the command reports the error)
         }
@@ -151,7 +152,10 @@ ProductTimeEstimate estimate_boundaries_time(const Sweep& sweep, int threads, do
     for (std::size_t i = 0; i + 1 < has_stable.size(); ++i) limits += has_stable[i].second != has_stable[i + 1].second;
   }
   const double parallel = double(std::min<std::size_t>(rows, static_cast<std::size_t>(est.threads)));
-  est.idle_seconds = per_row * (std::ceil(double(rows) / parallel) + 20.0 * limits);  // whole rows per thread
+  // whole rows per thread; an existence limit: 20 trial rows one after the other, the seeds of
+  // each (nearly all of its cost) on every thread
+  const double trial = 0.1 + 0.9 / double(std::max(1, est.threads));
+  est.idle_seconds = per_row * (std::ceil(double(rows) / parallel) + 20.0 * limits * trial);
   est.seconds = est.idle_seconds * std::max(1.0, wall / std::max(cpu / double(parts), 1e-9));
   return est;
 }

@@ -3,6 +3,7 @@
 #include "slipsweep/result_kinds.hpp"
 
 #include "slipsweep/atlas.hpp"
+#include "slipsweep/boundaries.hpp"
 #include "slipsweep/model.hpp"
 
 namespace slipsweep {
@@ -18,6 +19,12 @@ const std::vector<ResultKind>& result_kinds() {
        [](const Sweep& stored, Sweep& grid) {
          AtlasSetup setup = atlas_setup(stored);
          grid = std::move(setup.grid);
+         return std::move(setup.schema);
+       }},
+      {kBoundariesKind, "boundaries", "stability boundaries", kBoundariesTitleSuffix, kBoundariesCountField,
+       [](const Sweep& stored, Sweep& grid) {
+         BoundarySetup setup = boundaries_setup(stored);
+         grid = std::move(setup.rows);
          return std::move(setup.schema);
        }},
   };

@@ -19,6 +19,7 @@ add_executable(slipsweep_tests
   test_fixedpoint_ends.cpp
   test_boundaries.cpp
   test_boundaries_2d.cpp
+  test_boundaries_file.cpp
   test_estimate_products.cpp
 )
 target_include_directories(slipsweep_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """`slipsweep boundaries` end to end: the CSV's exact columns and the report line, the HDF5
-file (1-D datasets along `boundary`, the branches, the sweep and version as attributes) with
-the same records, the same file at 1 and 2 threads, an existing output refused without
---force, and bad input (exit 2, one line, no output).
+result file (one cell per row, the records in slots along `boundary` with a count, the branches
+along `branch_point`, the sweep and version as attributes) with the same records, the same
+file at 1 and 2 threads, shards merged to the single run's bytes, status, an existing output
+refused without --force, and bad input (exit 2, one line, no output).
 
 Usage: test_boundaries_cli.py SLIPSWEEP_BINARY
 """
@@ -58,19 +59,57 @@ class BoundariesCommand(testlib.TempDirCase):
         with h5py.File(path, "r") as f:
             text = lambda v: v.decode() if isinstance(v, bytes) else v
             self.assertEqual(text(f.attrs["kind"]), "slipsweep boundaries")
+            self.assertEqual(text(f.attrs["param"]), "gamma_td_deg")
             self.assertEqual(json.loads(text(f.attrs["sweep"]))["axes"][1]["param"], "gamma_td_deg")
             self.assertTrue(text(f.attrs["slipsweep_version"]))
-            for name in COLUMNS:
-                self.assertEqual(f[name].shape, (len(rows),), name)
-            # the same bits at 1 and 2 threads (CSV %.17g round-trips)
-            np.testing.assert_array_equal(f["value"][()], [float(r[2]) for r in rows])
-            self.assertEqual([k.decode() for k in f["kind"][()]], [r[3] for r in rows])
-            b = f["branches"]
-            self.assertGreater(len(b["param"]), 10)
-            stable = b["stable"][()] == 1
-            p = b["param"][()][(b["row"][()] == 0) & stable]
+            self.assertEqual(list(f["k"][()]), [20000, 30000])
+            counts = f["boundary_count"][()]
+            self.assertEqual(list(counts), [2, 2])
+            kinds = text(f["kind"].attrs["flag_meanings"]).split()
+            for name in ("value", "kind", "apex_height", "apex_speed", "multiplier_real", "multiplier_imag",
+                         "stable_side"):
+                self.assertEqual(f[name].shape[0], 2, name)
+            # the same bits at 1 and 2 threads (CSV %.17g round-trips), the unused slots NaN / 255
+            value = f["value"][()]
+            np.testing.assert_array_equal(value[:, :2].reshape(-1), [float(r[2]) for r in rows])
+            self.assertTrue(np.isnan(value[:, 2:]).all())
+            self.assertEqual([kinds[k] for k in f["kind"][()][:, :2].reshape(-1)], [r[3] for r in rows])
+            self.assertTrue((f["kind"][()][:, 2:] == 255).all())
+            sides = text(f["stable_side"].attrs["flag_meanings"]).split()
+            self.assertEqual([sides[k] for k in f["stable_side"][()][:, :2].reshape(-1)], [r[8] for r in rows])
+            self.assertEqual(list(f["interval_count"][()]), [1, 1])
+            np.testing.assert_array_equal(f["stable_lo"][()][:, 0], value[:, 0])
+            branch = f["branch"][()]
+            self.assertGreater(int((branch[0] != 255).sum()), 10)
+            self.assertEqual(int((branch[0] != 255).sum()), int(f["branch_point_count"][0]))
+            stable = f["branch_stable"][()][0] == 1
+            p = f["branch_param"][()][0][stable]
             self.assertGreaterEqual(p.min(), float(rows[0][2]) - 1e-9)
             self.assertLessEqual(p.max(), float(rows[1][2]) + 1e-9)
+            self.assertEqual(json.loads(text(f.attrs["summary"]))["boundaries"], 4)
+
+    def test_shards_merge_to_the_single_run(self):
+        self.assert_ok(self.h5)
+        single = self.path("bnd_boundaries.h5")
+        out = self.path("sharded.h5")
+        for i in range(2):
+            r = testlib.slipsweep("boundaries", self.sweep, "-o", out, "--shard", f"{i}/2", "--quiet",
+                                  "--threads", 1 + i)
+            self.assert_ok(r)
+        st = testlib.slipsweep("status", self.path("sharded.shard-0-of-2.h5"))
+        self.assert_ok(st)
+        self.assertIn("stability boundaries of sweep 'bnd_small', shard 0/2: 1 of its 1 chunks done", st.stdout)
+        self.assert_ok(testlib.slipsweep("merge", "--sweep", self.sweep, "--shards", 2, "--boundaries", "-o", out))
+        with open(single, "rb") as a, open(out, "rb") as b:
+            self.assertEqual(a.read(), b.read())
+        st = testlib.slipsweep("status", out)
+        self.assert_ok(st)
+        self.assertIn("stability boundaries of sweep 'bnd_small', 2 of 2 cells done", st.stdout)
+        # shards of boundaries are not an atlas's
+        self.assert_input_error(testlib.slipsweep("merge", "--sweep", self.sweep, "--shards", 2, "--fixedpoints",
+                                                  "-o", out, "--force"), "not a shard of slipsweep fixedpoints")
+        self.assert_input_error(testlib.slipsweep("boundaries", self.sweep, "-o", self.path("s.csv"), "--shard",
+                                                  "0/2"), "--shard")
 
     def test_plots(self):
         self.assert_ok(self.h5)
@@ -102,7 +141,6 @@ class BoundariesCommand(testlib.TempDirCase):
                                         {"param": "gamma_td_deg", "linspace": [36, 40, 17]}]), f)
         out_csv, out_h5 = self.path("exist.csv"), self.path("exist.h5")
         self.assert_ok(testlib.slipsweep("boundaries", sweep, "-o", out_csv, "--quiet"))
-        self.assert_ok(testlib.slipsweep("boundaries", sweep, "-o", out_h5, "--quiet"))
         with open(out_csv) as f:
             rows = list(csv.reader(f))
         self.assertEqual(rows[0], COLUMNS)
@@ -114,9 +152,13 @@ class BoundariesCommand(testlib.TempDirCase):
         self.assertTrue(6300 < float(value) < 6600)
         self.assertTrue(all(v == "nan" for v in (y, vx, mr, mi)))
         self.assertEqual(rows[-1], limits[0])  # after the boundary records
+        # the HDF5 result file holds the rows; the limit is in the report of the run that computed them
+        r = testlib.slipsweep("boundaries", sweep, "-o", out_h5, "--quiet", "--force")
+        self.assert_ok(r)
+        self.assertIn(f"k: a stable interval of gamma_td_deg exists above k = {float(value):.9g}", r.stdout)
         with h5py.File(out_h5, "r") as f:
-            self.assertEqual(float(f["existence/value"][0]), float(value))
-            self.assertNotIn(b"existence", list(f["kind"][:]))
+            self.assertNotIn("existence", f)
+            self.assertEqual(list(f["interval_count"][()] > 0), [False, False, True, True])
 
     def test_existing_output_refused_without_force(self):
         out = self.path("exists.csv")

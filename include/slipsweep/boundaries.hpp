@@ -17,15 +17,16 @@
 /// follows the 1-D map P_E, a row of non-conservative cells the 2-D map P(y, vx) (there the
 /// multipliers are the eigenvalues of DP, and flip / fold / neimark_sacker are the zeros of
 /// det(DP + I), det(DP - I) and det DP - 1 along the branch); a row that mixes both is refused.
-/// Each row runs on one thread with the scalar engine (its seeds on the batch engine); a row's
-/// result does not depend on the thread count.
+/// Each row runs on one thread with the scalar engine (its seeds on the batch engine, searched
+/// a few rows at a time); a row's result does not depend on the thread count.
 
 #include <cstdint>
 #include <string>
 #include <vector>
 
 #include "slipsweep/files.hpp"
-
+#include "slipsweep/records.hpp"
+#include "slipsweep/runner.hpp"
 #include "slipsweep/sweep.hpp"
 
 namespace slipsweep {
@@ -72,6 +73,7 @@ struct RowBoundaries {
   std::vector<StableInterval> stable;     ///< the union of the stable segments, ascending
   std::uint64_t strides = 0;              ///< strides spent by the continuation
   std::uint64_t steps = 0;                ///< RK4 steps: the seeds' atlas search and the continuation
+  bool two_dimensional = false;           ///< the row followed the 2-D map P(y, vx) (else P_E)
 };
 
 /// An end of the outer axis' range over which a stable interval exists (2-axis sweeps): the
@@ -107,6 +109,64 @@ std::string describe_row(const BoundaryResult& r, std::size_t row);
 
 /// "k: a stable interval of gamma_td_deg exists above k = 4321.5 (between the rows at 4000 and 5000)".
 std::string describe_limit(const BoundaryResult& r, const ExistenceLimit& e);
+
+// --- the result file of the boundaries (a registered result kind, result_kinds.hpp) -----------
+//
+// A boundaries HDF5 file is a result file of the record protocol (output.hpp): its grid is the
+// sweep's rows (the sweep without its last axis and without apex_height), one cell per row, and
+// a row's variable-length records are stored in fixed slots with a count: up to
+// kMaxRowBoundaries boundaries along `boundary`, kMaxRowIntervals stable intervals along
+// `interval` and kMaxRowBranchPoints branch points along `branch_point` (a row with more branch
+// points keeps an even subsample of them, its ends included; `branch_point_count` is the true
+// count). Streaming, checkpoints, resume, --shard, merge and status come from the protocol.
+
+/// The root attribute `kind` of a boundaries file.
+inline constexpr const char* kBoundariesKind = "slipsweep boundaries";
+inline constexpr const char* kBoundariesTitleSuffix = " (stability boundaries)";
+inline constexpr const char* kBoundariesCountField = "boundary_count";
+inline constexpr std::size_t kMaxRowBoundaries = 32, kMaxRowIntervals = 16, kMaxRowBranchPoints = 1024;
+
+/// Everything a sweep's boundaries are computed from and filed as: `grid` (the atlas sweep, all
+/// its cells; its last axis the continuation parameter), `rows` (the grid without its last axis:
+/// the file's grid, one cell per row; its normalized JSON the original sweep's), the row map
+/// dimension (1: P_E, 2: P(y, vx)) per row, and the file's schema. Throws InputError as
+/// find_boundaries does.
+struct BoundarySetup {
+  Sweep grid, rows;
+  std::vector<char> two_d;
+  RecordSchema schema;
+};
+BoundarySetup boundaries_setup(const Sweep& sweep);
+
+/// The schema of the boundaries file of `rows` (BoundarySetup::rows) following `last` (the
+/// continuation axis).
+RecordSchema boundaries_schema(const Sweep& rows, const Axis& last);
+
+/// The codec: the rows of one unit (in its cell order) as columns of the boundaries schema, and
+/// back (row_values are not stored per cell: left empty; branch points beyond the slots lost).
+Columns boundary_columns(std::span<const RowBoundaries> rows);
+std::vector<RowBoundaries> boundary_rows(const Columns& columns);
+
+/// Totals of a boundaries file (its `summary` attribute): rows, rows with a stable interval,
+/// boundaries by kind, strides and RK4 steps.
+struct BoundarySummary {
+  std::uint64_t rows = 0, stable_rows = 0, boundaries = 0, strides = 0, rk4_steps = 0;
+  std::uint64_t by_kind[6] = {};  ///< per BoundaryKind
+  void add(const RowBoundaries& r);
+  std::string json() const;
+};
+
+/// Compute the rows of the units of `file` not done yet (of its shard), streamed as the atlas
+/// (stream_units; one row per thread at a time, units written as soon as their rows are done).
+/// `session` receives the rows computed in this call, by row index.
+SweepSummary run_boundaries(const BoundarySetup& setup, ResultFile& file, const RunnerOptions& options,
+                            std::vector<std::pair<std::size_t, RowBoundaries>>& session);
+
+/// The result of the rows computed in a session (run_boundaries' `session`), in row order, for
+/// describe_row; with the existence limits (on `threads` threads, 0: all cores) when the session
+/// holds every row of a 2-axis grid.
+BoundaryResult boundary_report(const BoundarySetup& setup, std::vector<std::pair<std::size_t, RowBoundaries>> session,
+                               int threads = 0);
 
 /// Write the boundaries (one record per boundary: the other axes' values, param, value, kind,
 /// apex_height, apex_speed, multiplier_real, multiplier_imag, stable_side) as CSV or HDF5 by

@@ -40,5 +40,9 @@ sweep_output() {
 # of slipsweep fixedpoints: _fixedpoints before .h5).
 atlas_output() { case $1 in *.h5) echo "${1%.h5}_fixedpoints.h5" ;; *) echo "$1_fixedpoints.h5" ;; esac; }
 
+# boundaries_output OUT: the default stability boundaries file (slipsweep boundaries: _boundaries
+# before .h5).
+boundaries_output() { case $1 in *.h5) echo "${1%.h5}_boundaries.h5" ;; *) echo "$1_boundaries.h5" ;; esac; }
+
 # shard_path OUT I N: the file shard I of N writes (the same rule as slipsweep run --shard).
 shard_path() { echo "${1%.h5}.shard-$2-of-$3.h5"; }

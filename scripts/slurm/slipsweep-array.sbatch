@@ -3,10 +3,11 @@
 #SBATCH --cpus-per-task=1
 # One shard of a sweep, as one task of a Slurm job array (submitted by submit.sh).
 #
-#   sbatch --array=0-(N-1) slipsweep-array.sbatch [--fixedpoints] SLIPSWEEP SWEEP.json OUT.h5 [N]
+#   sbatch --array=0-(N-1) slipsweep-array.sbatch [--fixedpoints|--boundaries] SLIPSWEEP SWEEP.json OUT.h5 [N]
 #
 # The task runs `slipsweep run` (basin maps), or `slipsweep fixedpoints` (the stability atlas)
-# with --fixedpoints; both write, resume and merge shards the same way.
+# with --fixedpoints, or `slipsweep boundaries` (stability boundaries) with --boundaries; all
+# write, resume and merge shards the same way.
 # Task I writes OUT.shard-I-of-N.h5 (OUT without its .h5). With N given, the shard is
 # --shard I/N with I = SLURM_ARRAY_TASK_ID, so a resubmission of single tasks (--array=2)
 # keeps the numbering; without N it is --shard slurm (I and N from the array's task range,
@@ -16,12 +17,12 @@
 set -euo pipefail
 
 command=run
-if [ "${1:-}" = --fixedpoints ]; then
-  command=fixedpoints
+if [ "${1:-}" = --fixedpoints ] || [ "${1:-}" = --boundaries ]; then
+  command=${1#--}
   shift
 fi
 if (($# < 3 || $# > 4)); then
-  echo "slipsweep-array: usage: sbatch --array=0-(N-1) $0 [--fixedpoints] SLIPSWEEP SWEEP.json OUT.h5 [N]" >&2
+  echo "slipsweep-array: usage: sbatch --array=0-(N-1) $0 [--fixedpoints|--boundaries] SLIPSWEEP SWEEP.json OUT.h5 [N]" >&2
   exit 2
 fi
 bin=$1 sweep=$2 out=$3 n=${4:-}

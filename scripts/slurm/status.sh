@@ -6,11 +6,12 @@ prog=status.sh
 here=$(cd "$(dirname "$0")" && pwd)
 . "$here/lib.sh"
 
-sweep="" shards="" out="" bin="" atlas=0
+sweep="" shards="" out="" bin="" atlas=0 bounds=0
 while (($#)); do
   case $1 in
-    -h|--help) echo "usage: status.sh SWEEP.json --shards N [--output OUT.h5] [--fixedpoints] [--slipsweep PATH]"; exit 0 ;;
+    -h|--help) echo "usage: status.sh SWEEP.json --shards N [--output OUT.h5] [--fixedpoints|--boundaries] [--slipsweep PATH]"; exit 0 ;;
     --fixedpoints) atlas=1; shift ;;
+    --boundaries) bounds=1; shift ;;
     --shards) need_value "$1" $#; shards=$2; shift 2 ;;
     --output|-o) need_value "$1" $#; out=$2; shift 2 ;;
     --slipsweep) need_value "$1" $#; bin=$2; shift 2 ;;
@@ -26,9 +27,11 @@ bin=$(find_slipsweep "$bin")
 if [ -z "$out" ]; then
   out=$(sweep_output "$bin" "$sweep")
   ((atlas)) && out=$(atlas_output "$out")
+  ((bounds)) && out=$(boundaries_output "$out")
 fi
 kind=()
 ((atlas)) && kind=(--fixedpoints)
+((bounds)) && kind=(--boundaries)
 
 todo=()
 for ((i = 0; i < shards; i++)); do

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Submits a sweep to Slurm as a job array of N shards plus a merge job that runs once every
 # shard has succeeded (afterok) and writes the canonical OUT.h5: the basin maps (slipsweep run)
-# or, with --fixedpoints, the stability atlas (slipsweep fixedpoints).
+# or, with --fixedpoints, the stability atlas (slipsweep fixedpoints), or, with --boundaries, the
+# stability boundaries (slipsweep boundaries: one row of the sweep per chunk).
 set -euo pipefail
 prog=submit.sh
 here=$(cd "$(dirname "$0")" && pwd)
@@ -18,6 +19,8 @@ usage: submit.sh SWEEP.json --shards N [options] [-- SBATCH_OPTION...]
                        --fixedpoints); shards are OUT.shard-I-of-N.h5
   --fixedpoints        compute the stability atlas (slipsweep fixedpoints --shard) instead of the
                        basin maps; the default output is the sweep's output with _fixedpoints before .h5
+  --boundaries         compute the stability boundaries (slipsweep boundaries --shard); the default
+                       output is the sweep's output with _boundaries before .h5
   --slipsweep PATH     the binary (default: slipsweep on PATH, else build/slipsweep)
   --only LIST          submit only these tasks, e.g. 2 or 1,3 or 0-2 (a resubmission), and a new merge job
   --max-running K      at most K tasks at a time (sbatch --array=...%K)
@@ -27,7 +30,7 @@ usage: submit.sh SWEEP.json --shards N [options] [-- SBATCH_OPTION...]
 USAGE
 }
 
-sweep="" shards="" partition="" time_limit="" cpus=1 out="" bin="" only="" max_running="" logs="" dry=0 atlas=0
+sweep="" shards="" partition="" time_limit="" cpus=1 out="" bin="" only="" max_running="" logs="" dry=0 atlas=0 bounds=0
 extra=()
 while (($#)); do
   case $1 in
@@ -43,6 +46,7 @@ while (($#)); do
     --logs) need_value "$1" $#; logs=$2; shift 2 ;;
     --dry-run) dry=1; shift ;;
     --fixedpoints) atlas=1; shift ;;
+    --boundaries) bounds=1; shift ;;
     --) shift; extra=("$@"); break ;;
     --*=*) die "write '${1%%=*} ${1#*=}' (a space, not '='), see submit.sh --help" ;;
     -*) die "unknown option $1 (see submit.sh --help)" ;;
@@ -55,6 +59,7 @@ positive_int --shards "$shards"
 positive_int --cpus-per-task "$cpus"
 [ -z "$max_running" ] || positive_int --max-running "$max_running"
 [ -f "$sweep" ] || die "sweep file $sweep: no such file"
+((atlas && bounds)) && die "give --fixedpoints or --boundaries, not both"
 
 array="0-$((shards - 1))"
 if [ -n "$only" ]; then
@@ -72,9 +77,11 @@ bin=$(find_slipsweep "$bin")
 sweep=$(absolute "$sweep")
 sweep_out=$(sweep_output "$bin" "$sweep")    # validates the sweep first
 ((atlas)) && sweep_out=$(atlas_output "$sweep_out")
+((bounds)) && sweep_out=$(boundaries_output "$sweep_out")
 [ -n "$out" ] || out=$sweep_out
 kind=()          # the scripts' first argument: what the tasks compute
 ((atlas)) && kind=(--fixedpoints)
+((bounds)) && kind=(--boundaries)
 out=$(absolute "$out")
 [[ $out == *.h5 ]] || die "--output $out: must end in .h5"
 outdir=$(dirname "$out")

@@ -3,7 +3,8 @@
 // stability boundaries: Dormand-Prince 5(4) with adaptive steps (relative and absolute
 // tolerance 1e-13), the state in Cartesian coordinates of the foot frame, liftoff located by
 // bisection on the length of a single Dormand-Prince step from the last accepted state to
-// 1e-15 s (the leg is back at length l0), flight in closed form. Shares no code with the
+// 1e-15 s (the leg is back at length l0; dp_stance, shared with dopri_slip2d.hpp), flight in
+// closed form. Shares no code with the
 // engine (fixed-step RK4 in (x', y, vx, vy, u) with its own event bisection).
 
 #include <algorithm>
@@ -62,43 +63,58 @@ inline DpState dp_step(const SlipSystem& s, const DpState& y, double h, double& 
   return dp_step_of([&](const DpState& q) { return dp_rhs(s, q); }, y, h, err);
 }
 
-/// P_E(y) - y: one stride from the apex height y at the system's energy; NaN when the start is
-/// not above touchdown height, the body touches the ground or the stance does not end.
-inline double dopri_residual(const SlipSystem& s, double y) {
-  const double y_td = s.l0 * std::cos(s.gamma_td);
-  const double vx2 = 2.0 * (s.energy / s.m - s.g * y);
-  if (!(y > y_td) || !(vx2 > 0)) return std::nan("");
-  DpState q{-s.l0 * std::sin(s.gamma_td), y_td, std::sqrt(vx2), -std::sqrt(2.0 * s.g * (y - y_td))};
-  const auto leg = [&](const DpState& z) { return std::hypot(z[0], z[1]) - s.l0; };
+/// The stance from q by adaptive Dormand-Prince steps of q' = rhs(q) to its end: the first
+/// accepted step after which ends(state) holds once the stance is armed (`armed` at the start,
+/// or arms(state) after an accepted step), the end located by bisection on the length of a
+/// single step from the last accepted state to 1e-15 s; the state there in `at`. False when the
+/// body touches the ground (y <= 0) or the stance does not end within 1e6 steps. Both reference
+/// maps (the conservative P_E here, the damped, torqued P of dopri_slip2d.hpp) use it.
+template <class Rhs, class Arms, class Ends>
+inline bool dp_stance(Rhs&& rhs, DpState q, bool armed, Arms&& arms, Ends&& ends, DpState& at) {
   double h = 1e-4;
-  bool compressed = false;
   for (int n = 0; n < 1000000; ++n) {
     double err;
-    const DpState next = dp_step(s, q, h, err);
+    const DpState next = dp_step_of(rhs, q, h, err);
     if (err > 1.0) {
       h *= std::max(0.2, 0.9 * std::pow(err, -0.2));
       continue;
     }
-    if (next[1] <= 0) return std::nan("");
-    if (compressed && leg(next) >= 0) {
-      // liftoff inside this step: bisection on a single step's length
+    if (next[1] <= 0) return false;
+    if (armed && ends(next)) {
       double lo = 0, hi = h;
-      DpState at = next;
+      at = next;
       while (hi - lo > 1e-15) {
         const double mid = 0.5 * (lo + hi);
         double e;
-        const DpState t = dp_step(s, q, mid, e);
-        if (leg(t) >= 0) hi = mid, at = t;
+        const DpState t = dp_step_of(rhs, q, mid, e);
+        if (ends(t)) hi = mid, at = t;
         else lo = mid;
       }
-      const double apex = at[1] + at[3] * at[3] / (2.0 * s.g);
-      return at[2] > 0 ? apex - y : std::nan("");
+      return true;
     }
-    compressed = compressed || leg(next) < 0;
+    armed = armed || arms(next);
     q = next;
     h *= std::min(5.0, 0.9 * std::pow(std::max(err, 1e-10), -0.2));
   }
-  return std::nan("");
+  return false;
+}
+
+/// P_E(y) - y: one stride from the apex height y at the system's energy; NaN when the start is
+/// not above touchdown height, the body touches the ground or the stance does not end.
+/// Liftoff: the leg back at length l0 after it was compressed.
+inline double dopri_residual(const SlipSystem& s, double y) {
+  const double y_td = s.l0 * std::cos(s.gamma_td);
+  const double vx2 = 2.0 * (s.energy / s.m - s.g * y);
+  if (!(y > y_td) || !(vx2 > 0)) return std::nan("");
+  const DpState q{-s.l0 * std::sin(s.gamma_td), y_td, std::sqrt(vx2), -std::sqrt(2.0 * s.g * (y - y_td))};
+  const auto leg = [&](const DpState& z) { return std::hypot(z[0], z[1]) - s.l0; };
+  const auto rhs = [&](const DpState& z) { return dp_rhs(s, z); };
+  DpState at;
+  if (!dp_stance(rhs, q, false, [&](const DpState& z) { return leg(z) < 0; },
+                 [&](const DpState& z) { return leg(z) >= 0; }, at))
+    return std::nan("");
+  const double apex = at[1] + at[3] * at[3] / (2.0 * s.g);
+  return at[2] > 0 ? apex - y : std::nan("");
 }
 
 }  // namespace slipsweep::test

@@ -2,7 +2,7 @@
 // The reference integrator of dopri_slip.hpp for the damped, torqued stance (docs/model.md,
 // "Stance" and "Liftoff"): F = k (l0 - l) - c ldot along the leg, the torque's tangential force
 // tau / l, liftoff where the vertical ground reaction force F y/l - tau x'/l^2 falls to zero
-// (located by bisection on a single Dormand-Prince step's length to 1e-15 s). One stride of
+// (dp_stance of dopri_slip.hpp: bisection on a single Dormand-Prince step's length to 1e-15 s). One stride of
 // the 2-D apex map P(y, vx). Shares no code with the engine.
 
 #include <array>
@@ -41,35 +41,13 @@ inline bool dopri_stride_2d(const SlipSystem2D& s, double y, double vx, std::arr
     dp_forces(s, q, F, gy);
     return gy;
   };
-  DpState q{-s.l0 * std::sin(s.gamma_td), y_td, vx, -std::sqrt(2.0 * s.g * (y - y_td))};
-  bool loaded = grf(q) > 0;
-  double h = 1e-4;
-  for (int n = 0; n < 1000000; ++n) {
-    double err;
-    const DpState nx = dp_step_of(rhs, q, h, err);
-    if (err > 1.0) {
-      h *= std::max(0.2, 0.9 * std::pow(err, -0.2));
-      continue;
-    }
-    if (nx[1] <= 0) return false;
-    if (loaded && grf(nx) <= 0) {
-      double lo = 0, hi = h;
-      DpState at = nx;
-      while (hi - lo > 1e-15) {
-        const double mid = 0.5 * (lo + hi);
-        double e;
-        const DpState t = dp_step_of(rhs, q, mid, e);
-        if (grf(t) <= 0) hi = mid, at = t;
-        else lo = mid;
-      }
-      next = {at[1] + at[3] * at[3] / (2.0 * s.g), at[2]};
-      return next[1] > 0 && next[0] > y_td;
-    }
-    loaded = loaded || grf(nx) > 0;
-    q = nx;
-    h *= std::min(5.0, 0.9 * std::pow(std::max(err, 1e-10), -0.2));
-  }
-  return false;
+  const DpState q{-s.l0 * std::sin(s.gamma_td), y_td, vx, -std::sqrt(2.0 * s.g * (y - y_td))};
+  DpState at;
+  if (!dp_stance(rhs, q, grf(q) > 0, [&](const DpState& z) { return grf(z) > 0; },
+                 [&](const DpState& z) { return grf(z) <= 0; }, at))
+    return false;
+  next = {at[1] + at[3] * at[3] / (2.0 * s.g), at[2]};
+  return next[1] > 0 && next[0] > y_td;
 }
 
 }  // namespace slipsweep::test

@@ -1,0 +1,191 @@
+// The rows of a boundaries computation on threads (boundaries.hpp): in memory (find_boundaries)
+// or streamed into a result file unit by unit (run_boundaries); the report lines.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <mutex>
+#include <thread>
+
+#include "boundaries_row.hpp"
+#include "slipsweep/boundaries.hpp"
+#include "slipsweep/output.hpp"
+
+namespace slipsweep {
+
+namespace {
+
+std::string format_value(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
+int thread_count(int threads) {
+  return threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+/// Solve the rows `rows` (in that order, drawn by `threads` threads from one cursor, a few
+/// consecutive rows at a time whose seeds are searched together): done(i, r) is called for row
+/// rows[i] from the thread that solved it (concurrently: the caller locks). `stop(i)` is polled
+/// before row rows[i] is drawn, in order: true stops the drawing. The first exception is
+/// rethrown once every thread has stopped.
+template <class Done, class Stop>
+void solve_rows(const BoundarySetup& s, const std::vector<std::size_t>& rows, int threads, Done&& done, Stop&& stop) {
+  const std::size_t n = std::min<std::size_t>(rows.size(), std::size_t(thread_count(threads)));
+  std::size_t next = 0;
+  std::exception_ptr error;
+  std::atomic<bool> failed{false};
+  std::mutex draw_mutex;
+  std::vector<std::thread> pool;
+  for (std::size_t t = 0; t < n; ++t)
+    pool.emplace_back([&] {
+      for (;;) {
+        std::vector<std::size_t> block;  // indices into rows
+        {
+          const std::lock_guard<std::mutex> lock(draw_mutex);
+          // up to 4 rows, fewer near the end so that every thread keeps some
+          const std::size_t take = std::clamp<std::size_t>((rows.size() - next) / (2 * n), 1, 4);
+          while (block.size() < take && next < rows.size() && !failed && !stop(next)) block.push_back(next++);
+        }
+        if (block.empty()) return;
+        try {
+          std::vector<std::size_t> which;
+          for (std::size_t i : block) which.push_back(rows[i]);
+          const std::vector<FixedPointResult> seeds = row_seeds(s.grid, which);
+          const std::size_t m = s.grid.axes.back().values.size();
+          for (std::size_t k = 0; k < block.size(); ++k) {
+            const std::size_t row = which[k];
+            const std::span<const FixedPointResult> mine(seeds.data() + k * m, m);
+            RowBoundaries r = s.two_d[row] ? solve_row_2d(s.grid, row, mine) : solve_row(s.grid, row, mine);
+            r.two_dimensional = s.two_d[row] != 0;
+            done(block[k], std::move(r));
+          }
+        } catch (...) {
+          if (!failed.exchange(true)) error = std::current_exception();
+          return;
+        }
+      }
+    });
+  for (std::thread& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
+}  // namespace
+
+namespace {
+
+/// A result with the names and range of `s` and no row.
+BoundaryResult empty_result(const BoundarySetup& s) {
+  const Axis& last = s.grid.axes.back();
+  BoundaryResult r;
+  r.param = last.name, r.units = last.units;
+  r.lo = std::min(last.values.front(), last.values.back()), r.hi = std::max(last.values.front(), last.values.back());
+  for (const Axis& a : s.rows.axes) r.row_params.push_back(a.name);
+  return r;
+}
+
+}  // namespace
+
+BoundaryResult boundary_report(const BoundarySetup& s, std::vector<std::pair<std::size_t, RowBoundaries>> session,
+                               int threads) {
+  BoundaryResult r = empty_result(s);
+  std::sort(session.begin(), session.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (auto& [i, row] : session) r.rows.push_back(std::move(row));
+  if (s.grid.axes.size() == 2 && r.rows.size() == s.two_d.size())
+    r.existence = existence_limits(s.grid, r.rows, thread_count(threads));
+  return r;
+}
+
+BoundaryResult find_boundaries(const Sweep& sweep, const BoundaryOptions& options) {
+  const BoundarySetup s = boundaries_setup(sweep);
+  BoundaryResult r = empty_result(s);
+  const std::size_t rows = s.two_d.size();
+  r.rows.resize(rows);
+  std::vector<std::size_t> all(rows);
+  for (std::size_t i = 0; i < rows; ++i) all[i] = i;
+  std::atomic<std::size_t> done{0};
+  solve_rows(
+      s, all, options.threads,
+      [&](std::size_t i, RowBoundaries&& b) {
+        b.row_values = row_values(s.grid, i);
+        r.rows[i] = std::move(b);
+        const std::size_t d = ++done;
+        if (!options.quiet) std::fprintf(stderr, "\rboundaries: %zu/%zu rows", d, rows);
+      },
+      [](std::size_t) { return false; });
+  if (!options.quiet) std::fprintf(stderr, "\n");
+  if (s.grid.axes.size() == 2) r.existence = existence_limits(s.grid, r.rows, thread_count(options.threads));
+  return r;
+}
+
+SweepSummary run_boundaries(const BoundarySetup& setup, ResultFile& file, const RunnerOptions& options,
+                            std::vector<std::pair<std::size_t, RowBoundaries>>& session) {
+  return stream_units(file, options, setup.rows.cell_count(), [&](const auto& todo, const auto& stop, const auto& written) {
+    const ChunkLayout& layout = file.layout();
+    // The rows of the units in todo order, and per unit the rows still missing.
+    std::vector<std::size_t> rows, unit_of, opened;
+    std::vector<std::size_t> left(todo.size());
+    std::vector<std::vector<RowBoundaries>> results(todo.size());
+    for (std::size_t k = 0; k < todo.size(); ++k) {
+      const WorkUnit& w = layout.units[todo[k]];
+      left[k] = w.end - w.begin;
+      results[k].resize(w.end - w.begin);
+      for (std::size_t c = w.begin; c < w.end; ++c) rows.push_back(c), unit_of.push_back(k);
+    }
+    std::mutex write_mutex;
+    std::size_t polled = 0;  // units opened (stop() is polled once before each opens)
+    bool stopped = false;
+    solve_rows(
+        setup, rows, options.threads,
+        [&](std::size_t i, RowBoundaries&& b) {
+          const std::size_t k = unit_of[i];
+          const auto t_write = std::chrono::steady_clock::now();
+          const std::lock_guard<std::mutex> lock(write_mutex);
+          b.row_values = row_values(setup.grid, rows[i]);
+          results[k][rows[i] - layout.units[todo[k]].begin] = b;
+          session.push_back({rows[i], std::move(b)});
+          if (--left[k] > 0) return;
+          file.write_columns(todo[k], boundary_columns(results[k]));
+          results[k].clear();
+          written(layout.units[todo[k]].end - layout.units[todo[k]].begin, t_write);
+        },
+        [&](std::size_t i) {  // called under solve_rows' lock, rows in order
+          if (stopped) return true;
+          if (unit_of[i] >= polled) {  // the first row of a unit: the unit opens
+            ++polled;
+            stopped = stop();
+          }
+          return stopped;
+        });
+  });
+}
+
+std::string describe_row(const BoundaryResult& r, std::size_t row) {
+  const RowBoundaries& b = r.rows[row];
+  std::string s;
+  for (std::size_t a = 0; a < r.row_params.size(); ++a)
+    s += (a ? ", " : "") + r.row_params[a] + " = " + format_value(b.row_values[a]);
+  if (s.empty()) s = "the row";
+  if (b.stable.empty())
+    return s + ": no stable fixed point for " + r.param + " in [" + format_value(r.lo) + ", " + format_value(r.hi) + "]";
+  s += ": stable for " + r.param + " in ";
+  for (std::size_t i = 0; i < b.stable.size(); ++i) {
+    const StableInterval& iv = b.stable[i];
+    s += (i ? ", [" : "[") + format_value(iv.lo) + ", " + format_value(iv.hi) + "] (" + boundary_kind_name(iv.lo_kind) +
+         " .. " + boundary_kind_name(iv.hi_kind) + ")";
+  }
+  return s;
+}
+
+std::string describe_limit(const BoundaryResult& r, const ExistenceLimit& e) {
+  char b[256];
+  std::snprintf(b, sizeof b, "%s: a stable interval of %s exists %s %s = %.9g (between the rows at %s and %s)",
+                r.row_params.at(0).c_str(), r.param.c_str(), e.stable_above ? "above" : "below",
+                r.row_params.at(0).c_str(), e.value, format_value(e.row_lo).c_str(), format_value(e.row_hi).c_str());
+  return b;
+}
+
+}  // namespace slipsweep
