@@ -77,6 +77,8 @@ add_library(slipsweep_core
   src/boundaries.cpp
   src/boundaries_2d.cpp
   src/boundaries_existence.cpp
+  src/boundaries_records.cpp
+  src/boundaries_run.cpp
   src/h5_boundaries.cpp
   src/records.cpp
   src/files.cpp
@@ -121,7 +123,7 @@ string(JOIN " " _flags_text ${_compile_options} ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_F
 target_compile_definitions(slipsweep_cli PRIVATE SLIPSWEEP_CXX_FLAGS="${_flags_text}"
   SLIPSWEEP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-add_executable(slipsweep src/cli_main.cpp)
+add_executable(slipsweep src/cli_main.cpp src/cli_signals.cpp)
 target_link_libraries(slipsweep PRIVATE slipsweep_cli CLI11::CLI11)
 
 # The Python module `import slipsweep` (python/): the compiled core slipsweep._core over the

@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "bench.hpp"
+#include "cli_signals.hpp"
 #include "progress.hpp"
 #include "slipsweep/boundaries.hpp"
 #include "slipsweep/commands.hpp"
@@ -32,64 +33,6 @@
 using namespace slipsweep;
 
 namespace {
-
-// SIGINT / SIGTERM during a streamed command: the first one stops it at the next unit boundary
-// (chunks in flight finish and are written); a second one, or the end of the grace period
-// after the first (SIGALRM), ends the process at once with _exit, like SIGKILL: the file
-// keeps every chunk whose done flag reached the disk at a checkpoint (a flag on disk always
-// follows its data), and --resume recomputes the rest.
-std::atomic<int> g_signal{0};
-unsigned g_grace_seconds = 20;
-char g_first_message[512], g_second_message[8192], g_grace_message[8192];
-
-void write_message(const char* text) {
-  std::size_t n = std::strlen(text);
-  while (n > 0) {
-    const ssize_t w = ::write(STDERR_FILENO, text, n);
-    if (w <= 0) return;
-    text += w, n -= std::size_t(w);
-  }
-}
-
-extern "C" void on_signal(int sig) {  // async-signal-safe only: atomics, alarm, write, _exit
-  if (sig == SIGALRM) {
-    write_message(g_grace_message);
-    _exit(128 + g_signal.load());
-  }
-  int none = 0;
-  if (g_signal.compare_exchange_strong(none, sig)) {
-    write_message(g_first_message);
-    if (g_grace_seconds > 0) alarm(g_grace_seconds);
-    return;
-  }
-  write_message(g_second_message);
-  _exit(128 + sig);
-}
-
-/// `out`: the file being written; `resume`: the command that continues it.
-void install_signal_handlers(const std::string& out, const std::string& resume_command, unsigned grace_seconds) {
-  g_grace_seconds = grace_seconds;
-  const std::string limit =
-      grace_seconds > 0 ? "at most " + std::to_string(grace_seconds) + " s, see --grace-seconds" : "no time limit";
-  const std::string resume =
-      "; chunks flushed at the last checkpoint stay in " + out + ".partial: resume with: " + resume_command + "\n";
-  std::snprintf(g_first_message, sizeof g_first_message,
-                "slipsweep: signal received: stopping after the chunks in flight (%s); a second signal stops at "
-                "once\n",
-                limit.c_str());
-  std::snprintf(g_second_message, sizeof g_second_message, "slipsweep: second signal: stopped at once%s",
-                resume.c_str());
-  std::snprintf(g_grace_message, sizeof g_grace_message,
-                "slipsweep: the chunks in flight did not finish within %u s of the signal: stopped at once%s",
-                grace_seconds, resume.c_str());
-  struct sigaction action {};
-  action.sa_handler = on_signal;
-  sigemptyset(&action.sa_mask);
-  action.sa_flags = SA_RESTART;
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
-  sigaction(SIGALRM, &action, nullptr);
-}
 
 /// Bounds of a numeric option, checked on its text before CLI11 converts it (so "-1" cannot wrap
 /// around an unsigned, "nan" cannot pass a comparison): a finite number in [lo, hi], a whole
@@ -122,7 +65,8 @@ double max_threads() {
 struct Args {
   std::string sweep_path, out, engine = "batch", at, file, set_text, shard;
   int threads = 0;
-  bool quiet = false, force = false, resume = false, verbose = false, apexes = false, merge_atlas = false;
+  bool quiet = false, force = false, resume = false, verbose = false, apexes = false;
+  bool merge_atlas = false, merge_boundaries = false;  // merge --fixedpoints, --boundaries
   double checkpoint_seconds = 5.0;
   unsigned grace_seconds = 20;
   TraceOptions trace;
@@ -160,7 +104,7 @@ StreamRequest stream_request(const Args& a) {
   r.runner.quiet = a.quiet;
   r.runner.engine = a.engine == "scalar" ? EngineKind::scalar : EngineKind::batch;
   r.runner.checkpoint_seconds = a.checkpoint_seconds;
-  r.runner.stop = &g_signal;
+  r.runner.stop = &stop_signal();
   // Before the file opens: a signal while resume verifies it stops the command cleanly.
   const unsigned grace = a.grace_seconds;
   r.on_target = [grace](const std::string& path, const std::string& resume) {
@@ -283,7 +227,9 @@ int cmd_validate(const Args& a) {
 
 int cmd_status(const Args& a) {
   const FileStatus s = read_status(a.file);
-  const std::string kind = s.command == "fixedpoints" ? "stability atlas of sweep" : "sweep";
+  const std::string kind = s.command == "fixedpoints"  ? "stability atlas of sweep"
+                           : s.command == "boundaries" ? "stability boundaries of sweep"
+                                                       : "sweep";
   const auto percent = [](std::size_t done, std::size_t total) {
     return total ? 100.0 * double(done) / double(total) : 100.0;
   };
@@ -360,34 +306,45 @@ int cmd_returnmap(const Args& a) {
   return 0;
 }
 
-/// Stability boundaries along the sweep's last axis (boundaries.hpp), written to -o (CSV or
-/// HDF5 by extension; default: the sweep's output with _boundaries.h5 for .h5).
+/// Stability boundaries along the sweep's last axis (boundaries.hpp), written to -o: a CSV, or
+/// an HDF5 result file of the registered kind (--shard, --resume and merge as for fixedpoints;
+/// default: the sweep's output with _boundaries before .h5).
 int cmd_boundaries(Args a) {
   const Sweep sweep = load(a);
-  if (a.out.empty()) {
-    const std::size_t dot = sweep.output.rfind(".h5");
-    a.out = (dot == std::string::npos ? sweep.output : sweep.output.substr(0, dot)) + "_boundaries.h5";
+  if (a.out.empty()) a.out = boundaries_output_path(sweep.output);
+  const bool csv = a.out.ends_with(".csv");
+  if (!csv && !a.out.ends_with(".h5") && !a.out.ends_with(".hdf5"))
+    throw InputError("-o " + a.out + ": unknown extension (use .h5, .hdf5 or .csv)");
+  if (csv && (!a.shard.empty() || a.resume))
+    throw InputError("boundaries: --shard and --resume write an HDF5 result file, not " + a.out);
+  BoundaryResult r;
+  std::string written = a.out, computed;
+  if (csv) {
+    const SeriesOutput output = claim_series(a);  // claimed before the work
+    r = find_boundaries(sweep, {a.threads, a.quiet});
+    write_boundaries(output, r, sweep.normalized_json);
+  } else {
+    const StreamReport report = run_boundaries_file(sweep, stream_request(a), r);
+    if (const int code = stopped(report)) return code;
+    written = report.path, computed = " computed now";
   }
-  const SeriesOutput output = claim_series(a);
-  BoundaryOptions options;
-  options.threads = a.threads;
-  options.quiet = a.quiet;
-  const BoundaryResult r = find_boundaries(sweep, options);
-  write_boundaries(output, r, sweep.normalized_json);
   std::size_t count = 0;
   for (const RowBoundaries& row : r.rows) count += row.boundaries.size();
-  std::printf("%s: wrote %s (%zu boundaries in %zu rows)\n", sweep.name.c_str(), a.out.c_str(), count, r.rows.size());
+  std::printf("%s: wrote %s (%zu boundaries in %zu rows%s)\n", sweep.name.c_str(), written.c_str(), count,
+              r.rows.size(), computed.c_str());
   for (std::size_t i = 0; i < r.rows.size(); ++i) std::printf("%s\n", describe_row(r, i).c_str());
   for (const ExistenceLimit& e : r.existence) std::printf("%s\n", describe_limit(r, e).c_str());
   return 0;
 }
 
-/// slipsweep merge: OUT.h5 SHARD..., or --sweep SWEEP --shards N [-o OUT] [--fixedpoints].
+/// slipsweep merge: OUT.h5 SHARD..., or --sweep SWEEP --shards N [-o OUT] [--fixedpoints | --boundaries].
 int cmd_merge(Args a) {
   MergeOptions options;
   options.force = a.force;
   options.sweep_path = a.sweep_path;
+  if (a.merge_atlas && a.merge_boundaries) throw InputError("merge: give --fixedpoints or --boundaries, not both");
   if (a.merge_atlas) options.command = "fixedpoints";
+  if (a.merge_boundaries) options.command = "boundaries";
   MergeReport report;
   if (!a.sweep_path.empty()) {
     if (!a.merge_files.empty())
@@ -395,7 +352,10 @@ int cmd_merge(Args a) {
                        a.merge_files[0] + "')");
     if (a.merge_shards == 0) throw InputError("merge --sweep " + a.sweep_path + ": --shards N is required (N >= 1)");
     const Sweep sweep = load_sweep(a.sweep_path);
-    if (a.out.empty()) a.out = a.merge_atlas ? atlas_output_path(sweep.output) : sweep.output;
+    if (a.out.empty())
+      a.out = a.merge_atlas        ? atlas_output_path(sweep.output)
+              : a.merge_boundaries ? boundaries_output_path(sweep.output)
+                                   : sweep.output;
     report = merge_sweep_shards(a.out, sweep, a.merge_shards, options);
   } else {
     if (a.merge_shards != 0 || !a.out.empty()) throw InputError("merge: --shards and -o go with --sweep SWEEP");
@@ -468,10 +428,10 @@ void add_compute_commands(CLI::App& app, Args& a) {
   auto* boundaries = app.add_subcommand(
       "boundaries", "Locate flip, fold and graze boundaries of the stable fixed points along the sweep's last axis");
   boundaries->add_option("sweep", a.sweep_path, "Sweep JSON file")->required();
-  boundaries->add_option("-o,--output", a.out, "Output .h5 or .csv (default: the sweep's output with _boundaries.h5)");
-  add_threads(boundaries, a, "Threads, one row each (default: all cores)");
-  boundaries->add_flag("--quiet", a.quiet, "No progress line");
-  boundaries->add_flag("--force", a.force, "Overwrite an existing output");
+  boundaries->add_option("-o,--output", a.out,
+                         "Output .h5 (a result file: --shard, --resume) or .csv (default: the sweep's output with "
+                         "_boundaries before .h5)");
+  add_streaming_options(boundaries, a, "slipsweep merge --boundaries");
 }
 
 /// The commands around the results: merge, validate, status, trace, returnmap, bench.
@@ -487,6 +447,9 @@ void add_other_commands(CLI::App& app, Args& a) {
                   "The shards are of a stability atlas (fixedpoints --shard I/N): with --sweep, the default output "
                   "is the atlas's (the sweep's output with _fixedpoints before .h5); the kind is also read from the "
                   "shard files");
+  merge->add_flag("--boundaries", a.merge_boundaries,
+                  "The shards are of stability boundaries (boundaries --shard I/N): with --sweep, the default output "
+                  "is the sweep's output with _boundaries before .h5");
 
   auto* validate = app.add_subcommand("validate", "Check a sweep file; print grid size, output size, run time");
   validate->add_option("sweep", a.sweep_path, "Sweep JSON file")->required();

@@ -40,6 +40,7 @@ Target target_of(const StreamRequest& request, const std::string& output) {
 /// stop. Failures keep the .partial resumable and say so.
 StreamReport stream_file(const Sweep& grid, const RecordSchema& schema, const std::string& command,
                          const std::string& output, const StreamRequest& request, const std::string& created_note,
+                         std::size_t chunk_target,
                          const std::function<SweepSummary(ResultFile&, const RunnerOptions&)>& compute) {
   const auto start = Clock::now();
   const Target target = target_of(request, output);
@@ -49,7 +50,8 @@ StreamReport stream_file(const Sweep& grid, const RecordSchema& schema, const st
   report.resume_command = "slipsweep " + command + " " + request.sweep_path + " " + target.again + " --resume";
   if (request.on_target) request.on_target(report.path, report.resume_command);
   ResultFile file = request.resume ? ResultFile::resume(target.path, grid, target.shard, schema)
-                                   : ResultFile::create(target.path, grid, request.force, 0, target.shard, schema);
+                                   : ResultFile::create(target.path, grid, request.force, chunk_target, target.shard,
+                                                        schema);
   const auto note = [&](const std::string& text) {
     report.notes.push_back(text);
     if (request.on_note) request.on_note(text);
@@ -92,8 +94,8 @@ StreamReport stream_file(const Sweep& grid, const RecordSchema& schema, const st
 }  // namespace
 
 std::string StreamReport::stop_message() const {
-  const std::string cells = std::to_string(partial.cells_done) + " of " + std::to_string(partial.cells_total) +
-                            " cells";
+  const std::string cells = std::to_string(partial.cells_done) + " of " + std::to_string(partial.cells_total) + " " +
+                            unit;
   if (end == StreamEnd::low_disk)
     return "failed: the disk holding " + path + " is nearly full (" + std::to_string(free_bytes >> 20) +
            " MiB free): stopped at a checkpoint with " + cells + " in " + path +
@@ -104,16 +106,18 @@ std::string StreamReport::stop_message() const {
   return {};
 }
 
-std::string atlas_output_path(const std::string& output) {
+std::string product_output_path(const std::string& output, const std::string& suffix) {
   const std::string ext = ".h5";
   if (output.size() > ext.size() && output.compare(output.size() - ext.size(), ext.size(), ext) == 0)
-    return output.substr(0, output.size() - ext.size()) + "_fixedpoints" + ext;
-  return output + "_fixedpoints.h5";
+    return output.substr(0, output.size() - ext.size()) + suffix + ext;
+  return output + suffix + ext;
 }
+std::string atlas_output_path(const std::string& output) { return product_output_path(output, "_fixedpoints"); }
+std::string boundaries_output_path(const std::string& output) { return product_output_path(output, "_boundaries"); }
 
 StreamReport run_sweep_file(const Sweep& sweep, const StreamRequest& request) {
   const std::string output = request.output.empty() ? sweep.output : request.output;
-  return stream_file(sweep, basin_schema(), "run", output, request, "",
+  return stream_file(sweep, basin_schema(), "run", output, request, "", 0,
                      [&](ResultFile& file, const RunnerOptions& options) { return run_sweep(sweep, file, options); });
 }
 
@@ -129,10 +133,24 @@ StreamReport run_atlas_file(const Sweep& sweep, const StreamRequest& request, At
                   atlas.grid.base.apex_height);
     dropped = text;
   }
-  return stream_file(atlas.grid, atlas.schema, "fixedpoints", output, request, dropped,
+  return stream_file(atlas.grid, atlas.schema, "fixedpoints", output, request, dropped, 0,
                      [&](ResultFile& file, const RunnerOptions& options) {
                        return run_atlas(atlas.grid, file, options, session);
                      });
+}
+
+StreamReport run_boundaries_file(const Sweep& sweep, const StreamRequest& request, BoundaryResult& result) {
+  const BoundarySetup setup = boundaries_setup(sweep);
+  const std::string output = request.output.empty() ? boundaries_output_path(sweep.output) : request.output;
+  std::vector<std::pair<std::size_t, RowBoundaries>> session;
+  // One row per chunk: a row is a unit of work of its own (seconds of continuation).
+  StreamReport report = stream_file(setup.rows, setup.schema, "boundaries", output, request, "", 1,
+                                    [&](ResultFile& file, const RunnerOptions& options) {
+                                      return run_boundaries(setup, file, options, session);
+                                    });
+  report.unit = "rows";
+  if (report.end == StreamEnd::complete) result = boundary_report(setup, std::move(session), request.runner.threads);
+  return report;
 }
 
 }  // namespace slipsweep

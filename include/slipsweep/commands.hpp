@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "slipsweep/atlas.hpp"
+#include "slipsweep/boundaries.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/runner.hpp"
 #include "slipsweep/sweep.hpp"
@@ -50,6 +51,7 @@ struct StreamReport {
   StreamEnd end = StreamEnd::complete;
   std::string path;            ///< the file written: the output, or its shard's file
   std::string resume_command;  ///< "slipsweep run SWEEP -o OUT [--shard I/N] ... --resume"
+  std::string unit = "cells";  ///< what the file's cells are, for messages ("rows" of boundaries)
   std::vector<std::string> notes;  ///< for the user (stderr): chunks rejected on resume, dropped axes
   SweepSummary run;            ///< this session's cells, steps and times
   FileStatus partial;          ///< stopped early: the .partial file's own counts
@@ -63,8 +65,12 @@ struct StreamReport {
   std::string stop_message() const;
 };
 
+/// The default output of a product beside the sweep's: its output with `suffix` before ".h5".
+std::string product_output_path(const std::string& sweep_output, const std::string& suffix);
 /// The default output of a stability atlas: the sweep's output with "_fixedpoints" before ".h5".
 std::string atlas_output_path(const std::string& sweep_output);
+/// The default output of stability boundaries: the sweep's output with "_boundaries" before ".h5".
+std::string boundaries_output_path(const std::string& sweep_output);
 
 /// `slipsweep run`: the basin maps of `sweep` into request.output (default: the sweep's
 /// "output"; with a shard its shard file). InputError before any work for an output that is
@@ -76,5 +82,11 @@ StreamReport run_sweep_file(const Sweep& sweep, const StreamRequest& request);
 /// (default: atlas_output_path), as run_sweep_file does; `session` receives the totals of this
 /// session's cells.
 StreamReport run_atlas_file(const Sweep& sweep, const StreamRequest& request, AtlasSummary& session);
+
+/// `slipsweep boundaries` into an HDF5 result file (boundaries_setup: one cell per row of the
+/// sweep without its last axis; default output boundaries_output_path), as run_sweep_file
+/// does. Complete: `result` receives this session's rows (describe_row), with the existence
+/// limits when the session computed every row of a 2-axis grid.
+StreamReport run_boundaries_file(const Sweep& sweep, const StreamRequest& request, BoundaryResult& result);
 
 }  // namespace slipsweep
