@@ -30,7 +30,10 @@ target_link_libraries(slipsweep_tests PRIVATE slipsweep_core slipsweep_cli Catch
 target_include_directories(slipsweep_tests PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(slipsweep_tests PRIVATE ${SLIPSWEEP_HDF5_LINK})
 target_compile_definitions(slipsweep_tests PRIVATE SLIPSWEEP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-catch_discover_tests(slipsweep_tests)
+# The run-time estimate checks compare a short CPU-time sample with a measured run: another
+# test on the other core (shared caches) skews the sample, so they run alone.
+catch_discover_tests(slipsweep_tests TEST_SPEC "~[estimate]")
+catch_discover_tests(slipsweep_tests TEST_SPEC "[estimate]" PROPERTIES RUN_SERIAL TRUE)
 
 # HDF5 file read back by xarray (netCDF4 engine): the [xarray-fixture] case writes the file,
 # xarray_open.py checks it with /usr/bin/python3 (the python3 on PATH may lack xarray).
