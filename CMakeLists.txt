@@ -49,6 +49,7 @@ find_package(CLI11 CONFIG REQUIRED)
 # The numerical core: engine, sweep model, JSON, HDF5 and the OpenMP runner.
 add_library(slipsweep_core
   src/model.cpp
+  src/text_format.cpp
   src/engine.cpp
   src/sweep.cpp
   src/h5_util.cpp

@@ -6,15 +6,10 @@
 #include <string>
 
 #include "slipsweep/sweep.hpp"
+#include "text_format.hpp"
 
 namespace slipsweep {
 namespace {
-
-std::string format_number(double v) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.12g", v);
-  return text;
-}
 
 const Axis* find_axis(const Sweep& sweep, const std::string& name) {
   const auto a = std::find_if(sweep.axes.begin(), sweep.axes.end(), [&](const Axis& x) { return x.name == name; });
@@ -46,16 +41,16 @@ void check_in_range(const Axis& axis, double v, const std::string& option) {
   std::vector<double> sorted = axis.values;
   std::sort(sorted.begin(), sorted.end());
   const std::size_t n = sorted.size();
-  const std::string given = option + " " + axis.name + "=" + format_number(v);
+  const std::string given = option + " " + axis.name + "=" + significant(v, 12);
   if (n == 1) {
     if (std::abs(v - sorted[0]) > 1e-9 * std::abs(sorted[0]))
-      throw InputError(given + ": the axis " + axis.name + " has the single value " + format_number(sorted[0]));
+      throw InputError(given + ": the axis " + axis.name + " has the single value " + significant(sorted[0], 12));
     return;
   }
   const double below = 0.5 * (sorted[1] - sorted[0]), above = 0.5 * (sorted[n - 1] - sorted[n - 2]);
   if (v < sorted[0] - below || v > sorted[n - 1] + above)
     throw InputError(given + ": outside the axis " + axis.name + ", whose " + std::to_string(n) + " values run from " +
-                     format_number(sorted[0]) + " to " + format_number(sorted[n - 1]) + " " + axis.units +
+                     significant(sorted[0], 12) + " to " + significant(sorted[n - 1], 12) + " " + axis.units +
                      " (values within half a grid step of that range are taken)");
 }
 
@@ -65,11 +60,11 @@ CellChoice choose_cell(const Sweep& sweep, std::vector<std::pair<std::string, do
   CellChoice choice;
   for (auto& item : at) {
     if (!std::isfinite(item.second))
-      throw InputError(option + " " + item.first + ": " + format_number(item.second) + " is not a finite number");
+      throw InputError(option + " " + item.first + ": " + significant(item.second, 12) + " is not a finite number");
     const auto converted = in_axis_form(sweep, item, option);
     if (converted.first != item.first)
-      choice.notes.push_back(option + " " + item.first + "=" + format_number(item.second) + " is " + converted.first +
-                             "=" + format_number(converted.second));
+      choice.notes.push_back(option + " " + item.first + "=" + significant(item.second, 12) + " is " + converted.first +
+                             "=" + significant(converted.second, 12));
     item = converted;
   }
   for (std::size_t i = 0; i < at.size(); ++i) {
@@ -87,8 +82,8 @@ CellChoice choose_cell(const Sweep& sweep, std::vector<std::pair<std::string, do
     const std::size_t i = std::size_t(find_axis(sweep, name) - sweep.axes.data());
     const double value = sweep.axes[i].values[index[i]];
     snapped = snapped || value != v;
-    given += (given.empty() ? "" : ",") + name + "=" + format_number(v);
-    taken += (taken.empty() ? "" : ",") + name + "=" + format_number(value);
+    given += (given.empty() ? "" : ",") + name + "=" + significant(v, 12);
+    taken += (taken.empty() ? "" : ",") + name + "=" + significant(value, 12);
   }
   if (snapped) choice.notes.push_back(option + " " + given + " -> " + taken + " (cell " + std::to_string(choice.cell) + ")");
   return choice;

@@ -260,8 +260,7 @@ std::size_t chosen_cell(const Sweep& sweep, const std::string& at) {
 
 /// A series file's output: refused when it is the input, claimed (locked) before the work.
 SeriesOutput claim_series(const Args& a) {
-  for (const char* suffix : {"", ".partial", ".tmp", ".lock"})
-    refuse_output_is_input(a.out + suffix, {a.sweep_path}, suffix[0] ? "-o " + a.out + " (its " + suffix + " file)" : "-o");
+  refuse_output_is_input(a.out, {a.sweep_path});
   return SeriesOutput(a.out, a.force);
 }
 

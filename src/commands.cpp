@@ -29,9 +29,7 @@ Target target_of(const StreamRequest& request, const std::string& output) {
   t.again = "-o " + output + (t.shard.sharded() ? " --shard " + t.shard.text() : std::string()) + request.resume_args;
   t.path = t.shard.sharded() ? shard_path(output, t.shard) : output;
   // InputError when the output (or one of the names made beside it) is the input file.
-  for (const char* suffix : {"", ".partial", ".tmp", ".lock"})
-    refuse_output_is_input(t.path + suffix, {request.sweep_path},
-                           suffix[0] ? "-o " + t.path + " (its " + suffix + " file)" : "-o");
+  refuse_output_is_input(t.path, {request.sweep_path});
   return t;
 }
 

@@ -188,12 +188,16 @@ int create_new(const std::string& path) {
 
 void refuse_output_is_input(const std::string& out, const std::vector<std::string>& inputs,
                             const std::string& option) {
-  struct stat o {};
-  if (::stat(out.c_str(), &o) != 0) return;
-  for (const std::string& in : inputs) {
-    struct stat i {};
-    if (::stat(in.c_str(), &i) == 0 && i.st_dev == o.st_dev && i.st_ino == o.st_ino)
-      throw InputError(option + " " + out + ": is the input file " + in + "; choose another output");
+  for (const std::string suffix : kOutputSuffixes) {
+    const std::string name = out + suffix;
+    struct stat o {};
+    if (::stat(name.c_str(), &o) != 0) continue;
+    for (const std::string& in : inputs) {
+      struct stat i {};
+      if (::stat(in.c_str(), &i) != 0 || i.st_dev != o.st_dev || i.st_ino != o.st_ino) continue;
+      const std::string which = suffix.empty() ? "" : " (its " + suffix + " file " + name + ")";
+      throw InputError(option + " " + out + which + ": is the input file " + in + "; choose another output");
+    }
   }
 }
 

@@ -1,5 +1,7 @@
 #include "slipsweep/model.hpp"
 
+#include "text_format.hpp"
+
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -11,24 +13,6 @@
 namespace slipsweep {
 
 namespace {
-
-/// Shortest round-trip text of a double ("0.1", "1e+300", "nan").
-std::string fmt(double v) {
-  if (std::isnan(v)) return "nan";
-  char buf[32];
-  return std::string(buf, std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general).ptr);
-}
-
-/// `v` > 0 to 3 significant digits, rounded up ("5.43e-20" for 5.421e-20): a lower bound
-/// that the value shown satisfies.
-std::string rounded_up(double v) {
-  const double scale = std::pow(10.0, std::floor(std::log10(v)) - 2);
-  for (double shown = std::ceil(v / scale) * scale;; shown += scale) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.3g", shown);
-    if (std::strtod(buf, nullptr) >= v) return buf;
-  }
-}
 
 /// Every accepted input name: identity forms of kParams, then kParamForms.
 const std::vector<ParamForm>& all_forms() {
@@ -53,8 +37,8 @@ void validate_block(const Block& block) {
 }  // namespace
 
 std::string rule_violation(std::string_view name, const Rule& rule, double v) {
-  if (!std::isfinite(v)) return std::string(name) + " = " + fmt(v) + ": must be a finite number";
-  if (!satisfies(rule, v)) return std::string(name) + " = " + fmt(v) + ": " + std::string(rule.text);
+  if (!std::isfinite(v)) return std::string(name) + " = " + shortest(v) + ": must be a finite number";
+  if (!satisfies(rule, v)) return std::string(name) + " = " + shortest(v) + ": " + std::string(rule.text);
   return "";
 }
 
@@ -89,11 +73,11 @@ void validate(const RunOptions& o) {
   validate_block(o.integrator);
   const IntegratorOptions& i = o.integrator;
   if (!(i.event_tol < i.dt))
-    throw OptionError(block_name(&i), "event_tol", "event_tol = " + fmt(i.event_tol) + ": must be < dt");
+    throw OptionError(block_name(&i), "event_tol", "event_tol = " + shortest(i.event_tol) + ": must be < dt");
   if (const double floor = min_event_tol(i.dt); !(i.event_tol >= floor))
     throw OptionError(block_name(&i), "event_tol",
-                      "event_tol = " + fmt(i.event_tol) + ": must be >= " + rounded_up(floor) + " s, 4 ulp of dt = " +
-                          fmt(i.dt) + " s (the event bisection cannot narrow its bracket below the spacing of doubles near dt)");
+                      "event_tol = " + shortest(i.event_tol) + ": must be >= " + rounded_up(floor) + " s, 4 ulp of dt = " +
+                          shortest(i.dt) + " s (the event bisection cannot narrow its bracket below the spacing of doubles near dt)");
   validate_block(o.classify);
 }
 
@@ -115,8 +99,8 @@ void validate_timeout(const IntegratorOptions& o, double max_half_period) {
   const double min_dt = o.stance_timeout_periods * max_half_period / kMaxTimeoutSteps;
   std::ostringstream s;
   s.precision(3);
-  s << "dt = " << fmt(o.dt) << ": a stance timeout of " << steps << " steps (stance_timeout_periods = "
-    << fmt(o.stance_timeout_periods) << " spring half-periods of up to " << max_half_period
+  s << "dt = " << shortest(o.dt) << ": a stance timeout of " << steps << " steps (stance_timeout_periods = "
+    << shortest(o.stance_timeout_periods) << " spring half-periods of up to " << max_half_period
     << " s); dt must be >= " << min_dt << " (at most 2^53 steps)";
   throw OptionError(block_name(&o), "dt", s.str());
 }

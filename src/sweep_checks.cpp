@@ -4,6 +4,7 @@
 /// depend on few of, the parameters, whose values the axes list.
 
 #include "sweep_checks.hpp"
+#include "text_format.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -15,23 +16,6 @@
 
 namespace slipsweep::detail {
 namespace {
-
-/// "%.<digits>g" of a double.
-std::string g3(double v, int digits = 3) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-  return buf;
-}
-
-/// `v` > 0 to 3 significant digits, rounded down: an upper bound that the value shown satisfies.
-std::string rounded_down(double v) {
-  const double scale = std::pow(10.0, std::floor(std::log10(v)) - 2);
-  for (double shown = std::floor(v / scale) * scale;; shown -= scale) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.3g", shown);
-    if (std::strtod(buf, nullptr) <= v) return buf;
-  }
-}
 
 /// The axis that sets `p`, or nullptr when it is fixed.
 const Axis* axis_of(const Sweep& s, Param p) {
@@ -68,18 +52,11 @@ std::vector<double> grid_values(const Sweep& s, Param p) {
 
 /// "(m = 80 kg, k = 5e+04 N m-1)" and T of the shortest stance.
 std::string describe(const ShortestStance& st) {
-  return "T = pi sqrt(m/k) = " + g3(st.half_period) + " s, the spring half-period of the lightest, stiffest cell (m = " +
+  return "T = pi sqrt(m/k) = " + significant(st.half_period, 3) + " s, the spring half-period of the lightest, stiffest cell (m = " +
          shortest(st.m) + " kg, k = " + shortest(st.k) + " N m-1)";
 }
 
 }  // namespace
-
-std::string shortest(double v) {
-  if (std::isnan(v)) return "nan";
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general);
-  return std::string(buf, r.ptr);
-}
 
 std::optional<std::string> grid_too_large(const std::vector<std::uint64_t>& counts, std::uint64_t& cells) {
   cells = 1;
@@ -127,7 +104,7 @@ std::string step_size_warning(const Sweep& s) {
   const auto st = shortest_stance(s);
   const double dt = s.options.integrator.dt;
   if (!st || !(dt > st->half_period / kCoarseStepsPerStance)) return "";
-  return "warning: dt = " + shortest(dt) + " is coarse: " + g3(st->half_period / dt) + " steps per stance, with " +
+  return "warning: dt = " + shortest(dt) + " is coarse: " + significant(st->half_period / dt, 3) + " steps per stance, with " +
          describe(*st) + "; results depend on dt more than below T/100 = " +
          rounded_down(st->half_period / kCoarseStepsPerStance) + " s";
 }
@@ -198,7 +175,7 @@ std::string speed_energy_note(const Sweep& s) {
   return (form == Conversion::speed ? "speed is the forward speed at the start apex"
                                     : "froude is the Froude number v^2 / (g l0) of the forward speed at the start apex") +
          std::string(", so with ") + swept +
-         " swept the energy E = m g y0 + m v^2/2 differs between cells: " + g3(e_lo, 4) + " to " + g3(e_hi, 4) +
+         " swept the energy E = m g y0 + m v^2/2 differs between cells: " + significant(e_lo, 4) + " to " + significant(e_hi, 4) +
          " J (give energy instead of " + name + " to hold it fixed)";
 }
 

@@ -18,9 +18,6 @@ namespace slipsweep::detail {
 /// Largest grid [cells].
 inline constexpr std::uint64_t kMaxCells = std::uint64_t{1} << 40;
 
-/// Shortest round-trip text of a double ("0.1", "-3", "95", "1e+300").
-std::string shortest(double v);
-
 /// The product of the axis lengths in `cells`, or a message when it overflows 64 bits or
 /// exceeds kMaxCells.
 std::optional<std::string> grid_too_large(const std::vector<std::uint64_t>& counts, std::uint64_t& cells);

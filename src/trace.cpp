@@ -1,5 +1,7 @@
 #include "slipsweep/trace.hpp"
 
+#include "text_format.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -16,12 +18,6 @@ TraceSample flight_sample(double t, double x, double y, double vx, double vy, do
 TraceSample stance_sample(const StanceCoeffs<double>& c, double t, double foot, const StanceState<double>& s) {
   const GroundReaction<double> grf = ground_reaction(c, s);
   return {t, foot + s.x, s.y, s.vx, s.vy, 1, leg_length(s), grf.x, grf.y, foot};
-}
-
-std::string number(double v) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%g", v);
-  return text;
 }
 
 /// Collects the samples of one trace under the sample cap.
@@ -56,8 +52,8 @@ class Recorder {
   void reserve(std::size_t n) {
     if (n <= opt_.max_samples && out_.size() <= opt_.max_samples - n) return;
     throw InputError("trace: more than " + std::to_string(opt_.max_samples) + " samples by stride " +
-                     std::to_string(stride) + " (one per RK4 step of integrator.dt = " + number(o_.integrator.dt) +
-                     " s in stance, one per --flight-dt = " + number(opt_.flight_dt) +
+                     std::to_string(stride) + " (one per RK4 step of integrator.dt = " + significant(o_.integrator.dt, 6) +
+                     " s in stance, one per --flight-dt = " + significant(opt_.flight_dt, 6) +
                      " s in flight); record fewer strides with --strides N or only the apexes with --apexes");
   }
   const ModelParams& p_;
@@ -70,14 +66,14 @@ class Recorder {
 
 Trace trace_run(const ModelParams& p, const RunOptions& o, const TraceOptions& opt) {
   if (!(std::isfinite(opt.flight_dt) && opt.flight_dt > 0))
-    throw InputError("--flight-dt " + number(opt.flight_dt) + ": must be a positive number of seconds");
+    throw InputError("--flight-dt " + significant(opt.flight_dt, 6) + ": must be a positive number of seconds");
   const double y_td = touchdown_height(p);
   Apex apex{p.apex_height, start_speed(p)};
   if (opt.samples && apex.height > y_td) {
     // The flight from the start apex down to touchdown and back up to the same height.
     const double per_flight = 2.0 * std::sqrt(2.0 * (apex.height - y_td) / p.g) / opt.flight_dt;
     if (per_flight > double(kMaxFlightSamples))
-      throw InputError("--flight-dt " + number(opt.flight_dt) + ": gives about " + number(std::ceil(per_flight)) +
+      throw InputError("--flight-dt " + significant(opt.flight_dt, 6) + ": gives about " + significant(std::ceil(per_flight), 6) +
                        " samples per flight (at most " + std::to_string(kMaxFlightSamples) +
                        "); use a larger value (the default is 2e-3 s)");
   }

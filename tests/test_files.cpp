@@ -127,4 +127,14 @@ TEST_CASE("files: an output that is an input is caught by device and inode", "[f
   CHECK_NOTHROW(refuse_output_is_input(tmp.file("new.h5"), {in}));
   spit(tmp.file("other.h5"), "x");
   CHECK_NOTHROW(refuse_output_is_input(tmp.file("other.h5"), {in}));
+  // The names made beside the output: "x.h5.partial" (or .tmp, .lock) linked to the input.
+  for (const std::string suffix : {".partial", ".tmp", ".lock"}) {
+    const std::string out = tmp.file("x" + suffix + ".h5");
+    fs::create_hard_link(in, out + suffix);
+    CHECK(message_of<InputError>([&] { refuse_output_is_input(out, {in}); }) ==
+          "-o " + out + " (its " + suffix + " file " + out + suffix + "): is the input file " + in +
+              "; choose another output");
+    fs::remove(out + suffix);
+    CHECK_NOTHROW(refuse_output_is_input(out, {in}));
+  }
 }

@@ -68,9 +68,14 @@ void remove_stale(const std::string& path);
 /// Create `path` new, for writing (O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, mode
 /// 0644 less the umask); RuntimeError naming it otherwise. Returns the descriptor.
 int create_new(const std::string& path);
-/// InputError when `out` (or, if absent, nothing) is the same file as one of `inputs` (same
-/// device and inode, so "./s.json" and "dir/../s.json" are caught). `option` names the output
-/// in the message ("-o").
+/// The names a command makes beside its output `out`, in the order they are checked: `out`
+/// itself, then "<out>.partial" (the file being written), "<out>.tmp" (the canonical copy before
+/// it is published) and "<out>.lock" (lock_path).
+inline constexpr const char* kOutputSuffixes[] = {"", ".partial", ".tmp", ".lock"};
+/// InputError when `out`, or one of the names made beside it (kOutputSuffixes), is the same
+/// file as one of `inputs` (same device and inode, so "./s.json", "dir/../s.json" and hard
+/// links are caught); absent names are never inputs. `option` names the output in the
+/// message ("-o").
 void refuse_output_is_input(const std::string& out, const std::vector<std::string>& inputs,
                             const std::string& option = "-o");
 
