@@ -65,7 +65,7 @@ double max_threads() {
 struct Args {
   std::string sweep_path, out, engine = "batch", at, file, set_text, shard;
   int threads = 0;
-  bool quiet = false, force = false, resume = false, verbose = false, apexes = false;
+  bool quiet = false, force = false, resume = false, verbose = false, apexes = false, no_estimate = false;
   bool merge_atlas = false, merge_boundaries = false;  // merge --fixedpoints, --boundaries
   double checkpoint_seconds = 5.0;
   unsigned grace_seconds = 20;
@@ -154,12 +154,16 @@ int cmd_run(const Args& a) {
   const Sweep sweep = load(a);
   StreamRequest request = stream_request(a);
   // The progress line starts with validate's estimate as its ETA. Its full sample (2e7 RK4
-  // steps, 60 ms on this machine) is most of the work of a small sweep: a sample of a tenth
-  // decides first whether the sweep takes long enough for the full one to matter.
+  // steps) would be a large part of the work of a small sweep: samples of 1/100 and 1/10 of it
+  // decide first whether the sweep takes long enough (0.2 s, 2 s) for the next one to matter.
   if (!a.quiet)
     request.estimate_seconds = [&] {
-      const double quick = estimate_run_time(sweep, a.threads, kEstimateBudgetSteps / 10).seconds;
-      return quick > 2.0 ? estimate_run_time(sweep, a.threads).seconds : quick;
+      double seconds = 0;
+      for (const double fraction : {0.01, 0.1, 1.0}) {
+        seconds = estimate_run_time(sweep, a.threads, kEstimateBudgetSteps * fraction).seconds;
+        if (seconds <= 20 * fraction) break;
+      }
+      return seconds;
     };
   const StreamReport r = run_sweep_file(sweep, request);
   if (const int code = stopped(r)) return code;
@@ -214,6 +218,7 @@ int cmd_validate(const Args& a) {
   std::printf(" = %zu cells\n  output: %s, about %.3g MB before compression\n", sweep.cell_count(),
               sweep.output.c_str(), double(estimated_output_bytes(sweep)) / 1e6);
   for (const std::string& note : sweep.notes) std::printf("  note: %s\n", note.c_str());
+  if (a.no_estimate) return 0;
   const RunTimeEstimate est = estimate_run_time(sweep, a.threads);
   std::printf("  expected run time: %s (about %s on %d idle cores; %s at the machine's current load, the ETA that "
               "run starts with; from %zu sampled cells)\n",
@@ -453,6 +458,9 @@ void add_other_commands(CLI::App& app, Args& a) {
   auto* validate = app.add_subcommand("validate", "Check a sweep file; print grid size, output size, run time");
   validate->add_option("sweep", a.sweep_path, "Sweep JSON file")->required();
   add_threads(validate, a, "Threads the run-time estimate is for (default: all cores)");
+  validate->add_flag("--no-estimate", a.no_estimate,
+                     "Check the sweep and print its grid and output only, without the time estimates (their samples "
+                     "take seconds of computing)");
 
   auto* status = app.add_subcommand("status", "Print the progress of a result file (complete or .partial)");
   status->add_option("file", a.file, "Result HDF5 file")->required();

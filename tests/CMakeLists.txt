@@ -44,7 +44,7 @@ find_program(SLIPSWEEP_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(SLIPSWEEP_PYTHON)
   add_test(NAME h5_xarray_open COMMAND ${SLIPSWEEP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/xarray_open.py
            ${CMAKE_CURRENT_BINARY_DIR}/xarray_fixture.h5)
-  set_tests_properties(h5_xarray_open PROPERTIES FIXTURES_REQUIRED h5_xarray_file SKIP_RETURN_CODE 77)
+  set_tests_properties(h5_xarray_open PROPERTIES FIXTURES_REQUIRED h5_xarray_file SKIP_RETURN_CODE 77 LABELS python)
 else()
   message(STATUS "No /usr/bin/python3: the xarray check of the HDF5 layout is not registered")
 endif()

@@ -207,6 +207,9 @@ class Cli(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertIn("63 cells", r.stdout)
         self.assertIn("expected run time", r.stdout)
+        quick = run("validate", "--no-estimate", path)  # the same check, no samples
+        self.assertEqual(quick.returncode, 0, quick.stderr)
+        self.assertEqual(quick.stdout, r.stdout[:r.stdout.index("  expected run time")])
         out = os.path.join(self.dir, "out.h5")
         run("run", path, "-o", out, "--quiet")
         r = run("status", out)

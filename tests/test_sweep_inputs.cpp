@@ -19,8 +19,10 @@
 #include <vector>
 
 #include "slipsweep/sweep.hpp"
+#include "support/sweep_text.hpp"
 
 using namespace slipsweep;
+using slipsweep::test::error_of;
 using Catch::Matchers::Contains;
 using Catch::Matchers::StartsWith;
 
@@ -29,18 +31,7 @@ namespace {
 const std::string kModel = R"({"m": 80, "l0": 1, "g": 9.81, "k": 20000, "gamma_td_deg": 22, "energy": 1860, "apex_height": 1})";
 
 /// {"model": <model>, <rest>}.
-std::string doc(const std::string& rest = "", const std::string& model = kModel) {
-  return "{\"model\": " + model + (rest.empty() ? "" : ", " + rest) + "}";
-}
-
-std::string error_of(const std::string& text) {
-  try {
-    parse_sweep(text, "t.json");
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
+std::string with_model(const std::string& rest = "", const std::string& model = kModel) { return test::doc(model, rest); }
 
 std::vector<std::string> lines_of(const std::string& text) {
   std::vector<std::string> lines;
@@ -80,17 +71,17 @@ TEST_CASE("sweep inputs: a name is a plain file name", "[sweep_inputs]") {
   for (const std::string bad : {R"("../../../escape")", R"("a/b")", R"("..")", R"(".")", R"("x\u0000y")",
                                 R"("tab\there")", R"("back\\slash")", R"("/abs")"}) {
     INFO(bad);
-    const std::string msg = error_of(doc(R"("name": )" + bad));
+    const std::string msg = error_of(with_model(R"("name": )" + bad));
     CHECK_THAT(msg, StartsWith("t.json: name: "));
     CHECK_THAT(msg, Contains("plain file name"));
     CHECK(lines_of(msg).size() == 1);
     CHECK(msg.find('\0') == std::string::npos);
     CHECK(msg.find('\t') == std::string::npos);
   }
-  CHECK_THAT(error_of(doc(R"("name": ")" + std::string(201, 'a') + "\"")), Contains("201 bytes: at most 200"));
+  CHECK_THAT(error_of(with_model(R"("name": ")" + std::string(201, 'a') + "\"")), Contains("201 bytes: at most 200"));
   // names that are plain file names, dots inside included
   for (const std::string& good : std::vector<std::string>{"run 1", "..x", "a.b..c", "seyfarth-2002_v2", std::string(200, 'a')}) {
-    const Sweep s = parse_sweep(doc(R"("name": ")" + good + "\""), "t.json");
+    const Sweep s = parse_sweep(with_model(R"("name": ")" + good + "\""), "t.json");
     CHECK(s.output == "results/" + good + ".h5");
   }
 }
@@ -99,8 +90,8 @@ TEST_CASE("sweep inputs: nesting deeper than 64 levels is refused in one short l
   // the root object is level 1: "x" holds 63 more levels (accepted as JSON, then an unknown
   // key), or 64 (refused while parsing)
   auto nested = [](std::size_t levels) { return std::string(levels, '[') + std::string(levels, ']'); };
-  CHECK_THAT(error_of(doc(R"("x": )" + nested(kMaxJsonDepth - 1))), StartsWith("t.json: (root): unknown key 'x'"));
-  const std::string deep = error_of(doc(R"("x": )" + nested(kMaxJsonDepth)));
+  CHECK_THAT(error_of(with_model(R"("x": )" + nested(kMaxJsonDepth - 1))), StartsWith("t.json: (root): unknown key 'x'"));
+  const std::string deep = error_of(with_model(R"("x": )" + nested(kMaxJsonDepth)));
   CHECK_THAT(deep, StartsWith("t.json: (root): JSON nested deeper than 64 levels"));
   // the 60000-level array (it overflowed the stack while the message was built)
   const std::string huge = error_of(nested(60000));
@@ -111,7 +102,7 @@ TEST_CASE("sweep inputs: nesting deeper than 64 levels is refused in one short l
   std::string big = "[";
   for (int i = 0; i < 200000; ++i) big += std::to_string(i) + ",";
   big += "0]";
-  const std::string msg = error_of(doc(R"("name": )" + big));
+  const std::string msg = error_of(with_model(R"("name": )" + big));
   CHECK_THAT(msg, StartsWith("t.json: name: expected a string, got array [0,1,2,"));
   CHECK(msg.size() < 150);
 }
@@ -135,7 +126,7 @@ TEST_CASE("sweep inputs: a sweep file is a regular file or a pipe of at most 16 
   SECTION("the size bound, exactly") {
     // a valid sweep padded with spaces to 16 MiB is read; one byte more is refused
     const std::string path = (dir / "padded.json").string();
-    const std::string text = doc();
+    const std::string text = with_model();
     std::ofstream(path) << text << std::string(kMaxSweepFileBytes - text.size(), ' ');
     REQUIRE(fs::file_size(path) == 16u * 1024 * 1024);
     CHECK(load_error(path) == "(no error)");
@@ -156,7 +147,7 @@ TEST_CASE("sweep inputs: event_tol is at least 4 ulp of dt", "[sweep_inputs]") {
     auto with_tol = [&](double tol) {
       char buf[128];
       std::snprintf(buf, sizeof buf, R"("integrator": {"dt": %.17g, "event_tol": %.17g})", dt, tol);
-      return doc(buf);
+      return with_model(buf);
     };
     const std::string msg = error_of(with_tol(floor * 0.99));
     CHECK_THAT(msg, StartsWith("t.json: integrator.event_tol: event_tol = "));
@@ -170,7 +161,7 @@ TEST_CASE("sweep inputs: event_tol is at least 4 ulp of dt", "[sweep_inputs]") {
   }
   // the example that hung the bisection
   // 4 ulp(1e-4) = 4 * 2^-66 = 5.421e-20 s, shown rounded up
-  CHECK_THAT(error_of(doc(R"("integrator": {"event_tol": 1e-21})")), Contains("event_tol = 1e-21: must be >= 5.43e-20 s"));
+  CHECK_THAT(error_of(with_model(R"("integrator": {"event_tol": 1e-21})")), Contains("event_tol = 1e-21: must be >= 5.43e-20 s"));
 }
 
 TEST_CASE("sweep inputs: dt small against the shortest stance pi sqrt(m/k)", "[sweep_inputs]") {
@@ -181,7 +172,7 @@ TEST_CASE("sweep inputs: dt small against the shortest stance pi sqrt(m/k)", "[s
   auto sweep_with = [&](double dt) {
     char buf[96];
     std::snprintf(buf, sizeof buf, R"("integrator": {"dt": %.17g})", dt);
-    return doc(axes + ", " + buf, model);
+    return with_model(axes + ", " + buf, model);
   };
   char t[32];
   std::snprintf(t, sizeof t, "%.3g", T);
@@ -208,12 +199,12 @@ TEST_CASE("sweep inputs: dt small against the shortest stance pi sqrt(m/k)", "[s
 
 TEST_CASE("sweep inputs: parameters beyond their physical range are refused", "[sweep_inputs]") {
   const std::string fine = R"("integrator": {"dt": 1e-9, "event_tol": 1e-12})";
-  CHECK_THAT(error_of(doc("", R"({"m": 80, "l0": 1, "g": 9.81, "k": 1e300, "gamma_td_deg": 22, "energy": 1860, "apex_height": 1})")),
+  CHECK_THAT(error_of(with_model("", R"({"m": 80, "l0": 1, "g": 9.81, "k": 1e300, "gamma_td_deg": 22, "energy": 1860, "apex_height": 1})")),
              StartsWith("t.json: model.k: k = 1e+300: outside the supported range 1e-4..1e9 N m-1"));
-  CHECK_THAT(error_of(doc(fine, R"({"m": 1e-300, "l0": 1, "g": 9.81, "k": 20000, "gamma_td_deg": 22, "energy": 1860, "apex_height": 1})")),
+  CHECK_THAT(error_of(with_model(fine, R"({"m": 1e-300, "l0": 1, "g": 9.81, "k": 20000, "gamma_td_deg": 22, "energy": 1860, "apex_height": 1})")),
              StartsWith("t.json: model.m: m = 1e-300: outside the supported range 1e-6..1e6 kg"));
   // an axis value, in another form of the parameter: speed 1e5 m/s
-  CHECK_THAT(error_of(doc(R"("axes": [{"param": "speed", "values": [5, 1e5]}])",
+  CHECK_THAT(error_of(with_model(R"("axes": [{"param": "speed", "values": [5, 1e5]}])",
                           R"({"m": 80, "l0": 1, "g": 9.81, "k": 20000, "gamma_td_deg": 22, "apex_height": 1})")),
              StartsWith("t.json: axes[0].values[1]: speed = 100000: must be >= 0 and at most 1e4 m s-1"));
   // every range holds the default parameters, and the rule is still checked first
@@ -241,7 +232,7 @@ TEST_CASE("sweep inputs: every error of a file at once", "[sweep_inputs]") {
   CHECK(capped.back() == "t.json: 10 more errors not shown");
   // a valid grid keeps its cross checks even when another part is wrong
   const std::vector<std::string> both =
-      lines_of(error_of(doc(R"("integrator": {"dt": 0.5, "event_tol": 1e-6}, "description": 3)")));
+      lines_of(error_of(with_model(R"("integrator": {"dt": 0.5, "event_tol": 1e-6}, "description": 3)")));
   REQUIRE(both.size() == 2);
   CHECK_THAT(both[0], StartsWith("t.json: description: expected a string"));
   CHECK_THAT(both[1], StartsWith("t.json: integrator.dt: dt = 0.5: more than T/20"));
@@ -249,15 +240,15 @@ TEST_CASE("sweep inputs: every error of a file at once", "[sweep_inputs]") {
 
 TEST_CASE("sweep inputs: suggestions only for near names, else the valid keys", "[sweep_inputs]") {
   // 'reynolds' is far from every key: no suggestion, the keys of the block instead.
-  const std::string reynolds = error_of(doc("", R"({"m": 80, "l0": 1, "g": 9.81, "k": 20000, "gamma_td_deg": 22, "energy": 1860, "apex_height": 1, "reynolds": 3})"));
+  const std::string reynolds = error_of(with_model("", R"({"m": 80, "l0": 1, "g": 9.81, "k": 20000, "gamma_td_deg": 22, "energy": 1860, "apex_height": 1, "reynolds": 3})"));
   CHECK(reynolds.find("did you mean") == std::string::npos);
   CHECK_THAT(reynolds, StartsWith("t.json: model: unknown key 'reynolds'; the keys of model are m, l0, g, k, c, tau, "
                                   "gamma_td, energy, apex_height, gamma_td_deg, alpha0, alpha0_deg, speed, k_rel, froude"));
-  CHECK_THAT(error_of(doc(R"("integrator": {"x": 1})")),
+  CHECK_THAT(error_of(with_model(R"("integrator": {"x": 1})")),
              StartsWith("t.json: integrator: unknown key 'x'; the keys of integrator are dt, event_tol, stance_timeout_periods"));
-  CHECK_THAT(error_of(doc(R"("classify": {"periodic_tolerance": 1e-9})")), Contains("did you mean 'periodic_tol'?"));
-  CHECK_THAT(error_of(doc(R"("integrator": {"DT": 1e-4})")), Contains("did you mean 'dt'?"));
-  CHECK_THAT(error_of(doc(R"("axes": [{"param": "reynolds", "values": [1]}])")),
+  CHECK_THAT(error_of(with_model(R"("classify": {"periodic_tolerance": 1e-9})")), Contains("did you mean 'periodic_tol'?"));
+  CHECK_THAT(error_of(with_model(R"("integrator": {"DT": 1e-4})")), Contains("did you mean 'dt'?"));
+  CHECK_THAT(error_of(with_model(R"("axes": [{"param": "reynolds", "values": [1]}])")),
              StartsWith("t.json: axes[0].param: unknown parameter 'reynolds'; the parameters of a sweep are m, l0,"));
 }
 
@@ -266,7 +257,7 @@ TEST_CASE("sweep inputs: cells that fall in the first stride are counted in a wa
   const std::string axes = R"("axes": [{"param": "alpha0_deg", "linspace": [60, 100, 9]},
     {"param": "apex_height", "linspace": [0.8, 1.2, 9]}, {"param": "l0", "values": [0.9, 1.0, 1.1]},
     {"param": "c", "values": [0, 5]}])";
-  const Sweep s = parse_sweep(doc(axes, model), "t.json");
+  const Sweep s = parse_sweep(with_model(axes, model), "t.json");
   // brute force over every cell: gamma_td < 0, and y0 at or below the touchdown height
   long long behind = 0, low = 0;
   for (std::size_t i = 0; i < s.cell_count(); ++i) {
@@ -280,23 +271,23 @@ TEST_CASE("sweep inputs: cells that fall in the first stride are counted in a wa
   CHECK(count_in(s.warnings, "at or below the touchdown height") == low);
   CHECK_THAT(s.warnings[0], Contains(" of " + std::to_string(s.cell_count()) + " cells "));
   // none when every cell starts above touchdown with the foot ahead
-  CHECK(parse_sweep(doc(), "t.json").warnings.empty());
+  CHECK(parse_sweep(with_model(), "t.json").warnings.empty());
 }
 
 TEST_CASE("sweep inputs: a speed sweep over apex_height notes that the energy varies", "[sweep_inputs]") {
   const std::string model = R"({"m": 80, "l0": 1, "g": 9.81, "k": 20000, "gamma_td_deg": 22, "speed": 5})";
-  const Sweep s = parse_sweep(doc(R"("axes": [{"param": "apex_height", "values": [1.1, 0.95, 1.0]}])", model), "t.json");
+  const Sweep s = parse_sweep(with_model(R"("axes": [{"param": "apex_height", "values": [1.1, 0.95, 1.0]}])", model), "t.json");
   REQUIRE(s.notes.size() == 1);
   char range[64];
   std::snprintf(range, sizeof range, "%.4g to %.4g J", 80 * 9.81 * 0.95 + 0.5 * 80 * 25, 80 * 9.81 * 1.1 + 0.5 * 80 * 25);
   CHECK_THAT(s.notes[0], Contains("with apex_height swept the energy"));
   CHECK_THAT(s.notes[0], Contains(range));
   // no note when the energy is given, or nothing it depends on is swept
-  CHECK(parse_sweep(doc(R"("axes": [{"param": "apex_height", "values": [1.1, 0.95]}])",
+  CHECK(parse_sweep(with_model(R"("axes": [{"param": "apex_height", "values": [1.1, 0.95]}])",
                         R"({"m": 80, "l0": 1, "g": 9.81, "k": 20000, "gamma_td_deg": 22, "energy": 1860})"),
                     "t.json")
             .notes.empty());
-  CHECK(parse_sweep(doc(R"("axes": [{"param": "k", "values": [1e4, 2e4]}])",
+  CHECK(parse_sweep(with_model(R"("axes": [{"param": "k", "values": [1e4, 2e4]}])",
                         R"({"m": 80, "l0": 1, "g": 9.81, "gamma_td_deg": 22, "speed": 5, "apex_height": 1})"),
                     "t.json")
             .notes.empty());

@@ -16,8 +16,11 @@
 #include "slipsweep/atlas.hpp"
 #include "slipsweep/fields.hpp"
 #include "slipsweep/sweep.hpp"
+#include "support/sweep_text.hpp"
 
 using namespace slipsweep;
+using slipsweep::test::doc;
+using slipsweep::test::error_of;
 using Catch::Matchers::Contains;
 using Catch::Matchers::StartsWith;
 
@@ -43,21 +46,6 @@ std::string model(std::vector<std::pair<std::string, std::string>> changes = {})
   std::string s = "{";
   for (const auto& [key, value] : p) s += (s.size() > 1 ? ", \"" : "\"") + key + "\": " + value;
   return s + "}";
-}
-
-/// A sweep document: {"model": <model>, <rest>}.
-std::string doc(const std::string& model_json, const std::string& rest = "") {
-  return "{\"model\": " + model_json + (rest.empty() ? "" : ", " + rest) + "}";
-}
-
-/// The InputError message of parsing `text` as "t.json", or "(no error)".
-std::string error_of(const std::string& text) {
-  try {
-    parse_sweep(text, "t.json");
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
 }
 
 /// The message starts with "t.json: <path>: " and contains every part.

@@ -30,7 +30,7 @@ absolute() { case $1 in /*) echo "$1" ;; *) echo "$PWD/$1" ;; esac; }
 # bad) and prints its output path as slipsweep resolves it.
 sweep_output() {
   local report out
-  report=$("$1" validate "$2" 2>&1) || { echo "$prog: $report" >&2; exit 2; }
+  report=$("$1" validate --no-estimate "$2" 2>&1) || { echo "$prog: $report" >&2; exit 2; }
   out=$(sed -n 's/^  output: \(.*\), about .*/\1/p' <<<"$report")
   [ -n "$out" ] || die "could not read the output path from 'slipsweep validate $2'; give --output OUT.h5"
   echo "$out"
