@@ -8,8 +8,9 @@
 /// then writes the flags and checksums of those chunks and syncs again, so a flag on disk always
 /// follows its data. resume() re-reads every done chunk and recomputes those whose bytes do not
 /// match their checksum (after a kill -9, metadata that HDF5 wrote out of order can leave a chunk
-/// index pointing at the wrong bytes). Each chunk is encoded once, by write_columns() on the
-/// writing thread (encode_stored: the datasets' shuffle + deflate, one z_stream per thread), and
+/// index pointing at the wrong bytes). Each chunk is encoded once, by encode_unit() (the
+/// datasets' shuffle + deflate by encode_stored, one z_stream per thread) on any thread, outside
+/// the writer's lock (runner_parallel.cpp), and written by write_encoded() on the writing thread:
 /// its stored bytes go to the partial file and, once every earlier unit is done, to the canonical
 /// file "<path>.tmp" written while the sweep runs (CanonicalWriter; not for shards or 0 axes).
 /// finish() completes that copy, or else writes "<path>.tmp" from the partial file as a
@@ -95,7 +96,6 @@ struct ResultFile::Impl {
   bool finished = false;
   h5::ResultObjects objects;
   std::vector<unsigned char> buf;
-  h5::StoredChunk stored;     ///< the unit being written
   h5::StoredChunk read_back;  ///< a unit of an earlier session, from the partial file
   Columns scratch;            ///< the records of `read_back`
   /// The canonical file "<path>.tmp", written while the sweep runs (not for shards or 0 axes):
@@ -151,8 +151,9 @@ struct ResultFile::Impl {
       ++canon_next;
     }
   }
-  /// Unit `unit` (just written to the partial file as `stored`, its records `columns`) for `canon`.
-  void offer_canon(std::size_t unit, const Columns& columns, std::uint64_t sum) noexcept {
+  /// Unit `unit` (just written to the partial file as `stored`, nullptr for 0 axes, its records
+  /// `columns`) for `canon`.
+  void offer_canon(std::size_t unit, h5::StoredChunk* stored, Columns&& columns, std::uint64_t sum) noexcept {
     if (!canon_tried) start_canon();
     if (!canon) return;
     try {
@@ -161,10 +162,10 @@ struct ResultFile::Impl {
         return;
       }
       if (unit == canon_next) {
-        canon->add(unit, &stored, columns, sum);
+        canon->add(unit, stored, columns, sum);
         ++canon_next;
       } else {
-        waiting[unit] = Waiting{stored, columns, sum};
+        waiting[unit] = Waiting{stored ? std::move(*stored) : h5::StoredChunk{}, std::move(columns), sum};
       }
       advance_canon(false);
     } catch (...) {
@@ -380,8 +381,15 @@ void ResultFile::write_unit(std::size_t unit, std::span<const RunResult> results
   write_columns(unit, basin_columns(results));
 }
 
-void ResultFile::write_columns(std::size_t unit, const Columns& columns) {
-  Impl& m = *impl_;
+EncodedUnit::EncodedUnit() = default;
+EncodedUnit::~EncodedUnit() = default;
+EncodedUnit::EncodedUnit(EncodedUnit&&) noexcept = default;
+EncodedUnit& EncodedUnit::operator=(EncodedUnit&&) noexcept = default;
+
+void ResultFile::write_columns(std::size_t unit, const Columns& columns) { write_encoded(encode_unit(unit, columns)); }
+
+EncodedUnit ResultFile::encode_unit(std::size_t unit, Columns columns) const {
+  const Impl& m = *impl_;
   m.open_check();
   const std::vector<WorkUnit>& units = m.grid.layout.units;
   if (unit >= units.size())
@@ -390,22 +398,46 @@ void ResultFile::write_columns(std::size_t unit, const Columns& columns) {
   if (columns.cells != n)
     throw std::invalid_argument("write_unit: unit " + std::to_string(unit) + " has " + std::to_string(n) +
                                 " cells, got " + std::to_string(columns.cells) + " records");
-  // The chunk is encoded once, here (on the writing thread, with its own z_stream), and its
-  // bytes go to the partial file and to the early canonical copy.
+  // The chunk is encoded once, here (on the calling thread, with its own z_stream), and its
+  // bytes go to the partial file and to the early canonical copy. Only the grid and the schema
+  // are read: both are fixed from the file's opening on.
+  EncodedUnit e;
+  e.unit_ = unit;
+  const h5::Slab slab = h5::unit_slab(m.grid, unit);
+  if (!slab.start.empty()) {  // (0 axes: scalar fields, written through HDF5 by write_encoded)
+    e.stored_ = std::make_unique<h5::StoredChunk>();
+    std::vector<unsigned char> buf;
+    h5::with_path(m.partial, [&] {
+      try {
+        e.checksum_ = h5::encode_stored(m.schema, m.grid, slab, columns, *e.stored_, buf);
+      } catch (const RuntimeError& err) {
+        throw RuntimeError(std::string(err.what()) + " (work unit " + std::to_string(unit) + ")");
+      }
+    });
+  }
+  e.columns_ = std::move(columns);
+  return e;
+}
+
+void ResultFile::write_encoded(EncodedUnit&& e) {
+  Impl& m = *impl_;
+  m.open_check();
+  const std::size_t unit = e.unit_;
   const h5::Slab slab = h5::unit_slab(m.grid, unit);
   h5::with_path(m.partial, [&] {
     try {
-      if (slab.start.empty()) {  // 0 axes: scalar fields through HDF5
-        m.checksum[unit] = h5::write_chunk(m.objects, m.schema, slab, columns);
+      if (!e.stored_) {  // 0 axes: scalar fields through HDF5
+        m.checksum[unit] = h5::write_chunk(m.objects, m.schema, slab, e.columns_);
       } else {
-        m.checksum[unit] = h5::encode_stored(m.schema, m.grid, slab, columns, m.stored, m.buf);
-        h5::write_stored(m.objects, m.schema, slab, m.stored);
+        h5::write_stored(m.objects, m.schema, slab, *e.stored_);
+        m.checksum[unit] = e.checksum_;
       }
-    } catch (const RuntimeError& e) {
-      throw RuntimeError(std::string(e.what()) + " (work unit " + std::to_string(unit) + ")");
+    } catch (const RuntimeError& err) {
+      throw RuntimeError(std::string(err.what()) + " (work unit " + std::to_string(unit) + ")");
     }
   });
-  m.offer_canon(unit, columns, m.checksum[unit]);  // before its flag: not taken for an earlier session's
+  // Before its flag: not taken for an earlier session's.
+  m.offer_canon(unit, e.stored_.get(), std::move(e.columns_), m.checksum[unit]);
   // The flag and checksum go to disk at the next checkpoint, after the data.
   m.pending.push_back(unit);
   m.done[unit] = 1;

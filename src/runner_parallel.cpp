@@ -9,8 +9,10 @@
 #include <exception>
 #include <functional>
 #include <latch>
+#include <memory>
 #include <mutex>
 #include <span>
+#include <stdexcept>
 #include <sstream>
 #include <string>
 #include <system_error>
@@ -141,12 +143,26 @@ void require_threads(int n) {
   started.store(n);
 }
 
-/// The body of run_units and run_atlas_units: `compute(queue)` on every thread, with the
-/// writer lock around `sink` and the first exception anywhere rethrown after the region.
+/// What a finished unit becomes, in two stages: stage(unit, results) runs on the thread that
+/// finished the unit, concurrently with the other threads (e.g. encoding the chunk), and returns
+/// the part that runs under the writer lock, one thread at a time (writing it).
+template <class Result>
+using StagedSink = std::function<std::function<void()>(std::size_t unit, std::span<const Result> results)>;
+
+/// A sink that does all of its work under the writer lock.
+template <class Result>
+StagedSink<Result> locked_only(const std::function<void(std::size_t, std::span<const Result>)>& sink) {
+  return [&sink](std::size_t unit, std::span<const Result> results) {
+    return std::function<void()>([&sink, unit, results] { sink(unit, results); });
+  };
+}
+
+/// The body of run_units and run_atlas_units: `compute(queue)` on every thread, each finished
+/// unit through `stage` and then, under the writer lock, its second stage, and the first
+/// exception anywhere rethrown after the region.
 template <class Queue, class Result, class Compute>
 void run_units_with(const Sweep& sweep, int threads, const ChunkLayout& layout, const std::vector<std::size_t>& todo,
-                    const std::function<bool()>& stop,
-                    const std::function<void(std::size_t, std::span<const Result>)>& sink, const Compute& compute) {
+                    const std::function<bool()>& stop, const StagedSink<Result>& stage, const Compute& compute) {
   std::exception_ptr failure;  // the first exception of any thread, rethrown after the region
   std::atomic<bool> failed{false};
   const auto record_failure = [&] {
@@ -158,11 +174,20 @@ void run_units_with(const Sweep& sweep, int threads, const ChunkLayout& layout, 
   };
   const std::function<bool()> halt = [&] { return failed.load(std::memory_order_relaxed) || stop(); };
   const typename SharedUnits<Result>::Sink locked_sink = [&](std::size_t unit, std::span<const Result> results) {
+    if (failed.load()) return;
+    std::function<void()> write;
+    try {
+      write = stage(unit, results);  // outside the lock
+    } catch (...) {
+      record_failure();
+      return;
+    }
+    if (!write) return;
 #pragma omp critical(slipsweep_writer)
     {
       if (!failed.load()) {
         try {
-          sink(unit, results);
+          write();
         } catch (...) {
           record_failure();
         }
@@ -187,19 +212,22 @@ void run_units_with(const Sweep& sweep, int threads, const ChunkLayout& layout, 
   if (failure) std::rethrow_exception(failure);
 }
 
+void run_engine(EngineKind engine, const RunOptions& options, RunQueue& queue) {
+  if (engine == EngineKind::batch) run_batch(options, queue);
+  else run_scalar(options, queue);
+}
+
 }  // namespace
 
 void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLayout& layout,
                const std::vector<std::size_t>& todo, const std::function<bool()>& stop, const UnitSink& sink) {
-  run_units_with<RunQueue, RunResult>(sweep, threads, layout, todo, stop, sink, [&](RunQueue& queue) {
-    if (engine == EngineKind::batch) run_batch(sweep.options, queue);
-    else run_scalar(sweep.options, queue);
-  });
+  run_units_with<RunQueue, RunResult>(sweep, threads, layout, todo, stop, locked_only(sink),
+                                      [&](RunQueue& queue) { run_engine(engine, sweep.options, queue); });
 }
 
 void run_atlas_units(const Sweep& grid, int threads, const ChunkLayout& layout, const std::vector<std::size_t>& todo,
                      const std::function<bool()>& stop, const AtlasUnitSink& sink, EngineKind engine) {
-  run_units_with<FixedPointQueue, FixedPointResult>(grid, threads, layout, todo, stop, sink,
+  run_units_with<FixedPointQueue, FixedPointResult>(grid, threads, layout, todo, stop, locked_only(sink),
                                                     [&](FixedPointQueue& queue) {
                                                       find_fixed_points(grid.options, grid.fixed_points, queue,
                                                                         engine == EngineKind::batch);
@@ -325,20 +353,27 @@ SweepSummary stream_units(ResultFile& file, const RunnerOptions& options, std::s
 }
 
 SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions& options) {
+  if (!file.schema().kind().empty()) throw std::logic_error("run_sweep: basin results for a file of another schema");
   std::array<std::uint64_t, kOutcomeCount> outcome_counts{};
   std::uint64_t rk4_steps = 0;
   SweepSummary summary = stream_units(
       file, options, sweep.cell_count(), [&](const auto& todo, const auto& stop, const auto& written) {
-        run_units(sweep, options.engine, options.threads, file.layout(), todo, stop,
-                  [&](std::size_t unit, std::span<const RunResult> results) {
-                    const auto t_write = std::chrono::steady_clock::now();
-                    file.write_unit(unit, results);
-                    for (const RunResult& r : results) {
-                      ++outcome_counts[static_cast<std::size_t>(r.outcome)];
-                      rk4_steps += r.steps;
-                    }
-                    written(results.size(), t_write);
-                  });
+        // A unit's records are packed and compressed on the thread that finished it, outside
+        // the writer lock; only the HDF5 writes of its bytes are one thread at a time.
+        const StagedSink<RunResult> stage = [&](std::size_t unit, std::span<const RunResult> results) {
+          auto encoded = std::make_shared<EncodedUnit>(file.encode_unit(unit, basin_columns(results)));
+          return std::function<void()>([&, encoded, results] {
+            const auto t_write = std::chrono::steady_clock::now();
+            file.write_encoded(std::move(*encoded));
+            for (const RunResult& r : results) {
+              ++outcome_counts[static_cast<std::size_t>(r.outcome)];
+              rk4_steps += r.steps;
+            }
+            written(results.size(), t_write);
+          });
+        };
+        run_units_with<RunQueue, RunResult>(sweep, options.threads, file.layout(), todo, stop, stage,
+                                            [&](RunQueue& queue) { run_engine(options.engine, sweep.options, queue); });
       });
   summary.outcome_counts = outcome_counts;
   summary.rk4_steps = rk4_steps;

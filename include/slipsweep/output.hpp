@@ -67,6 +67,29 @@ struct FinishTimes {
   double publish = 0.0;  ///< closing, renaming to the output and removing the partial file
 };
 
+namespace h5 {
+struct StoredChunk;
+}
+
+/// The records of one work unit of a ResultFile, encoded as the file stores them
+/// (ResultFile::encode_unit: the datasets' filters applied in memory), to be written by
+/// ResultFile::write_encoded. Made on any thread.
+class EncodedUnit {
+ public:
+  EncodedUnit();
+  ~EncodedUnit();
+  EncodedUnit(EncodedUnit&&) noexcept;
+  EncodedUnit& operator=(EncodedUnit&&) noexcept;
+  std::size_t unit() const { return unit_; }
+
+ private:
+  friend class ResultFile;
+  std::size_t unit_ = 0;
+  Columns columns_;
+  std::unique_ptr<h5::StoredChunk> stored_;  ///< nullptr for 0 axes (written through HDF5)
+  std::uint64_t checksum_ = 0;
+};
+
 /// A result file being written: its records follow `schema` (default: basin results). Every
 /// file of every schema goes through the same protocol.
 class ResultFile {
@@ -114,6 +137,14 @@ class ResultFile {
   /// little-endian bytes of each field's part of the unit, in schema order) go to disk at the
   /// next flush(). Not thread-safe: call from one thread at a time.
   void write_columns(std::size_t unit, const Columns& columns);
+  /// The first half of write_columns: `columns` of work unit `unit` checked and encoded (shuffle
+  /// and deflate, as the datasets' filters do, and the checksum). Touches nothing that the
+  /// writing thread changes: any number of threads may call it, also while write_encoded runs,
+  /// so that the compression of one unit does not wait for the writes of others.
+  EncodedUnit encode_unit(std::size_t unit, Columns columns) const;
+  /// The second half of write_columns: write the unit that encode_unit() made. Not thread-safe
+  /// (one thread at a time, as write_columns).
+  void write_encoded(EncodedUnit&& encoded);
   /// write_columns of basin results (basin_columns; the file must have the basin schema).
   void write_unit(std::size_t unit, std::span<const RunResult> results);
   /// Checkpoint: flush the data written so far, then write the done flags and checksums of the
