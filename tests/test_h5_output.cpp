@@ -11,6 +11,7 @@
 #include <atomic>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <condition_variable>
 #include <csignal>
 #include <cstdint>
 #include <cstring>
@@ -18,8 +19,10 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <mutex>
 #include <numbers>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "../src/h5_result.hpp"  // the protocol layer below ResultFile (ChunkSource, sync_file)
@@ -1715,4 +1718,57 @@ TEST_CASE("h5: the atlas's canonical file written while it runs has the bytes of
     file.finish_records();
   }
   CHECK(file_bytes(resumed) == file_bytes(early));
+}
+
+TEST_CASE("ResultFile: chunks encoded on several threads while another writes them give the bytes of write_unit",
+          "[h5]") {
+  // encode_unit() is what runner_parallel.cpp calls outside its writer lock: here four threads
+  // encode the units of a 3-D grid while this thread writes each as it arrives (write_encoded);
+  // the file must be the one that write_unit() in unit order makes, byte for byte.
+  TempDir tmp;
+  const Sweep sweep = cube_sweep(kCubeJson);
+  const std::string serial = tmp.file("serial.h5"), threaded = tmp.file("threaded.h5");
+  {
+    ResultFile file = ResultFile::create(serial, sweep, false, 4);
+    for (std::size_t u = 0; u < file.layout().units.size(); ++u) write_unit(file, u);
+    file.finish();
+  }
+  {
+    ResultFile file = ResultFile::create(threaded, sweep, false, 4);
+    const std::size_t units = file.layout().units.size();
+    REQUIRE(units > 8);
+    std::mutex m;
+    std::condition_variable ready;
+    std::vector<EncodedUnit> arrived;
+    std::atomic<std::size_t> next{0};
+    std::vector<std::thread> workers;
+    for (int t = 0; t < 4; ++t)
+      workers.emplace_back([&] {
+        // Units from the back: they arrive out of order.
+        for (std::size_t k; (k = next++) < units;) {
+          const std::size_t unit = units - 1 - k;
+          const WorkUnit u = file.layout().units[unit];
+          std::vector<RunResult> rs;
+          for (std::size_t f = u.begin; f < u.end; ++f) rs.push_back(synthetic(f));
+          EncodedUnit e = file.encode_unit(unit, basin_columns(rs));
+          CHECK(e.unit() == unit);
+          const std::lock_guard<std::mutex> lock(m);
+          arrived.push_back(std::move(e));
+          ready.notify_one();
+        }
+      });
+    for (std::size_t written = 0; written < units; ++written) {
+      std::unique_lock<std::mutex> lock(m);
+      ready.wait(lock, [&] { return !arrived.empty(); });
+      EncodedUnit e = std::move(arrived.back());
+      arrived.pop_back();
+      lock.unlock();
+      file.write_encoded(std::move(e));
+    }
+    for (std::thread& w : workers) w.join();
+    CHECK(file.done() == std::vector<std::uint8_t>(units, 1));
+    CHECK_THROWS_AS(file.encode_unit(units, Columns{}), std::out_of_range);
+    file.finish();
+  }
+  CHECK(file_bytes(threaded) == file_bytes(serial));
 }
