@@ -400,20 +400,20 @@ EncodedUnit ResultFile::encode_unit(std::size_t unit, Columns columns) const {
                                 " cells, got " + std::to_string(columns.cells) + " records");
   // The chunk is encoded once, here (on the calling thread, with its own z_stream), and its
   // bytes go to the partial file and to the early canonical copy. Only the grid and the schema
-  // are read: both are fixed from the file's opening on.
+  // are read (zlib, no HDF5): both are fixed from the file's opening on.
   EncodedUnit e;
   e.unit_ = unit;
   const h5::Slab slab = h5::unit_slab(m.grid, unit);
   if (!slab.start.empty()) {  // (0 axes: scalar fields, written through HDF5 by write_encoded)
     e.stored_ = std::make_unique<h5::StoredChunk>();
     std::vector<unsigned char> buf;
-    h5::with_path(m.partial, [&] {
-      try {
-        e.checksum_ = h5::encode_stored(m.schema, m.grid, slab, columns, *e.stored_, buf);
-      } catch (const RuntimeError& err) {
-        throw RuntimeError(std::string(err.what()) + " (work unit " + std::to_string(unit) + ")");
-      }
-    });
+    // No HDF5 call here, not even with_path's quiet(): the library is not thread-safe, and
+    // another thread may be inside it (write_encoded).
+    try {
+      e.checksum_ = h5::encode_stored(m.schema, m.grid, slab, columns, *e.stored_, buf);
+    } catch (const RuntimeError& err) {
+      throw RuntimeError(m.partial + ": " + err.what() + " (work unit " + std::to_string(unit) + ")");
+    }
   }
   e.columns_ = std::move(columns);
   return e;
