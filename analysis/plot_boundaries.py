@@ -4,7 +4,8 @@
 Two modes:
   plot_boundaries.py results/boundaries_5ms_boundaries.h5 -o bounds.png [--atlas ATLAS.h5]
       every boundary in the plane (row axis, last axis), marker by kind (flip, fold, graze,
-      end), the stable intervals as bars; with --atlas, over the atlas map of the same sweep
+      end), the existence limits of the outer axis (from the file's summary) as dotted lines;
+      with --atlas, over the atlas map of the same sweep
       (cells with a stable fixed point shaded). Needs one other axis (a 2-axis sweep).
   plot_boundaries.py results/boundaries_5ms_boundaries.h5 -o bif.png --row 2
       the bifurcation diagram of one row: fixed-point apex height against the last axis, stable
@@ -71,6 +72,13 @@ def read_rows(f, others):
     return recs, b
 
 
+def read_existence(f):
+    """The existence limits of a complete file of a 2-axis sweep (its `summary` attribute's
+    existence_limits: value, row_lo, row_hi, stable_above), or [] when the file has none."""
+    summary = json.loads(text(f.attrs.get("summary", "{}")) or "{}")
+    return summary.get("existence_limits", [])
+
+
 def build_parser():
     p = cli.ArgumentParser(description="Plot the boundaries of `slipsweep boundaries`: over the plane of "
                                        "the sweep, or one row's bifurcation diagram (--row).")
@@ -96,6 +104,7 @@ def main():
         recs, b = read_rows(f, others)
         value, kind, height = recs["value"], recs["kind"], recs["apex_height"]
         row_values = {n: recs[n] for n in others}
+        limits = read_existence(f)
     fig = fig_out.new_figure(args, (8.0, 6.0))
     ax = fig.subplots()
     xlabel = f"{param} [{units}]" if units else param
@@ -136,9 +145,12 @@ def main():
             s = kind == k
             if s.any():
                 ax.plot(value[s], row_values[yname][s], m, color=c, label=f"{k} ({int(s.sum())})", ms=5)
+        for i, e in enumerate(limits):
+            ax.axhline(e["value"], ls=":", color="#8c564b", label="existence limit" if i == 0 else None)
         ax.set_ylabel(yname)
         title = f"stability boundaries along {param}"
         stats = {k: int((kind == k).sum()) for k in MARKERS}
+        stats["existence"] = [e["value"] for e in limits]
     ax.set_xlabel(xlabel)
     ax.legend(loc="best")
     fig_out.suptitle(fig, args.title or title)

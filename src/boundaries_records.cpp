@@ -6,10 +6,12 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <memory>
 #include <stdexcept>
 
 #include "slipsweep/atlas.hpp"
 #include "slipsweep/boundaries.hpp"
+#include "boundaries_row.hpp"
 
 namespace slipsweep {
 
@@ -56,13 +58,27 @@ void put(Columns& c, std::size_t f, std::size_t i, T v) {
   std::memcpy(c.data[f].data() + i * sizeof(T), &v, sizeof v);
 }
 
+/// The summary of a boundaries file. Its units come in unit order (one row each), so that once
+/// every row of a 2-axis grid is in, the existence limits follow from the rows' stable intervals
+/// and the grid (solving trial rows: existence_limits): the summary of a complete file, of one
+/// run, resumed or merged from shards alike, holds them.
 class BoundaryTotals final : public RecordSummary {
  public:
+  explicit BoundaryTotals(std::shared_ptr<const Sweep> grid) : grid_(std::move(grid)) {}
   void add(const Columns& unit) override {
-    for (const RowBoundaries& r : boundary_rows(unit)) totals.add(r);
+    for (const RowBoundaries& r : boundary_rows(unit)) totals.add(r), has_stable_.push_back(!r.stable.empty());
   }
-  std::string json() const override { return totals.json(); }
+  std::string json() const override {
+    std::string s = totals.json();
+    if (!grid_ || grid_->axes.size() != 2 || has_stable_.size() != grid_->axes.front().values.size()) return s;
+    s.pop_back();  // the closing brace
+    return s + ", \"existence_limits\": " + existence_json(existence_limits(*grid_, has_stable_, 0)) + "}";
+  }
   BoundarySummary totals;
+
+ private:
+  std::shared_ptr<const Sweep> grid_;
+  std::vector<char> has_stable_;
 };
 
 }  // namespace
@@ -109,7 +125,7 @@ RecordSchema boundaries_schema(const Sweep& rows, const Axis& last) {
   s.model_conventions = kBoundariesConventions;
   s.attributes = {{"kind", kBoundariesKind}, {"param", last.name}, {"param_units", last.units}};
   s.command = "boundaries";
-  s.new_summary = [] { return std::make_unique<BoundaryTotals>(); };
+  s.new_summary = [] { return std::make_unique<BoundaryTotals>(nullptr); };  // boundaries_setup adds the grid
   return s;
 }
 
@@ -208,6 +224,18 @@ void BoundarySummary::add(const RowBoundaries& r) {
   strides += r.strides, rk4_steps += r.steps;
 }
 
+std::string existence_json(const std::vector<ExistenceLimit>& limits) {
+  std::string s = "[";
+  char b[160];
+  for (std::size_t i = 0; i < limits.size(); ++i) {
+    const ExistenceLimit& e = limits[i];
+    std::snprintf(b, sizeof b, "%s{\"value\": %.17g, \"row_lo\": %.17g, \"row_hi\": %.17g, \"stable_above\": %s}",
+                  i ? ", " : "", e.value, e.row_lo, e.row_hi, e.stable_above ? "true" : "false");
+    s += b;
+  }
+  return s + "]";
+}
+
 std::string BoundarySummary::json() const {
   std::string s = "{\"rows\": " + std::to_string(rows) + ", \"rows_with_stable_interval\": " +
                   std::to_string(stable_rows) + ", \"boundaries\": " + std::to_string(boundaries) + ", \"by_kind\": {";
@@ -245,6 +273,8 @@ BoundarySetup boundaries_setup(const Sweep& sweep) {
   s.rows = grid;
   s.rows.axes.pop_back();
   s.schema = boundaries_schema(s.rows, last);
+  const auto grid_copy = std::make_shared<const Sweep>(s.grid);
+  s.schema.new_summary = [grid_copy] { return std::make_unique<BoundaryTotals>(grid_copy); };
   return s;
 }
 

@@ -4,12 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <span>
 #include <vector>
 
 #include "slipsweep/boundaries.hpp"
 #include "slipsweep/fixedpoints.hpp"
+#include "fixedpoint_search.hpp"
 
 namespace slipsweep {
 
@@ -27,10 +29,25 @@ RowBoundaries solve_row(const Sweep& grid, std::size_t row, std::span<const Fixe
 /// The same for a row of non-conservative cells, on the 2-D map P(y, vx) (boundaries_2d.cpp).
 RowBoundaries solve_row_2d(const Sweep& grid, std::size_t row, std::span<const FixedPointResult> seeds);
 
+/// The same as coroutines whose strides come from the scheduler `s` (solve_row and solve_row_2d
+/// run them on the scalar engine; the rows of a command run them side by side on the batch
+/// engine): the row's boundaries into `out`. `seeds` must outlive the task.
+search::Task solve_row_task(search::Scheduler& s, const Sweep& grid, std::size_t row,
+                            std::span<const FixedPointResult> seeds, RowBoundaries& out);
+search::Task solve_row_2d_task(search::Scheduler& s, const Sweep& grid, std::size_t row,
+                               std::span<const FixedPointResult> seeds, RowBoundaries& out);
+
+/// Run the task that `make(s)` returns to its end on a scheduler of its own, strides on the
+/// scalar engine (one after another) or the batch engine.
+void run_task(const Sweep& grid, const std::function<search::Task(search::Scheduler&)>& make, bool batched = false);
+
 /// The existence limits along the outer axis of a 2-axis grid whose rows are `rows`; each trial
 /// row's seeds on `threads` threads.
 std::vector<ExistenceLimit> existence_limits(const Sweep& grid, const std::vector<RowBoundaries>& rows,
                                              int threads = 1);
+/// The same from the rows' "has a stable interval" flags (in row order). A result is computed
+/// once per process for a grid and flags (the file's summary and the report share it).
+std::vector<ExistenceLimit> existence_limits(const Sweep& grid, const std::vector<char>& has_stable, int threads = 1);
 
 /// The cells `cells` of `grid` for the atlas search of seeds, the results by position.
 class RowSeedQueue final : public FixedPointQueue {
@@ -72,17 +89,26 @@ void add_stable_runs(const std::vector<RunItem>& items, double span, double l0, 
 /// Sort the boundaries and bifurcations by value and merge the stable intervals into their union.
 void finish_row(RowBoundaries& out);
 
-/// Root of f by the Illinois method in [a, b] (f(a) f(b) < 0) to |b - a| <= tol; NaN when an
-/// evaluation fails (f(x, v) returns false). The 1-D and the 2-D rows locate their events with it.
+/// Root of f by the Illinois method in [a, b] (f(a) f(b) < 0) to |b - a| <= tol, into `root`;
+/// NaN when an evaluation fails. f(x, v, ok) is a task that sets v and ok (false: it failed).
+/// The 1-D and the 2-D rows locate their events with it.
 template <class F>
-double illinois(F&& f, double a, double fa, double b, double fb, double tol) {
+search::Task illinois(search::Scheduler& s, F& f, double a, double fa, double b, double fb, double tol, double& root) {
   int side = 0;
   for (int it = 0; it < 200 && std::abs(b - a) > tol; ++it) {
     double m = (a * fb - b * fa) / (fb - fa);
     if (!(m > std::min(a, b) && m < std::max(a, b))) m = 0.5 * (a + b);
-    double fm;
-    if (!f(m, fm)) return std::numeric_limits<double>::quiet_NaN();
-    if (fm == 0) return m;
+    double fm = 0;
+    bool ok = false;
+    { search::Task sub = f(m, fm, ok); co_await search::Call{s, sub}; }
+    if (!ok) {
+      root = std::numeric_limits<double>::quiet_NaN();
+      co_return;
+    }
+    if (fm == 0) {
+      root = m;
+      co_return;
+    }
     if ((fm < 0) == (fa < 0)) {
       a = m, fa = fm;
       if (side == -1) fb *= 0.5;
@@ -93,7 +119,7 @@ double illinois(F&& f, double a, double fa, double b, double fb, double tol) {
       side = +1;
     }
   }
-  return 0.5 * (a + b);
+  root = 0.5 * (a + b);
 }
 
 /// The values of the other axes (all but the last) of row `row`.

@@ -6,11 +6,13 @@
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <functional>
 #include <mutex>
 #include <thread>
 
 #include "boundaries_row.hpp"
 #include "slipsweep/boundaries.hpp"
+#include "slipsweep/batch.hpp"
 #include "slipsweep/output.hpp"
 
 namespace slipsweep {
@@ -27,11 +29,48 @@ int thread_count(int threads) {
   return threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
 
-/// Solve the rows `rows` (in that order, drawn by `threads` threads from one cursor, a few
-/// consecutive rows at a time whose seeds are searched together): done(i, r) is called for row
-/// rows[i] from the thread that solved it (concurrently: the caller locks). `stop(i)` is polled
-/// before row rows[i] is drawn, in order: true stops the drawing. The first exception is
-/// rethrown once every thread has stopped.
+using search::Scheduler;
+using search::Task;
+
+/// No cells: the schedulers of the rows run root tasks only.
+struct NoCells final : FixedPointQueue {
+  bool next(std::size_t&, ModelParams&) override { return false; }
+  void done(std::size_t, const FixedPointResult&) override {}
+};
+
+/// The row `row` of the setup as one task: the atlas search of its cells (child searches side
+/// by side, the same bits as the atlas's: a search sees only its own strides), then its
+/// continuation; the result goes to report(i, ...).
+Task row_task(Scheduler& s, const Sweep& grid, std::size_t row, bool two_d, std::size_t i,
+              const std::function<void(std::size_t, RowBoundaries&&)>& report) {
+  const std::size_t n = grid.axes.back().values.size();
+  std::vector<ApexMap> maps;
+  maps.reserve(n);  // the searches refer to their maps and results
+  std::vector<FixedPointResult> seeds(n);
+  std::vector<Task> cells;
+  for (std::size_t j = 0; j < n; ++j) {
+    const ApexMap& map = maps.emplace_back(grid.cell_params(row * n + j), grid.options);
+    cells.push_back(map.conservative() ? search::search_1d(s, map, grid.fixed_points, seeds[j])
+                                       : search::search_2d(s, map, grid.fixed_points, seeds[j]));
+  }
+  co_await search::All{s, cells};
+  cells.clear();
+  RowBoundaries r;
+  const std::span<const FixedPointResult> mine(seeds);
+  {
+    search::Task sub = two_d ? solve_row_2d_task(s, grid, row, mine, r) : solve_row_task(s, grid, row, mine, r);
+    co_await search::Call{s, sub};
+  }
+  r.two_dimensional = two_d;
+  report(i, std::move(r));
+}
+
+/// Solve the rows `rows` (drawn in that order from one cursor by `threads` threads): each thread
+/// runs one scheduler on the batch engine, which takes the next row whenever its lanes would
+/// idle, so that the seeds and the continuations of many rows fill the lanes together.
+/// done(i, r) is called for row rows[i] from the thread that solved it (concurrently: the caller
+/// locks). `stop(i)` is polled before row rows[i] is drawn, in order: true stops the drawing.
+/// The first exception is rethrown once every thread has stopped.
 template <class Done, class Stop>
 void solve_rows(const BoundarySetup& s, const std::vector<std::size_t>& rows, int threads, Done&& done, Stop&& stop) {
   const std::size_t n = std::min<std::size_t>(rows.size(), std::size_t(thread_count(threads)));
@@ -39,34 +78,28 @@ void solve_rows(const BoundarySetup& s, const std::vector<std::size_t>& rows, in
   std::exception_ptr error;
   std::atomic<bool> failed{false};
   std::mutex draw_mutex;
+  const std::function<void(std::size_t, RowBoundaries&&)> report = [&](std::size_t i, RowBoundaries&& r) {
+    done(i, std::move(r));
+  };
   std::vector<std::thread> pool;
   for (std::size_t t = 0; t < n; ++t)
     pool.emplace_back([&] {
-      for (;;) {
-        std::vector<std::size_t> block;  // indices into rows
-        {
-          const std::lock_guard<std::mutex> lock(draw_mutex);
-          // up to 4 rows, fewer near the end so that every thread keeps some
-          const std::size_t take = std::clamp<std::size_t>((rows.size() - next) / (2 * n), 1, 4);
-          while (block.size() < take && next < rows.size() && !failed && !stop(next)) block.push_back(next++);
-        }
-        if (block.empty()) return;
-        try {
-          std::vector<std::size_t> which;
-          for (std::size_t i : block) which.push_back(rows[i]);
-          const std::vector<FixedPointResult> seeds = row_seeds(s.grid, which);
-          const std::size_t m = s.grid.axes.back().values.size();
-          for (std::size_t k = 0; k < block.size(); ++k) {
-            const std::size_t row = which[k];
-            const std::span<const FixedPointResult> mine(seeds.data() + k * m, m);
-            RowBoundaries r = s.two_d[row] ? solve_row_2d(s.grid, row, mine) : solve_row(s.grid, row, mine);
-            r.two_dimensional = s.two_d[row] != 0;
-            done(block[k], std::move(r));
+      try {
+        NoCells none;
+        Scheduler sched(s.grid.options, s.grid.fixed_points, none);
+        sched.set_roots([&](Scheduler& sc) {
+          std::size_t i;
+          {
+            const std::lock_guard<std::mutex> lock(draw_mutex);
+            if (next >= rows.size() || failed || stop(next)) return false;
+            i = next++;
           }
-        } catch (...) {
-          if (!failed.exchange(true)) error = std::current_exception();
-          return;
-        }
+          sc.spawn(row_task(sc, s.grid, rows[i], s.two_d[rows[i]] != 0, i, report));
+          return true;
+        });
+        run_strides_batch(s.grid.options, sched);
+      } catch (...) {
+        if (!failed.exchange(true)) error = std::current_exception();
       }
     });
   for (std::thread& t : pool) t.join();
@@ -74,6 +107,20 @@ void solve_rows(const BoundarySetup& s, const std::vector<std::size_t>& rows, in
 }
 
 }  // namespace
+
+void run_task(const Sweep& grid, const std::function<search::Task(search::Scheduler&)>& make, bool batched) {
+  NoCells none;
+  Scheduler s(grid.options, grid.fixed_points, none);
+  bool started = false;
+  s.set_roots([&](Scheduler& sc) {
+    if (started) return false;
+    started = true;
+    sc.spawn(make(sc));
+    return true;
+  });
+  if (batched) run_strides_batch(grid.options, s);
+  else run_strides_scalar(grid.options, s);
+}
 
 namespace {
 

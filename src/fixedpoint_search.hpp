@@ -15,6 +15,7 @@
 #include <coroutine>
 #include <deque>
 #include <exception>
+#include <functional>
 #include <limits>
 #include <list>
 #include <utility>
@@ -117,7 +118,8 @@ class [[nodiscard]] Task {
 
 struct Promise {
   Scheduler* scheduler = nullptr;  ///< set before the first resume
-  Promise* parent = nullptr;       ///< the search waiting for this one (nullptr: a cell's search)
+  Promise* parent = nullptr;       ///< the search waiting for this one (nullptr: a cell's search or a root)
+  bool root = false;               ///< a root task (Scheduler::spawn), not a cell's search
   std::size_t waiting = 0;         ///< strides or child searches still outstanding
   std::exception_ptr error;
 
@@ -154,11 +156,22 @@ class Scheduler final : public StrideQueue {
   }
   void cell_search_ended(Promise* p) { ended_.push_back(p); }
 
+  /// Root tasks besides the cells (e.g. the rows of `boundaries`, which search their cells as
+  /// child searches and then follow their branches): `more(s)` is called when no stride is asked
+  /// for and no cell is left, and either spawns a root task (true) or has none left (false). A
+  /// root task reports its own result; it is destroyed when it ends, its error rethrown.
+  void set_roots(std::function<bool(Scheduler&)> more) { more_ = std::move(more); }
+  void spawn(Task t) {
+    roots_.push_back(std::move(t));
+    roots_.back().handle().promise().root = true;
+    ready(roots_.back().handle());
+  }
+
   bool next(std::size_t& id, ModelParams& params) override {
     for (;;) {
       run_ready();
       if (!requests_.empty()) break;
-      if (!start_cell()) return false;  // no stride asked for and no cell left
+      if (!start_cell() && !(more_ && more_(*this))) return false;  // no stride asked for, no cell or root left
     }
     const Pending r = requests_.front();
     requests_.pop_front();
@@ -194,6 +207,7 @@ class Scheduler final : public StrideQueue {
 
   bool start_cell();
   void run_ready();
+  void end_root(Promise* p);
 
   const RunOptions& options_;
   const FixedPointOptions& fp_options_;
@@ -204,6 +218,8 @@ class Scheduler final : public StrideQueue {
   std::deque<Handle> ready_;      // searches to resume
   std::vector<Promise*> ended_;   // cell searches that reached their end
   std::list<Cell> running_;       // cells whose search is in flight
+  std::function<bool(Scheduler&)> more_;  // the source of root tasks (none: cells only)
+  std::list<Task> roots_;         // root tasks in flight
 };
 
 inline void Promise::Final::await_suspend(Handle h) noexcept {
@@ -235,6 +251,23 @@ struct Round {
     for (Evaluation& e : evals) s.request(&e, &h.promise());
   }
   void await_resume() const noexcept {}
+};
+
+/// co_await: one child task (a coroutine called as a function); rethrows its error. The task is
+/// a named local of the caller (`Task sub = f(...); co_await Call{s, sub};`), not a temporary of
+/// the co_await expression.
+struct Call {
+  Scheduler& s;
+  Task& task;
+  bool await_ready() const noexcept { return false; }
+  void await_suspend(Handle h) {
+    h.promise().waiting = 1;
+    task.handle().promise().parent = &h.promise();
+    s.ready(task.handle());
+  }
+  void await_resume() const {
+    if (task.handle().promise().error) std::rethrow_exception(task.handle().promise().error);
+  }
 };
 
 /// co_await: child searches, run side by side; resumes once all ended (rethrowing the first error).

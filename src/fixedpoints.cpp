@@ -77,6 +77,10 @@ void Scheduler::run_ready() {
     ready_.pop_front();
     h.resume();
     for (Promise* p : ended_) {
+      if (p->root) {
+        end_root(p);
+        continue;
+      }
       const auto it = std::find_if(running_.begin(), running_.end(),
                                    [&](const Cell& c) { return &c.task.handle().promise() == p; });
       const std::exception_ptr error = p->error;
@@ -92,6 +96,16 @@ void Scheduler::run_ready() {
       cells_.done(id, result);
     }
     ended_.clear();
+  }
+}
+
+void Scheduler::end_root(Promise* p) {
+  const auto it = std::find_if(roots_.begin(), roots_.end(), [&](const Task& t) { return &t.handle().promise() == p; });
+  const std::exception_ptr error = p->error;
+  roots_.erase(it);
+  if (error) {
+    ended_.clear();
+    std::rethrow_exception(error);
   }
 }
 

@@ -152,13 +152,31 @@ class BoundariesCommand(testlib.TempDirCase):
         self.assertTrue(6300 < float(value) < 6600)
         self.assertTrue(all(v == "nan" for v in (y, vx, mr, mi)))
         self.assertEqual(rows[-1], limits[0])  # after the boundary records
-        # the HDF5 result file holds the rows; the limit is in the report of the run that computed them
+        # the HDF5 result file holds the rows, and its summary the limit: the CSV's bits, the report's
         r = testlib.slipsweep("boundaries", sweep, "-o", out_h5, "--quiet", "--force")
         self.assert_ok(r)
         self.assertIn(f"k: a stable interval of gamma_td_deg exists above k = {float(value):.9g}", r.stdout)
         with h5py.File(out_h5, "r") as f:
-            self.assertNotIn("existence", f)
             self.assertEqual(list(f["interval_count"][()] > 0), [False, False, True, True])
+            summary = json.loads(f.attrs["summary"])
+        self.assertEqual(summary["existence_limits"],
+                         [{"value": float(value), "row_lo": 6300.0, "row_hi": 6600.0, "stable_above": True}])
+        # shards (neither has the limit: each lacks rows) merge to the same bytes, the limit included
+        shards = self.path("exist_sharded.h5")
+        for i in range(2):
+            self.assert_ok(testlib.slipsweep("boundaries", sweep, "-o", shards, "--shard", f"{i}/2", "--quiet"))
+            with h5py.File(self.path(f"exist_sharded.shard-{i}-of-2.h5"), "r") as f:
+                self.assertNotIn("existence_limits", json.loads(f.attrs.get("summary", "{}")))
+        self.assert_ok(testlib.slipsweep("merge", "--sweep", sweep, "--shards", 2, "--boundaries", "-o", shards))
+        with open(out_h5, "rb") as a, open(shards, "rb") as b:
+            self.assertEqual(a.read(), b.read())
+        # the plane's plot reads the limit back
+        plot = os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "analysis", "plot_boundaries.py")
+        r = testlib.run([testlib.sys.executable, plot, out_h5, "-o", self.path("exist.png"), "--stats-json",
+                         self.path("exist.json.stats")])
+        self.assert_ok(r)
+        with open(self.path("exist.json.stats")) as f:
+            self.assertEqual(json.load(f)["existence"], [float(value)])
 
     def test_existing_output_refused_without_force(self):
         out = self.path("exists.csv")

@@ -17,8 +17,11 @@
 /// follows the 1-D map P_E, a row of non-conservative cells the 2-D map P(y, vx) (there the
 /// multipliers are the eigenvalues of DP, and flip / fold / neimark_sacker are the zeros of
 /// det(DP + I), det(DP - I) and det DP - 1 along the branch); a row that mixes both is refused.
-/// Each row runs on one thread with the scalar engine (its seeds on the batch engine, searched
-/// a few rows at a time); a row's result does not depend on the thread count.
+/// Each row is one coroutine on the batch engine: the atlas search of its cells, then the
+/// continuation and the location of events, asking for its strides (rounds of independent ones:
+/// the differences of a derivative, a multiplier) from the scheduler of its thread, which keeps
+/// the lanes full with the strides of many rows; a row's result does not depend on the thread
+/// count nor on the rows it ran beside (a stride's outcome is the scalar engine's bits).
 
 #include <cstdint>
 #include <string>
@@ -71,7 +74,7 @@ struct RowBoundaries {
   /// of stable fixed points changes there (stable_above is meaningless: false), ascending value.
   std::vector<Boundary> bifurcations;
   std::vector<StableInterval> stable;     ///< the union of the stable segments, ascending
-  std::uint64_t strides = 0;              ///< strides spent by the continuation
+  std::uint64_t strides = 0;              ///< strides spent by the continuation (every stride of a round)
   std::uint64_t steps = 0;                ///< RK4 steps: the seeds' atlas search and the continuation
   bool two_dimensional = false;           ///< the row followed the 2-D map P(y, vx) (else P_E)
 };
@@ -147,8 +150,13 @@ RecordSchema boundaries_schema(const Sweep& rows, const Axis& last);
 Columns boundary_columns(std::span<const RowBoundaries> rows);
 std::vector<RowBoundaries> boundary_rows(const Columns& columns);
 
+/// The existence limits as JSON: [{"value": v, "row_lo": a, "row_hi": b, "stable_above": true}, ...]
+/// (numbers to 17 digits: they read back to the same doubles).
+std::string existence_json(const std::vector<ExistenceLimit>& limits);
+
 /// Totals of a boundaries file (its `summary` attribute): rows, rows with a stable interval,
-/// boundaries by kind, strides and RK4 steps.
+/// boundaries by kind, strides and RK4 steps; the summary of a complete file of a 2-axis sweep
+/// also holds its existence limits (`existence_limits`, existence_json's form).
 struct BoundarySummary {
   std::uint64_t rows = 0, stable_rows = 0, boundaries = 0, strides = 0, rk4_steps = 0;
   std::uint64_t by_kind[6] = {};  ///< per BoundaryKind
