@@ -37,6 +37,14 @@ search::Task solve_row_task(search::Scheduler& s, const Sweep& grid, std::size_t
 search::Task solve_row_2d_task(search::Scheduler& s, const Sweep& grid, std::size_t row,
                                std::span<const FixedPointResult> seeds, RowBoundaries& out);
 
+/// The rows `rows` of `s` as `slipsweep boundaries` solves them: on `threads` threads, each a
+/// batch-engine scheduler that draws the next row whenever its lanes would idle. done(i, r)
+/// receives row rows[i] (from the thread that solved it: concurrently); stop(i), polled before
+/// rows[i] is drawn, stops the drawing. The first exception is rethrown at the end.
+void solve_rows_batch(const BoundarySetup& s, const std::vector<std::size_t>& rows, int threads,
+                      const std::function<void(std::size_t, RowBoundaries&&)>& done,
+                      const std::function<bool(std::size_t)>& stop);
+
 /// Run the task that `make(s)` returns to its end on a scheduler of its own, strides on the
 /// scalar engine (one after another) or the batch engine.
 void run_task(const Sweep& grid, const std::function<search::Task(search::Scheduler&)>& make, bool batched = false);

@@ -108,6 +108,12 @@ void solve_rows(const BoundarySetup& s, const std::vector<std::size_t>& rows, in
 
 }  // namespace
 
+void solve_rows_batch(const BoundarySetup& s, const std::vector<std::size_t>& rows, int threads,
+                      const std::function<void(std::size_t, RowBoundaries&&)>& done,
+                      const std::function<bool(std::size_t)>& stop) {
+  solve_rows(s, rows, threads, done, stop);
+}
+
 void run_task(const Sweep& grid, const std::function<search::Task(search::Scheduler&)>& make, bool batched) {
   NoCells none;
   Scheduler s(grid.options, grid.fixed_points, none);

@@ -7,7 +7,9 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <mutex>
 #include <numeric>
+#include <optional>
 #include <thread>
 
 #include "slipsweep/atlas.hpp"
@@ -23,6 +25,12 @@ namespace {
 double thread_cpu_seconds() {
   timespec t{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+double process_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
   return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 
@@ -90,13 +98,16 @@ ProductTimeEstimate estimate_atlas_time(const Sweep& sweep, int threads, double 
 }
 
 ProductTimeEstimate estimate_boundaries_time(const Sweep& sweep, int threads, double budget_cpu_seconds) {
-  bool dropped = false;
-  const Sweep grid = atlas_sweep(sweep, dropped);
   ProductTimeEstimate est;
   est.threads = threads > 0 ? threads : default_threads();
-  if (grid.axes.empty() || grid.axes.back().values.size() < 2) return est;
+  std::optional<BoundarySetup> setup;
+  try {
+    setup.emplace(boundaries_setup(sweep));
+  } catch (const InputError&) {  // no estimate for a sweep the command refuses (a mixed row, ...)
+    return est;
+  }
+  const Sweep& grid = setup->grid;
   const std::size_t n = grid.axes.back().values.size(), rows = grid.cell_count() / n;
-  // the rows to sample: first, last, middle, then the quarters, ...
   // the rows to sample: first, last, middle, the quarters, then a walk (N/2 + i s) mod N with s
   // near N / golden ratio and coprime to N over the others, until the CPU budget is spent
   std::vector<std::size_t> order{0, rows - 1, rows / 2, rows / 4, 3 * rows / 4};
@@ -106,44 +117,28 @@ ProductTimeEstimate estimate_boundaries_time(const Sweep& sweep, int threads, do
   std::vector<std::size_t> picked;
   for (std::size_t r : order)
     if (std::find(picked.begin(), picked.end(), r) == picked.end()) picked.push_back(r);
-  // the rows on min(threads, cores) threads side by side, as the command runs them (so that
-  // wall over CPU time is the share of a core each of its threads gets now)
+  // the rows solved as the command solves them (solve_rows_batch: batch-engine schedulers on
+  // min(threads, cores) threads drawing rows as their lanes idle) until the budget is spent, and
+  // at least kMinRowsPerThread rows per thread: the last rows' continuations run on nearly empty
+  // lanes, a cost the command spreads over all of its rows; wall over CPU time per thread is the
+  // share of a core each of its threads gets now
+  constexpr std::size_t kMinRowsPerThread = 4;
   const std::size_t parts = std::min(picked.size(), static_cast<std::size_t>(std::max(1, std::min(est.threads, default_threads()))));
-  std::vector<std::pair<std::size_t, bool>> has_stable(picked.size(), {0, false});
-  std::vector<char> solved(picked.size(), 0);
-  std::vector<double> cpu_of(parts, 0.0);
-  std::atomic<std::size_t> next{0};
-  std::atomic<double> cpu_spent{0.0};
-  const double w0 = wall_seconds();
-  std::vector<std::thread> pool;
-  for (std::size_t t = 0; t < parts; ++t)
-    pool.emplace_back([&, t] {
-      const double c0 = thread_cpu_seconds();
-      for (std::size_t i; cpu_spent.load() <= budget_cpu_seconds && (i = next++) < picked.size();) {
-        const double c1 = thread_cpu_seconds();
-        const std::size_t r = picked[i];
-        const ModelParams q = grid.cell_params(r * n);
-        const ModelParams q_end = grid.cell_params(r * n + n - 1);
-        const bool two_d = q.c != 0.0 || q.tau != 0.0;
-        if (two_d != (q_end.c != 0.0 || q_end.tau != 0.0)) continue;  // a mixed row: boundaries refuses it
-        try {
-          const std::vector<FixedPointResult> seeds = row_seeds(grid, {r});
-          const RowBoundaries b = two_d ? solve_row_2d(grid, r, seeds) : solve_row(grid, r, seeds);
-          has_stable[i] = {r, !b.stable.empty()}, solved[i] = 1;
-        } catch (...) {  // no estimate from this row (the command reports the error)
-        }
-        cpu_spent = cpu_spent.load() + (thread_cpu_seconds() - c1);
-      }
-      cpu_of[t] = thread_cpu_seconds() - c0;
-    });
-  for (std::thread& th : pool) th.join();
-  const double wall = wall_seconds() - w0;
-  double cpu = 0;
-  for (double c : cpu_of) cpu += c;
-  std::vector<std::pair<std::size_t, bool>> done;
-  for (std::size_t i = 0; i < picked.size(); ++i)
-    if (solved[i]) done.push_back(has_stable[i]);
-  has_stable = done;
+  std::vector<std::pair<std::size_t, bool>> has_stable;
+  std::mutex mutex;
+  const double w0 = wall_seconds(), c0 = process_cpu_seconds();
+  try {
+    solve_rows_batch(
+        *setup, picked, int(parts),
+        [&](std::size_t i, RowBoundaries&& b) {
+          const std::lock_guard<std::mutex> lock(mutex);
+          has_stable.emplace_back(picked[i], !b.stable.empty());
+        },
+        [&](std::size_t i) { return i >= kMinRowsPerThread * parts && process_cpu_seconds() - c0 > budget_cpu_seconds; });
+  } catch (const std::exception&) {  // no estimate when a row fails (the command reports it)
+    return est;
+  }
+  const double wall = wall_seconds() - w0, cpu = process_cpu_seconds() - c0;
   est.sampled = has_stable.size();
   const double per_row = cpu / double(std::max<std::size_t>(1, est.sampled));
   double limits = 0;
