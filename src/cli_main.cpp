@@ -154,14 +154,15 @@ int cmd_run(const Args& a) {
   const Sweep sweep = load(a);
   StreamRequest request = stream_request(a);
   // The progress line starts with validate's estimate as its ETA. Its full sample (2e7 RK4
-  // steps) would be a large part of the work of a small sweep: samples of 1/100 and 1/10 of it
-  // decide first whether the sweep takes long enough (0.2 s, 2 s) for the next one to matter.
+  // steps, and a wait for the longest runs in flight) would be a large part of the work of a
+  // small sweep: samples of 1/100 and 1/10 of it decide first whether the sweep takes long
+  // enough (10 s, 100 s) for the next, better one to be a small part of it.
   if (!a.quiet)
     request.estimate_seconds = [&] {
       double seconds = 0;
       for (const double fraction : {0.01, 0.1, 1.0}) {
         seconds = estimate_run_time(sweep, a.threads, kEstimateBudgetSteps * fraction).seconds;
-        if (seconds <= 20 * fraction) break;
+        if (seconds <= 1000 * fraction) break;
       }
       return seconds;
     };
