@@ -14,16 +14,11 @@
 #include "slipsweep/boundaries.hpp"
 #include "slipsweep/batch.hpp"
 #include "slipsweep/output.hpp"
+#include "text_format.hpp"
 
 namespace slipsweep {
 
 namespace {
-
-std::string format_value(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
-}
 
 int thread_count(int threads) {
   return threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -220,14 +215,14 @@ std::string describe_row(const BoundaryResult& r, std::size_t row) {
   const RowBoundaries& b = r.rows[row];
   std::string s;
   for (std::size_t a = 0; a < r.row_params.size(); ++a)
-    s += (a ? ", " : "") + r.row_params[a] + " = " + format_value(b.row_values[a]);
+    s += (a ? ", " : "") + r.row_params[a] + " = " + significant(b.row_values[a], 6);
   if (s.empty()) s = "the row";
   if (b.stable.empty())
-    return s + ": no stable fixed point for " + r.param + " in [" + format_value(r.lo) + ", " + format_value(r.hi) + "]";
+    return s + ": no stable fixed point for " + r.param + " in [" + significant(r.lo, 6) + ", " + significant(r.hi, 6) + "]";
   s += ": stable for " + r.param + " in ";
   for (std::size_t i = 0; i < b.stable.size(); ++i) {
     const StableInterval& iv = b.stable[i];
-    s += (i ? ", [" : "[") + format_value(iv.lo) + ", " + format_value(iv.hi) + "] (" + boundary_kind_name(iv.lo_kind) +
+    s += (i ? ", [" : "[") + significant(iv.lo, 6) + ", " + significant(iv.hi, 6) + "] (" + boundary_kind_name(iv.lo_kind) +
          " .. " + boundary_kind_name(iv.hi_kind) + ")";
   }
   return s;
@@ -237,7 +232,7 @@ std::string describe_limit(const BoundaryResult& r, const ExistenceLimit& e) {
   char b[256];
   std::snprintf(b, sizeof b, "%s: a stable interval of %s exists %s %s = %.9g (between the rows at %s and %s)",
                 r.row_params.at(0).c_str(), r.param.c_str(), e.stable_above ? "above" : "below",
-                r.row_params.at(0).c_str(), e.value, format_value(e.row_lo).c_str(), format_value(e.row_hi).c_str());
+                r.row_params.at(0).c_str(), e.value, significant(e.row_lo, 6).c_str(), significant(e.row_hi, 6).c_str());
   return b;
 }
 

@@ -147,7 +147,6 @@ std::string speed_energy_note(const Sweep& s) {
   // the start-apex speed, fixed or swept, given as a speed or as a Froude number
   std::optional<std::pair<double, double>> written;
   Conversion form = Conversion::speed;
-  std::string name;
   for (const CellDependentValue& d : s.cell_dependent)
     if (d.conversion == Conversion::speed || d.conversion == Conversion::froude)
       written = std::pair{d.value, d.value}, form = d.conversion;
@@ -157,7 +156,7 @@ std::string speed_energy_note(const Sweep& s) {
                           *std::max_element(a.values.begin(), a.values.end())},
       form = a.conversion;
   if (!written) return "";
-  name = form == Conversion::speed ? "speed" : "froude";
+  const std::string name = form == Conversion::speed ? "speed" : "froude";
   std::string swept;
   for (Param p : {Param::m, Param::g, Param::apex_height})
     if (const Axis* a = axis_of(s, p); a && a->values.size() > 1) swept += (swept.empty() ? "" : ", ") + a->name;
