@@ -503,7 +503,7 @@ Task solve_row_task(Scheduler& s, const Sweep& grid, std::size_t row, std::span<
                     RowBoundaries& out) {
   const Axis& axis = grid.axes.back();
   const std::size_t n = axis.values.size();
-  const double lo = std::min(axis.values.front(), axis.values.back()), hi = std::max(axis.values.front(), axis.values.back());
+  const auto [lo, hi] = continuation_range(grid);
   out.row_values = row_values(grid, row);
   RowMap map(grid, row);
   RowSolver solver(map, lo, hi);
@@ -521,14 +521,7 @@ Task solve_row_task(Scheduler& s, const Sweep& grid, std::size_t row, std::span<
       if (!ok) continue;
       // both directions side by side, then the events of all their segments side by side
       std::vector<Piece> back, fwd;
-      std::vector<Task> traces;
-      traces.push_back(solver.trace(s, sd, -1.0, back));
-      traces.push_back(solver.trace(s, sd, +1.0, fwd));
-      co_await search::All{s, traces};
-      traces.clear();
-      traces.push_back(solver.locate_events(s, back));
-      traces.push_back(solver.locate_events(s, fwd));
-      co_await search::All{s, traces};
+      { search::Task sub = trace_both_ways(s, solver, sd, back, fwd); co_await Call{s, sub}; }
       const std::vector<Item> bk = flatten(back);
       std::vector<Item> items;
       for (std::size_t k = bk.size(); k-- > 0;) {
@@ -562,10 +555,7 @@ Task solve_row_task(Scheduler& s, const Sweep& grid, std::size_t row, std::span<
     }
     add_stable_runs(run, hi - lo, map.l0(), out);
   }
-  finish_row(out);
-  out.strides = map.strides;
-  out.steps = map.steps;
-  for (const FixedPointResult& sr : seeds) out.steps += sr.steps;
+  finish_row(out, map.strides, map.steps, seeds);
 }
 
 }  // namespace slipsweep

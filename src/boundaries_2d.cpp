@@ -366,7 +366,7 @@ Task solve_row_2d_task(Scheduler& s, const Sweep& grid, std::size_t row, std::sp
                        RowBoundaries& out) {
   const Axis& axis = grid.axes.back();
   const std::size_t n = axis.values.size();
-  const double lo = std::min(axis.values.front(), axis.values.back()), hi = std::max(axis.values.front(), axis.values.back());
+  const auto [lo, hi] = continuation_range(grid);
   out.row_values = row_values(grid, row);
   RowMap2D map(grid, row, lo, hi);
   RowSolver2D solver(map);
@@ -388,14 +388,7 @@ Task solve_row_2d_task(Scheduler& s, const Sweep& grid, std::size_t row, std::sp
       if (!ok) continue;
       // both directions side by side, then the events of all their segments side by side
       std::vector<Piece2> back, fwd;
-      std::vector<Task> tasks;
-      tasks.push_back(solver.trace(s, sd, -1.0, back));
-      tasks.push_back(solver.trace(s, sd, +1.0, fwd));
-      co_await search::All{s, tasks};
-      tasks.clear();
-      tasks.push_back(solver.locate_events(s, back));
-      tasks.push_back(solver.locate_events(s, fwd));
-      co_await search::All{s, tasks};
+      { search::Task sub = trace_both_ways(s, solver, sd, back, fwd); co_await Call{s, sub}; }
       std::vector<Item2> items;
       for (const Piece2& q : back) items.insert(items.end(), q.items.begin(), q.items.end());
       std::reverse(items.begin(), items.end());
@@ -426,10 +419,7 @@ Task solve_row_2d_task(Scheduler& s, const Sweep& grid, std::size_t row, std::sp
     }
     add_stable_runs(run, hi - lo, ly, out);
   }
-  finish_row(out);
-  out.strides = map.strides;
-  out.steps = map.steps;
-  for (const FixedPointResult& sr : seeds) out.steps += sr.steps;
+  finish_row(out, map.strides, map.steps, seeds);
 }
 
 }  // namespace slipsweep

@@ -47,7 +47,10 @@ void add_stable_runs(const std::vector<RunItem>& items, double span, double l0, 
   }
 }
 
-void finish_row(RowBoundaries& out) {
+void finish_row(RowBoundaries& out, std::uint64_t strides, std::uint64_t steps, std::span<const FixedPointResult> seeds) {
+  out.strides = strides;
+  out.steps = steps;
+  for (const FixedPointResult& sr : seeds) out.steps += sr.steps;
   const auto by_value = [](const Boundary& a, const Boundary& b) { return a.value < b.value; };
   std::sort(out.boundaries.begin(), out.boundaries.end(), by_value);
   std::sort(out.bifurcations.begin(), out.bifurcations.end(), by_value);

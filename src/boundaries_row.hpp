@@ -4,9 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <limits>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "slipsweep/boundaries.hpp"
@@ -94,8 +96,30 @@ struct RunItem {
 /// twice). A run lost without a located event, or not begun at one, gives nothing.
 void add_stable_runs(const std::vector<RunItem>& items, double span, double l0, RowBoundaries& out);
 
-/// Sort the boundaries and bifurcations by value and merge the stable intervals into their union.
-void finish_row(RowBoundaries& out);
+/// Sort the boundaries and bifurcations by value and merge the stable intervals into their union;
+/// the row's counters: the map's strides and RK4 steps plus the seeds' steps.
+void finish_row(RowBoundaries& out, std::uint64_t strides, std::uint64_t steps, std::span<const FixedPointResult> seeds);
+
+/// The ends lo <= hi of the last axis of `grid` (the continuation parameter's range).
+inline std::pair<double, double> continuation_range(const Sweep& grid) {
+  const Axis& axis = grid.axes.back();
+  return std::minmax(axis.values.front(), axis.values.back());
+}
+
+/// The branch through `seed` traced both ways side by side (into `back` and `fwd`), then the
+/// events of all its segments located side by side: the 1-D and the 2-D rows' solvers.
+template <class Solver, class Node, class Piece>
+search::Task trace_both_ways(search::Scheduler& s, Solver& solver, const Node& seed, std::vector<Piece>& back,
+                             std::vector<Piece>& fwd) {
+  std::vector<search::Task> tasks;
+  tasks.push_back(solver.trace(s, seed, -1.0, back));
+  tasks.push_back(solver.trace(s, seed, +1.0, fwd));
+  co_await search::All{s, tasks};
+  tasks.clear();
+  tasks.push_back(solver.locate_events(s, back));
+  tasks.push_back(solver.locate_events(s, fwd));
+  co_await search::All{s, tasks};
+}
 
 /// Root of f by the Illinois method in [a, b] (f(a) f(b) < 0) to |b - a| <= tol, into `root`;
 /// NaN when an evaluation fails. f(x, v, ok) is a task that sets v and ok (false: it failed).
