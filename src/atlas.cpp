@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <type_traits>
 
 namespace slipsweep {
@@ -81,17 +82,21 @@ Sweep atlas_sweep(const Sweep& sweep, bool& dropped) {
 SweepSummary run_atlas(const Sweep& grid, ResultFile& file, const RunnerOptions& options, AtlasSummary& session) {
   const std::size_t kept = grid.fixed_points.max_fixed_points;
   return stream_units(file, options, grid.cell_count(), [&](const auto& todo, const auto& stop, const auto& written) {
-    run_atlas_units(grid, options.threads, file.layout(), todo, stop,
-                    [&](std::size_t unit, std::span<const FixedPointResult> results) {
-                      const auto t_write = std::chrono::steady_clock::now();
-                      const Columns columns = atlas_columns(results, kept);
-                      file.write_columns(unit, columns);
-                      AtlasTotals totals(kept);
-                      totals.add(columns);
-                      session.add(totals.totals);
-                      written(results.size(), t_write);
-                    },
-                    options.engine);
+    // A unit's columns are made, counted and compressed on the thread that finished it; only
+    // the HDF5 writes of its bytes and the session's totals are one thread at a time.
+    const StagedSink<FixedPointResult> stage = [&](std::size_t unit, std::span<const FixedPointResult> results) {
+      const Columns columns = atlas_columns(results, kept);
+      auto totals = std::make_shared<AtlasTotals>(kept);
+      totals->add(columns);
+      auto encoded = std::make_shared<EncodedUnit>(file.encode_unit(unit, columns));
+      return std::function<void()>([&, encoded, totals, cells = results.size()] {
+        const auto t_write = std::chrono::steady_clock::now();
+        file.write_encoded(std::move(*encoded));
+        session.add(totals->totals);
+        written(cells, t_write);
+      });
+    };
+    run_atlas_units_staged(grid, options.threads, file.layout(), todo, stop, stage, options.engine);
   });
 }
 

@@ -8,7 +8,6 @@
 #endif
 
 #include <signal.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -22,6 +21,7 @@
 
 #include "bench.hpp"
 #include "cli_signals.hpp"
+#include "cpu_clock.hpp"
 #include "progress.hpp"
 #include "slipsweep/boundaries.hpp"
 #include "slipsweep/commands.hpp"
@@ -520,11 +520,7 @@ int dispatch(const CLI::App& app, const Args& a) {
 
 int main(int argc, char** argv) {
   g_main_start = std::chrono::steady_clock::now();
-  {
-    timespec cpu{};
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu);
-    g_cpu_before_main = double(cpu.tv_sec) + 1e-9 * double(cpu.tv_nsec);
-  }
+  g_cpu_before_main = cpu_seconds(CLOCK_PROCESS_CPUTIME_ID);
 #if defined(__GLIBC__)
   // zlib allocates and frees ~256 KiB per compressed chunk; without these glibc gives the
   // memory back with brk at every free and page-faults it in again: 60x slower writes of

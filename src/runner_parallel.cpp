@@ -1,6 +1,5 @@
 // The only file that includes omp.h: work units handed to threads, one writer at a time.
 #include <omp.h>
-#include <time.h>
 
 #include <algorithm>
 #include <atomic>
@@ -19,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "cpu_clock.hpp"
 #include "progress.hpp"
 #include "slipsweep/batch.hpp"
 #include "slipsweep/engine.hpp"
@@ -143,11 +143,6 @@ void require_threads(int n) {
   started.store(n);
 }
 
-/// What a finished unit becomes, in two stages: stage(unit, results) runs on the thread that
-/// finished the unit, concurrently with the other threads (e.g. encoding the chunk), and returns
-/// the part that runs under the writer lock, one thread at a time (writing it).
-template <class Result>
-using StagedSink = std::function<std::function<void()>(std::size_t unit, std::span<const Result> results)>;
 
 /// A sink that does all of its work under the writer lock.
 template <class Result>
@@ -225,13 +220,19 @@ void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLa
                                       [&](RunQueue& queue) { run_engine(engine, sweep.options, queue); });
 }
 
-void run_atlas_units(const Sweep& grid, int threads, const ChunkLayout& layout, const std::vector<std::size_t>& todo,
-                     const std::function<bool()>& stop, const AtlasUnitSink& sink, EngineKind engine) {
-  run_units_with<FixedPointQueue, FixedPointResult>(grid, threads, layout, todo, stop, locked_only(sink),
+void run_atlas_units_staged(const Sweep& grid, int threads, const ChunkLayout& layout,
+                            const std::vector<std::size_t>& todo, const std::function<bool()>& stop,
+                            const StagedSink<FixedPointResult>& stage, EngineKind engine) {
+  run_units_with<FixedPointQueue, FixedPointResult>(grid, threads, layout, todo, stop, stage,
                                                     [&](FixedPointQueue& queue) {
                                                       find_fixed_points(grid.options, grid.fixed_points, queue,
                                                                         engine == EngineKind::batch);
                                                     });
+}
+
+void run_atlas_units(const Sweep& grid, int threads, const ChunkLayout& layout, const std::vector<std::size_t>& todo,
+                     const std::function<bool()>& stop, const AtlasUnitSink& sink, EngineKind engine) {
+  run_atlas_units_staged(grid, threads, layout, todo, stop, locked_only(sink), engine);
 }
 
 void run_on_threads(int n, const std::function<void(int)>& body) {
@@ -262,11 +263,9 @@ std::vector<double> run_batch_threads(const RunOptions& options, const std::vect
   {
     const int t = omp_get_thread_num();
     try {
-      timespec a{}, b{};
-      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &a);
+      const double before = cpu_seconds(CLOCK_THREAD_CPUTIME_ID);
       run_batch(options, *queues[static_cast<std::size_t>(t)]);
-      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &b);
-      cpu[static_cast<std::size_t>(t)] = double(b.tv_sec - a.tv_sec) + 1e-9 * double(b.tv_nsec - a.tv_nsec);
+      cpu[static_cast<std::size_t>(t)] = cpu_seconds(CLOCK_THREAD_CPUTIME_ID) - before;
     } catch (...) {
 #pragma omp critical(slipsweep_failure)
       {

@@ -100,6 +100,18 @@ void run_atlas_units(const Sweep& grid, int threads, const ChunkLayout& layout, 
                      const std::function<bool()>& stop, const AtlasUnitSink& sink,
                      EngineKind engine = EngineKind::batch);
 
+/// What a finished unit becomes, in two stages: stage(unit, results) runs on the thread that
+/// finished the unit, concurrently with the other threads (e.g. encoding its chunk), and returns
+/// the part that runs under the writer lock, one thread at a time (writing it); an empty
+/// function writes nothing.
+template <class Result>
+using StagedSink = std::function<std::function<void()>(std::size_t unit, std::span<const Result> results)>;
+
+/// run_atlas_units with a two-stage sink: only the second stage of each unit is serialized.
+void run_atlas_units_staged(const Sweep& grid, int threads, const ChunkLayout& layout,
+                            const std::vector<std::size_t>& todo, const std::function<bool()>& stop,
+                            const StagedSink<FixedPointResult>& stage, EngineKind engine = EngineKind::batch);
+
 struct AtlasSummary;
 
 /// The stability atlas of the units of `file` not yet done (of its shard), streamed like a
