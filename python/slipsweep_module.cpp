@@ -19,6 +19,7 @@
 #include "progress.hpp"
 #include "slipsweep/atlas.hpp"
 #include "slipsweep/boundaries.hpp"
+#include "slipsweep/files.hpp"
 #include "slipsweep/fixedpoints.hpp"
 #include "slipsweep/output.hpp"
 #include "slipsweep/runner.hpp"
@@ -188,7 +189,7 @@ py::dict records_dict(Records& rec) {
 }
 
 py::dict run_records(const Sweep& sweep, bool atlas, int threads, bool progress, const std::string& output,
-                     bool force) {
+                     bool force, const std::vector<std::string>& inputs) {
   std::unique_ptr<AtlasSetup> setup;
   std::unique_ptr<Records> rec;
   if (atlas) {
@@ -197,7 +198,10 @@ py::dict run_records(const Sweep& sweep, bool atlas, int threads, bool progress,
   } else {
     rec = std::make_unique<Records>(sweep, basin_schema());
   }
-  if (!output.empty()) check_output_fits(*rec->grid, output, rec->schema.bytes_per_cell());
+  if (!output.empty()) {
+    refuse_output_is_input(output, inputs, "output");  // as the command line's -o
+    check_output_fits(*rec->grid, output, rec->schema.bytes_per_cell());
+  }
   bool complete = false;
   {
     py::gil_scoped_release release;
@@ -365,7 +369,7 @@ PYBIND11_MODULE(_core, m) {
     return forms;
   }, "(input name, parameter name, units) of every accepted model parameter input form");
   m.def("run_records", &run_records, py::arg("sweep"), py::arg("atlas"), py::arg("threads"), py::arg("progress"),
-        py::arg("output"), py::arg("force"));
+        py::arg("output"), py::arg("force"), py::arg("inputs") = std::vector<std::string>{});
   m.def("trace", &trace_dict, py::arg("sweep"), py::arg("at"), py::arg("samples"), py::arg("flight_dt"),
         py::arg("strides"));
   m.def("return_map", &return_map_dict, py::arg("sweep"), py::arg("at"), py::arg("samples"));

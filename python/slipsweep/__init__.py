@@ -50,6 +50,11 @@ def _threads(threads):
     return threads
 
 
+def _inputs(sweep):
+    """The files an output must not replace: the sweep's file when it was given as a path."""
+    return [os.fspath(sweep)] if isinstance(sweep, (str, os.PathLike)) else []
+
+
 def _dataset(records):
     import xarray as xr
 
@@ -65,7 +70,7 @@ def run(sweep, threads=None, progress=True, set=None, output=None, force=False):
     the library); `force`: replace an existing one."""
     s = globals()["sweep"](sweep, set=set)
     out = "" if output is None else os.fspath(output)
-    return _dataset(_core.run_records(s, False, _threads(threads), bool(progress), out, bool(force)))
+    return _dataset(_core.run_records(s, False, _threads(threads), bool(progress), out, bool(force), _inputs(sweep)))
 
 
 def fixed_points(sweep, threads=None, progress=True, set=None, output=None, force=False):
@@ -74,7 +79,7 @@ def fixed_points(sweep, threads=None, progress=True, set=None, output=None, forc
     is the mask of cells with a stable fixed point."""
     s = globals()["sweep"](sweep, set=set)
     out = "" if output is None else os.fspath(output)
-    return _dataset(_core.run_records(s, True, _threads(threads), bool(progress), out, bool(force)))
+    return _dataset(_core.run_records(s, True, _threads(threads), bool(progress), out, bool(force), _inputs(sweep)))
 
 
 def boundaries(sweep, threads=None, progress=True, set=None):

@@ -117,6 +117,19 @@ def test_run_output_writes_the_cli_file(plane_file, tmp_path):
     assert out.read_bytes() == plane_file.read_bytes()
 
 
+def test_output_never_replaces_the_sweep_file(tmp_path):
+    # the sweep as the output itself, and as the partial file written beside an output
+    path = write_sweep(tmp_path, PLANE)
+    beside = write_sweep(tmp_path, PLANE, "other.json").rename(tmp_path / "plane.h5.partial")
+    before = path.read_bytes()
+    for call in (slipsweep.run, slipsweep.fixed_points):
+        for sweep_file, out in ((path, path), (beside, tmp_path / "plane.h5")):
+            with pytest.raises(ValueError, match="^output .*: is the input file"):
+                call(str(sweep_file), output=out, force=True)
+            assert sweep_file.read_bytes() == before
+    assert not (tmp_path / "plane.h5").exists()
+
+
 def test_errors_are_the_cli_messages(tmp_path):
     bad = copy.deepcopy(PLANE)
     bad["model"]["kk"] = 3
