@@ -43,6 +43,13 @@ StanceCoeffs<double> lane_coeffs(const StanceCoeffs<Lanes>& c, int l) {
   return v;
 }
 
+/// The coefficients of an idle lane: m = k = g = 1, l0 = 2, c = tau = 0.
+StanceCoeffs<double> idle_coeffs() {
+  ModelParams p;
+  p.m = 1.0, p.k = 1.0, p.c = 0.0, p.tau = 0.0, p.l0 = 2.0, p.g = 1.0;
+  return stance_coeffs(p);
+}
+
 /// The stance right-hand side of a batch: stance_rhs, or for c = tau = 0 in every lane the
 /// cheaper stance_rhs_passive (the same bits).
 template <bool Passive>
@@ -321,7 +328,7 @@ class Batch {
     // An idle lane rests on a unit spring compressed to half its length, whose force
     // balances a unit gravity: its state stays finite and constant (in exact arithmetic)
     // with a ground reaction of +1, so it never raises an event or a timeout.
-    set_lane(coeffs_, l, StanceCoeffs<double>{1.0, 1.0, 0.0, 0.0, 2.0, 1.0, 1.0, 0.0, 0.0});
+    set_lane(coeffs_, l, idle_coeffs());
     set_general(l, false);
     set_lane(state_, l, {0.0, 1.0, 0.0, 0.0, 1.0});
     timeout_steps_[l] = std::numeric_limits<double>::infinity();

@@ -18,33 +18,45 @@ namespace slipsweep {
 /// explicitly, not left to the compiler's contraction (-ffp-contract=off), so that the scalar
 /// and the lane code round alike.
 SLIPSWEEP_INLINE double fused(double a, double b, double c) { return std::fma(a, b, c); }
+/// c - a b with one rounding: fused(-a, b, c) (negating a is exact). With c = -0.0 it is
+/// -(a b), the same bits as neg(mul(a, b)) for every non-NaN result (round(-x) = -round(x),
+/// and x + (-0) = x also for x = +0), in one operation instead of two.
+SLIPSWEEP_INLINE double fused_neg(double a, double b, double c) { return std::fma(-a, b, c); }
 
 namespace detail {
 /// r = a b + c lane by lane, rounded once: with the target's FMA instructions (what std::fma
 /// computes), else std::fma per lane (the loop GCC does not always vectorize, hence the
 /// intrinsics).
-template <int N>
+/// With Negate, r = c - a b (fnmadd), rounded once.
+template <int N, bool Negate = false>
 SLIPSWEEP_INLINE void fused_lanes(const double* a, bool a_scalar, const double* b, const double* c, bool c_scalar,
                                   double* r) {
 #if defined(__AVX512F__)
   if constexpr (N % 8 == 0) {
     const __m512d va = _mm512_set1_pd(*a), vc = _mm512_set1_pd(*c);
-    for (int i = 0; i < N; i += 8)
-      _mm512_storeu_pd(r + i, _mm512_fmadd_pd(a_scalar ? va : _mm512_loadu_pd(a + i), _mm512_loadu_pd(b + i),
-                                              c_scalar ? vc : _mm512_loadu_pd(c + i)));
+    for (int i = 0; i < N; i += 8) {
+      const __m512d x = a_scalar ? va : _mm512_loadu_pd(a + i), y = _mm512_loadu_pd(b + i),
+                    z = c_scalar ? vc : _mm512_loadu_pd(c + i);
+      _mm512_storeu_pd(r + i, Negate ? _mm512_fnmadd_pd(x, y, z) : _mm512_fmadd_pd(x, y, z));
+    }
     return;
   }
 #endif
 #if defined(__FMA__) && defined(__AVX__)
   if constexpr (N % 4 == 0) {
     const __m256d va = _mm256_set1_pd(*a), vc = _mm256_set1_pd(*c);
-    for (int i = 0; i < N; i += 4)
-      _mm256_storeu_pd(r + i, _mm256_fmadd_pd(a_scalar ? va : _mm256_loadu_pd(a + i), _mm256_loadu_pd(b + i),
-                                              c_scalar ? vc : _mm256_loadu_pd(c + i)));
+    for (int i = 0; i < N; i += 4) {
+      const __m256d x = a_scalar ? va : _mm256_loadu_pd(a + i), y = _mm256_loadu_pd(b + i),
+                    z = c_scalar ? vc : _mm256_loadu_pd(c + i);
+      _mm256_storeu_pd(r + i, Negate ? _mm256_fnmadd_pd(x, y, z) : _mm256_fmadd_pd(x, y, z));
+    }
     return;
   }
 #endif
-  for (int i = 0; i < N; ++i) r[i] = std::fma(a[a_scalar ? 0 : i], b[i], c[c_scalar ? 0 : i]);
+  for (int i = 0; i < N; ++i) {
+    const double x = a[a_scalar ? 0 : i];
+    r[i] = std::fma(Negate ? -x : x, b[i], c[c_scalar ? 0 : i]);
+  }
 }
 }  // namespace detail
 
@@ -69,6 +81,22 @@ template <class T>
 SLIPSWEEP_INLINE T fused(const T& a, const T& b, double c) {
   T r;
   detail::fused_lanes<T::SizeAtCompileTime>(a.data(), false, b.data(), &c, true, r.data());
+  return r;
+}
+
+/// Lane-wise fused_neg (c - a b, one rounding); c may be one double for every lane.
+template <class T>
+  requires(!std::is_same_v<T, double>)
+SLIPSWEEP_INLINE T fused_neg(const T& a, const T& b, const T& c) {
+  T r;
+  detail::fused_lanes<T::SizeAtCompileTime, true>(a.data(), false, b.data(), c.data(), false, r.data());
+  return r;
+}
+template <class T>
+  requires(!std::is_same_v<T, double>)
+SLIPSWEEP_INLINE T fused_neg(const T& a, const T& b, double c) {
+  T r;
+  detail::fused_lanes<T::SizeAtCompileTime, true>(a.data(), false, b.data(), &c, true, r.data());
   return r;
 }
 
@@ -213,7 +241,10 @@ SLIPSWEEP_INLINE T leg_length_sq(const StanceState<T>& s) {
   X(g, p.g, "gravity [m/s^2]")                  \
   X(k_m, p.k / p.m, "k/m [1/s^2]")              \
   X(c_m, p.c / p.m, "c/m [1/s]")                \
-  X(tau_m, p.tau / p.m, "tau/m [m^2/s^2]")
+  X(tau_m, p.tau / p.m, "tau/m [m^2/s^2]")     \
+  X(minus_c, -p.c, "-c [N s/m]")                \
+  X(minus_c_m, -(p.c / p.m), "-c/m [1/s]")      \
+  X(minus_g, -p.g, "-g [m/s^2]")
 
 /// Per-run constants of the stance equations (one value per lane for T = lane type).
 template <class T>
@@ -254,11 +285,11 @@ SLIPSWEEP_INLINE GroundReaction<T> ground_reaction(const StanceCoeffs<T>& p, con
   const T u2 = mul(s.u, s.u);
   const T y_vy = mul(s.y, s.vy);
   const T dot = fused(s.x, s.vx, y_vy);  // x' vx + y vy = l ldot
-  const T minus_c_dot = mul(neg(p.c), dot);
+  const T minus_c_dot = mul(p.minus_c, dot);
   const T spring = mul(p.k, fused(p.l0, s.u, -1.0));    // k (l0/l - 1) [N/m]
   const T axial_per_l = fused(minus_c_dot, u2, spring);  // F/l [N/m]
   const T torque_per_l2 = mul(p.tau, u2);                // tau/l^2 [N/m]
-  const T torque_x = mul(torque_per_l2, s.y), minus_torque_y = mul(neg(torque_per_l2), s.x);
+  const T torque_x = mul(torque_per_l2, s.y), minus_torque_y = fused_neg(torque_per_l2, s.x, -0.0);
   return {fused(axial_per_l, s.x, torque_x), fused(axial_per_l, s.y, minus_torque_y)};
 }
 
@@ -287,13 +318,13 @@ SLIPSWEEP_INLINE StanceState<T> stance_rhs(const StanceCoeffs<T>& p, const Stanc
   const T u2 = mul(s.u, s.u);
   const T y_vy = mul(s.y, s.vy);
   const T dot = fused(s.x, s.vx, y_vy);  // x' vx + y vy = l ldot
-  const T minus_c_dot = mul(neg(p.c_m), dot);
+  const T minus_c_dot = mul(p.minus_c_m, dot);
   const T spring = mul(p.k_m, fused(p.l0, s.u, -1.0));  // k/m (l0 u - 1) [1/s^2]
   const T f = fused(minus_c_dot, u2, spring);        // F/(l m) [1/s^2]
   const T t = mul(p.tau_m, u2);                      // tau/(l^2 m) [1/s^2]
-  const T t_y = mul(t, s.y), minus_t = neg(t), minus_g = neg(p.g);
-  const T u_rate = mul(neg(mul(dot, u2)), s.u);
-  return {s.vx, s.vy, fused(f, s.x, t_y), fused(f, s.y, fused(minus_t, s.x, minus_g)), u_rate};
+  const T t_y = mul(t, s.y);
+  const T u_rate = fused_neg(mul(dot, u2), s.u, -0.0);  // -(dot u^2) u
+  return {s.vx, s.vy, fused(f, s.x, t_y), fused(f, s.y, fused_neg(t, s.x, p.minus_g)), u_rate};
 }
 
 /// stance_rhs for c = tau = 0 (fewer operations, the same bits):
@@ -304,9 +335,8 @@ SLIPSWEEP_INLINE StanceState<T> stance_rhs_passive(const StanceCoeffs<T>& p, con
   const T y_vy = mul(s.y, s.vy);
   const T dot = fused(s.x, s.vx, y_vy);
   const T f = mul(p.k_m, fused(p.l0, s.u, -1.0));
-  const T minus_g = neg(p.g);
-  const T u_rate = mul(neg(mul(dot, u2)), s.u);
-  return {s.vx, s.vy, mul(f, s.x), fused(f, s.y, minus_g), u_rate};
+  const T u_rate = fused_neg(mul(dot, u2), s.u, -0.0);  // -(dot u^2) u
+  return {s.vx, s.vy, mul(f, s.x), fused(f, s.y, p.minus_g), u_rate};
 }
 
 /// stance_rhs and ground_reaction_y of one state (the batch engine evaluates both at every
