@@ -323,8 +323,9 @@ SLIPSWEEP_INLINE StanceState<T> stance_rhs(const StanceCoeffs<T>& p, const Stanc
   const T f = fused(minus_c_dot, u2, spring);        // F/(l m) [1/s^2]
   const T t = mul(p.tau_m, u2);                      // tau/(l^2 m) [1/s^2]
   const T t_y = mul(t, s.y);
-  const T u_rate = fused_neg(mul(dot, u2), s.u, -0.0);  // -(dot u^2) u
-  return {s.vx, s.vy, fused(f, s.x, t_y), fused(f, s.y, fused_neg(t, s.x, p.minus_g)), u_rate};
+  // u' = -(dot u^2) u, built in place (a named lane temporary is copied through memory).
+  return {s.vx, s.vy, fused(f, s.x, t_y), fused(f, s.y, fused_neg(t, s.x, p.minus_g)),
+          fused_neg(mul(dot, u2), s.u, -0.0)};
 }
 
 /// stance_rhs for c = tau = 0 (fewer operations, the same bits):
@@ -335,8 +336,7 @@ SLIPSWEEP_INLINE StanceState<T> stance_rhs_passive(const StanceCoeffs<T>& p, con
   const T y_vy = mul(s.y, s.vy);
   const T dot = fused(s.x, s.vx, y_vy);
   const T f = mul(p.k_m, fused(p.l0, s.u, -1.0));
-  const T u_rate = fused_neg(mul(dot, u2), s.u, -0.0);  // -(dot u^2) u
-  return {s.vx, s.vy, mul(f, s.x), fused(f, s.y, p.minus_g), u_rate};
+  return {s.vx, s.vy, mul(f, s.x), fused(f, s.y, p.minus_g), fused_neg(mul(dot, u2), s.u, -0.0)};
 }
 
 /// stance_rhs and ground_reaction_y of one state (the batch engine evaluates both at every
