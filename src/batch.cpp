@@ -233,11 +233,14 @@ class Batch {
   SLIPSWEEP_INLINE void step() {
     const double dt = options_.integrator.dt;
     const LaneRhs<Passive> f{coeffs_};
-    const StanceState<Lanes> start = state_;
     // The gait samples: the step's start is the touchdown state or an accepted step end.
-    min_leg_sq_ = min_leg_sq_.min(leg_length_sq(start));
+    min_leg_sq_ = min_leg_sq_.min(leg_length_sq(state_));
     if constexpr (!Passive) max_grf_sq_ = max_grf_sq_.max(grf_sq_);  // |GRF|^2 at start
-    state_ = rk4_step_from_k1(f, start, k1_, dt);
+    // The step start is kept in start_, the member (a local copy of the state went through
+    // memory in 16-byte pieces); the events of a lane bisect from it.
+    start_ = state_;
+    state_ = rk4_step_from_k1(f, start_, k1_, dt);
+    const StanceState<Lanes>& start = start_;
     steps_ += 1.0;
     stance_steps_ += 1.0;
     // The next step's k1, the vertical ground reactions and (general right-hand side) |GRF|^2
@@ -344,7 +347,8 @@ class Batch {
   const RunOptions& options_;
   Jobs& jobs_;
   StanceState<Lanes> state_{};
-  StanceState<Lanes> k1_{};  // stance_rhs at state_
+  StanceState<Lanes> k1_{};     // stance_rhs at state_
+  StanceState<Lanes> start_{};  // the state at the start of the current step
   StanceCoeffs<Lanes> coeffs_{};
   std::array<RunTracker, kLanes> runs_{};
   std::array<std::size_t, kLanes> job_{};
