@@ -318,14 +318,17 @@ SLIPSWEEP_INLINE StanceState<T> stance_rhs(const StanceCoeffs<T>& p, const Stanc
   const T u2 = mul(s.u, s.u);
   const T y_vy = mul(s.y, s.vy);
   const T dot = fused(s.x, s.vx, y_vy);  // x' vx + y vy = l ldot
-  const T minus_c_dot = mul(p.minus_c_m, dot);
   const T spring = mul(p.k_m, fused(p.l0, s.u, -1.0));  // k/m (l0 u - 1) [1/s^2]
+  StanceState<T> r;
+  r.u = fused_neg(mul(dot, u2), s.u, -0.0);  // u' = -(dot u^2) u
+  const T minus_c_dot = mul(p.minus_c_m, dot);
   const T f = fused(minus_c_dot, u2, spring);        // F/(l m) [1/s^2]
   const T t = mul(p.tau_m, u2);                      // tau/(l^2 m) [1/s^2]
-  const T t_y = mul(t, s.y);
-  // u' = -(dot u^2) u, built in place (a named lane temporary is copied through memory).
-  return {s.vx, s.vy, fused(f, s.x, t_y), fused(f, s.y, fused_neg(t, s.x, p.minus_g)),
-          fused_neg(mul(dot, u2), s.u, -0.0)};
+  r.x = s.vx;
+  r.y = s.vy;
+  r.vx = fused(f, s.x, mul(t, s.y));
+  r.vy = fused(f, s.y, fused_neg(t, s.x, p.minus_g));
+  return r;
 }
 
 /// stance_rhs for c = tau = 0 (fewer operations, the same bits):
