@@ -101,9 +101,13 @@ SLIPSWEEP_INLINE RhsAndReaction<Lanes> step_end(const StanceCoeffs<Lanes>& c, co
   if constexpr (Passive) {
     return stance_rhs_and_reaction<true>(c, s);
   } else {
+    // The right-hand side first, then the ground reaction (fewer spills; callgrind).
+    RhsAndReaction<Lanes> r;
+    r.rhs = stance_rhs(c, s);
     const GroundReaction<Lanes> f = ground_reaction(c, s);
     grf_sq = fused(f.x, f.x, mul(f.y, f.y));
-    return {stance_rhs(c, s), f.y};
+    r.ground_reaction_y = f.y;
+    return r;
   }
 }
 
