@@ -43,6 +43,13 @@ StanceCoeffs<double> lane_coeffs(const StanceCoeffs<Lanes>& c, int l) {
   return v;
 }
 
+/// The coefficients of an idle lane: m = k = g = 1, l0 = 2, c = tau = 0.
+StanceCoeffs<double> idle_coeffs() {
+  ModelParams p;
+  p.m = 1.0, p.k = 1.0, p.c = 0.0, p.tau = 0.0, p.l0 = 2.0, p.g = 1.0;
+  return stance_coeffs(p);
+}
+
 /// The stance right-hand side of a batch: stance_rhs, or for c = tau = 0 in every lane the
 /// cheaper stance_rhs_passive (the same bits).
 template <bool Passive>
@@ -94,9 +101,13 @@ SLIPSWEEP_INLINE RhsAndReaction<Lanes> step_end(const StanceCoeffs<Lanes>& c, co
   if constexpr (Passive) {
     return stance_rhs_and_reaction<true>(c, s);
   } else {
+    // The right-hand side first, then the ground reaction (fewer spills; callgrind).
+    RhsAndReaction<Lanes> r;
+    r.rhs = stance_rhs(c, s);
     const GroundReaction<Lanes> f = ground_reaction(c, s);
     grf_sq = fused(f.x, f.x, mul(f.y, f.y));
-    return {stance_rhs(c, s), f.y};
+    r.ground_reaction_y = f.y;
+    return r;
   }
 }
 
@@ -226,11 +237,14 @@ class Batch {
   SLIPSWEEP_INLINE void step() {
     const double dt = options_.integrator.dt;
     const LaneRhs<Passive> f{coeffs_};
-    const StanceState<Lanes> start = state_;
     // The gait samples: the step's start is the touchdown state or an accepted step end.
-    min_leg_sq_ = min_leg_sq_.min(leg_length_sq(start));
+    min_leg_sq_ = min_leg_sq_.min(leg_length_sq(state_));
     if constexpr (!Passive) max_grf_sq_ = max_grf_sq_.max(grf_sq_);  // |GRF|^2 at start
-    state_ = rk4_step_from_k1(f, start, k1_, dt);
+    // The step start is kept in start_, the member (a local copy of the state went through
+    // memory in 16-byte pieces); the events of a lane bisect from it.
+    start_ = state_;
+    state_ = rk4_step_from_k1(f, start_, k1_, dt);
+    const StanceState<Lanes>& start = start_;
     steps_ += 1.0;
     stance_steps_ += 1.0;
     // The next step's k1, the vertical ground reactions and (general right-hand side) |GRF|^2
@@ -321,7 +335,7 @@ class Batch {
     // An idle lane rests on a unit spring compressed to half its length, whose force
     // balances a unit gravity: its state stays finite and constant (in exact arithmetic)
     // with a ground reaction of +1, so it never raises an event or a timeout.
-    set_lane(coeffs_, l, StanceCoeffs<double>{1.0, 1.0, 0.0, 0.0, 2.0, 1.0, 1.0, 0.0, 0.0});
+    set_lane(coeffs_, l, idle_coeffs());
     set_general(l, false);
     set_lane(state_, l, {0.0, 1.0, 0.0, 0.0, 1.0});
     timeout_steps_[l] = std::numeric_limits<double>::infinity();
@@ -337,7 +351,8 @@ class Batch {
   const RunOptions& options_;
   Jobs& jobs_;
   StanceState<Lanes> state_{};
-  StanceState<Lanes> k1_{};  // stance_rhs at state_
+  StanceState<Lanes> k1_{};     // stance_rhs at state_
+  StanceState<Lanes> start_{};  // the state at the start of the current step
   StanceCoeffs<Lanes> coeffs_{};
   std::array<RunTracker, kLanes> runs_{};
   std::array<std::size_t, kLanes> job_{};
