@@ -84,18 +84,14 @@ SweepSummary run_atlas(const Sweep& grid, ResultFile& file, const RunnerOptions&
   return stream_units(file, options, grid.cell_count(), [&](const auto& todo, const auto& stop, const auto& written) {
     // A unit's columns are made, counted and compressed on the thread that finished it; only
     // the HDF5 writes of its bytes and the session's totals are one thread at a time.
-    const StagedSink<FixedPointResult> stage = [&](std::size_t unit, std::span<const FixedPointResult> results) {
-      const Columns columns = atlas_columns(results, kept);
-      auto totals = std::make_shared<AtlasTotals>(kept);
-      totals->add(columns);
-      auto encoded = std::make_shared<EncodedUnit>(file.encode_unit(unit, columns));
-      return std::function<void()>([&, encoded, totals, cells = results.size()] {
-        const auto t_write = std::chrono::steady_clock::now();
-        file.write_encoded(std::move(*encoded));
-        session.add(totals->totals);
-        written(cells, t_write);
-      });
-    };
+    const auto stage =
+        encode_then_write<FixedPointResult>(file, written, [&](std::span<const FixedPointResult> results) {
+          Columns columns = atlas_columns(results, kept);
+          auto totals = std::make_shared<AtlasTotals>(kept);
+          totals->add(columns);
+          return std::pair(std::move(columns),
+                           std::function<void()>([&session, totals] { session.add(totals->totals); }));
+        });
     run_atlas_units_staged(grid, options.threads, file.layout(), todo, stop, stage, options.engine);
   });
 }

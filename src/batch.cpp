@@ -21,21 +21,25 @@
 namespace slipsweep {
 namespace {
 
-StanceState<double> lane_state(const StanceState<Lanes>& s, int l) {
+template <class L>
+StanceState<double> lane_state(const StanceState<L>& s, int l) {
   return {s.x[l], s.y[l], s.vx[l], s.vy[l], s.u[l]};
 }
 
-void set_lane(StanceState<Lanes>& s, int l, const StanceState<double>& v) {
+template <class L>
+void set_lane(StanceState<L>& s, int l, const StanceState<double>& v) {
   s.x[l] = v.x, s.y[l] = v.y, s.vx[l] = v.vx, s.vy[l] = v.vy, s.u[l] = v.u;
 }
 
-void set_lane(StanceCoeffs<Lanes>& c, int l, const StanceCoeffs<double>& v) {
+template <class L>
+void set_lane(StanceCoeffs<L>& c, int l, const StanceCoeffs<double>& v) {
 #define SLIPSWEEP_COEFF_SET_LANE(name, value, doc) c.name[l] = v.name;
   SLIPSWEEP_STANCE_COEFFS(SLIPSWEEP_COEFF_SET_LANE)
 #undef SLIPSWEEP_COEFF_SET_LANE
 }
 
-StanceCoeffs<double> lane_coeffs(const StanceCoeffs<Lanes>& c, int l) {
+template <class L>
+StanceCoeffs<double> lane_coeffs(const StanceCoeffs<L>& c, int l) {
   StanceCoeffs<double> v;
 #define SLIPSWEEP_COEFF_LANE(name, value, doc) v.name = c.name[l];
   SLIPSWEEP_STANCE_COEFFS(SLIPSWEEP_COEFF_LANE)
@@ -52,10 +56,10 @@ StanceCoeffs<double> idle_coeffs() {
 
 /// The stance right-hand side of a batch: stance_rhs, or for c = tau = 0 in every lane the
 /// cheaper stance_rhs_passive (the same bits).
-template <bool Passive>
+template <bool Passive, class L = Lanes>
 struct LaneRhs {
-  const StanceCoeffs<Lanes>& c;
-  SLIPSWEEP_INLINE StanceState<Lanes> operator()(const StanceState<Lanes>& y) const {
+  const StanceCoeffs<L>& c;
+  SLIPSWEEP_INLINE StanceState<L> operator()(const StanceState<L>& y) const {
     if constexpr (Passive) return stance_rhs_passive(c, y);
     else return stance_rhs(c, y);
   }
@@ -95,16 +99,15 @@ EventLocation locate_event_lookahead(const StanceCoeffs<double>& p, const Stance
 /// evaluation, and for the general right-hand side |GRF|^2 into grf_sq (the gait sample of the
 /// next step's start, so that it is not evaluated again there). The same bits as stance_rhs,
 /// ground_reaction_y and ground_reaction_sq called one by one.
-template <bool Passive>
-SLIPSWEEP_INLINE RhsAndReaction<Lanes> step_end(const StanceCoeffs<Lanes>& c, const StanceState<Lanes>& s,
-                                                Lanes& grf_sq) {
+template <bool Passive, class L>
+SLIPSWEEP_INLINE RhsAndReaction<L> step_end(const StanceCoeffs<L>& c, const StanceState<L>& s, L& grf_sq) {
   if constexpr (Passive) {
     return stance_rhs_and_reaction<true>(c, s);
   } else {
     // The right-hand side first, then the ground reaction (fewer spills; callgrind).
-    RhsAndReaction<Lanes> r;
+    RhsAndReaction<L> r;
     r.rhs = stance_rhs(c, s);
-    const GroundReaction<Lanes> f = ground_reaction(c, s);
+    const GroundReaction<L> f = ground_reaction(c, s);
     grf_sq = fused(f.x, f.x, mul(f.y, f.y));
     r.ground_reaction_y = f.y;
     return r;
@@ -113,12 +116,14 @@ SLIPSWEEP_INLINE RhsAndReaction<Lanes> step_end(const StanceCoeffs<Lanes>& c, co
 
 /// Whether some lane has a <= 0, b <= 0 or c <= 0, or a non-finite z: mask compares and one
 /// test per register group, no horizontal reduction.
-SLIPSWEEP_INLINE bool any_attention(const Lanes& a, const Lanes& b, const Lanes& c, const Lanes& z) {
+template <class L>
+SLIPSWEEP_INLINE bool any_attention(const L& a, const L& b, const L& c, const L& z) {
+  constexpr int kWidth = L::SizeAtCompileTime;
 #if defined(__AVX512F__)
-  if constexpr (kLanes % 8 == 0) {
+  if constexpr (kWidth % 8 == 0) {
     const __m512d zero = _mm512_setzero_pd();
     __mmask8 acc = 0;
-    for (int i = 0; i < kLanes; i += 8) {
+    for (int i = 0; i < kWidth; i += 8) {
       const __m512d vz = _mm512_mul_pd(zero, _mm512_loadu_pd(z.data() + i));  // NaN iff z is not finite
       const __m512d m = _mm512_min_pd(_mm512_min_pd(_mm512_loadu_pd(a.data() + i), _mm512_loadu_pd(b.data() + i)),
                                       _mm512_loadu_pd(c.data() + i));
@@ -128,10 +133,10 @@ SLIPSWEEP_INLINE bool any_attention(const Lanes& a, const Lanes& b, const Lanes&
   }
 #endif
 #if defined(__AVX__)
-  if constexpr (kLanes % 4 == 0) {
+  if constexpr (kWidth % 4 == 0) {
     const __m256d zero = _mm256_setzero_pd();
     __m256d acc = zero;
-    for (int i = 0; i < kLanes; i += 4) {
+    for (int i = 0; i < kWidth; i += 4) {
       const __m256d vz = _mm256_mul_pd(zero, _mm256_loadu_pd(z.data() + i));
       const __m256d m = _mm256_min_pd(_mm256_min_pd(_mm256_loadu_pd(a.data() + i), _mm256_loadu_pd(b.data() + i)),
                                       _mm256_loadu_pd(c.data() + i));
@@ -141,7 +146,7 @@ SLIPSWEEP_INLINE bool any_attention(const Lanes& a, const Lanes& b, const Lanes&
   }
 #endif
   bool any = false;
-  for (int i = 0; i < kLanes; ++i) any |= a[i] <= 0.0 || b[i] <= 0.0 || c[i] <= 0.0 || !std::isfinite(z[i]);
+  for (int i = 0; i < kWidth; ++i) any |= a[i] <= 0.0 || b[i] <= 0.0 || c[i] <= 0.0 || !std::isfinite(z[i]);
   return any;
 }
 
@@ -210,33 +215,76 @@ class StrideJobs {
   std::array<ModelParams, kLanes> params_{};  // of the stride in each lane
 };
 
-/// The lanes of one thread and the jobs that feed them: kLanes jobs advance together, a lane
-/// whose job ended takes the next.
-template <class Jobs>
+/// The lanes of one thread and the jobs that feed them: W jobs advance together (W = kLanes
+/// unless narrowed), a lane whose job ended takes the next.
+///
+/// The drain: once a queue that is empty for good (Jobs::kRepoll false) leaves at most half
+/// of the lanes busy, their runs move, whole and mid-stance, into a batch of half the width
+/// (down to one SIMD register), whose steps cost about half: the last runs of a sweep, which
+/// every thread waits for, finish sooner. Every lane computes the same operations at any
+/// width, so a run's bits do not depend on where or at which width it ran.
+template <class Jobs, int W = kLanes>
 class Batch {
  public:
+  using L = Eigen::Array<double, W, 1>;
+
   Batch(const RunOptions& options, Jobs& jobs) : options_(options), jobs_(jobs) {
-    for (int l = 0; l < kLanes; ++l) active_[l] = refill(l);
-    for (int l = 0; l < kLanes; ++l) unloaded_ += active_[l] && !loaded_[l];
+    for (int l = 0; l < W; ++l) active_[l] = refill(l);
+    for (int l = 0; l < W; ++l) unloaded_ += active_[l] && !loaded_[l];
+    k1_ = stance_rhs(coeffs_, state_);  // f at the current state: k1 of the next step
+    grf_sq_ = ground_reaction_sq(coeffs_, state_);
+  }
+
+  /// The busy lanes of `wide` (at most W), in order, and idle lanes after them.
+  template <int V>
+  explicit Batch(Batch<Jobs, V>& wide) : options_(wide.options_), jobs_(wide.jobs_), exhausted_(true) {
+    for (int l = 0; l < W; ++l) set_idle(l);
+    k1_ = stance_rhs(coeffs_, state_);
+    grf_sq_ = ground_reaction_sq(coeffs_, state_);
+    int n = 0;
+    for (int from = 0; from < V; ++from) {
+      if (!wide.active_[from]) continue;
+      const int l = n++;
+      set_lane(state_, l, lane_state(wide.state_, from));
+      set_lane(k1_, l, lane_state(wide.k1_, from));
+      set_lane(coeffs_, l, lane_coeffs(wide.coeffs_, from));
+      runs_[l] = wide.runs_[from];
+      job_[l] = wide.job_[from];
+      steps_[l] = wide.steps_[from], stance_steps_[l] = wide.stance_steps_[from];
+      timeout_steps_[l] = wide.timeout_steps_[from], min_leg_sq_[l] = wide.min_leg_sq_[from];
+      max_grf_sq_[l] = wide.max_grf_sq_[from], grf_sq_[l] = wide.grf_sq_[from];
+      loaded_[l] = wide.loaded_[from], unloaded_ += !loaded_[l];
+      active_[l] = true, ++active_count_;
+      set_general(l, wide.general_[from]);
+    }
   }
 
   void run() {
-    k1_ = stance_rhs(coeffs_, state_);  // f at the current state: k1 of the next step
-    grf_sq_ = ground_reaction_sq(coeffs_, state_);
     // The passive right-hand side while no active lane has a damper or a hip torque.
     while (active_count_ > 0) {
+      if constexpr (kNarrower) {
+        if (exhausted_ && active_count_ <= W / 2) {
+          Batch<Jobs, W / 2>(*this).run();
+          return;
+        }
+      }
       if (general_count_ == 0) step<true>();
       else step<false>();
     }
   }
 
  private:
+  template <class, int>
+  friend class Batch;
+  /// A half-width batch exists: at least one SIMD register wide, for jobs that never come back.
+  static constexpr bool kNarrower = !Jobs::kRepoll && W / 2 >= kSimdWidth && W % 2 == 0;
+
   /// One RK4 step of every lane (idle lanes too: they integrate a resting dummy), then the
   /// events of all lanes.
   template <bool Passive>
   SLIPSWEEP_INLINE void step() {
     const double dt = options_.integrator.dt;
-    const LaneRhs<Passive> f{coeffs_};
+    const LaneRhs<Passive, L> f{coeffs_};
     // The gait samples: the step's start is the touchdown state or an accepted step end.
     min_leg_sq_ = min_leg_sq_.min(leg_length_sq(state_));
     if constexpr (!Passive) max_grf_sq_ = max_grf_sq_.max(grf_sq_);  // |GRF|^2 at start
@@ -244,24 +292,24 @@ class Batch {
     // memory in 16-byte pieces); the events of a lane bisect from it.
     start_ = state_;
     state_ = rk4_step_from_k1(f, start_, k1_, dt);
-    const StanceState<Lanes>& start = start_;
+    const StanceState<L>& start = start_;
     steps_ += 1.0;
     stance_steps_ += 1.0;
     // The next step's k1, the vertical ground reactions and (general right-hand side) |GRF|^2
     // of the new state, from one evaluation.
-    const RhsAndReaction<Lanes> next = step_end<Passive>(coeffs_, state_, grf_sq_);
+    const RhsAndReaction<L> next = step_end<Passive>(coeffs_, state_, grf_sq_);
     k1_ = next.rhs;
-    const Lanes& grf_y = next.ground_reaction_y;
+    const L& grf_y = next.ground_reaction_y;
     // Event predicates of all lanes at once, by mask compares (no horizontal reduction); the
     // common step needs no lane attention. y, GRF_y and the steps left before the timeout are
     // > 0 in every lane without an event or a timeout; a NaN anywhere (which a minimum may
     // drop) makes the component sum plus GRF_y non-finite (0 * inf is NaN too).
-    const Lanes sum = component_sum(state_);
+    const L sum = component_sum(state_);
     const bool attention =
-        unloaded_ > 0 || any_attention(state_.y, grf_y, timeout_steps_ - stance_steps_, add(sum, grf_y));
+        unloaded_ > 0 || any_attention<L>(state_.y, grf_y, timeout_steps_ - stance_steps_, add(sum, grf_y));
     if (!attention) return;  // every lane loaded, no event, finite, no timeout
     bool changed = false;
-    for (int l = 0; l < kLanes; ++l) {
+    for (int l = 0; l < W; ++l) {
       if (!active_[l]) continue;
       const bool loaded = loaded_[l];
       if (!std::isfinite(sum[l])) {
@@ -286,11 +334,11 @@ class Batch {
     }
     // Jobs that waited for the ones just finished may have work for the idle lanes now.
     if constexpr (Jobs::kRepoll)
-      if (changed && active_count_ < kLanes)
-        for (int l = 0; l < kLanes; ++l)
+      if (changed && active_count_ < W)
+        for (int l = 0; l < W; ++l)
           if (!active_[l]) active_[l] = refill(l);
     unloaded_ = 0;
-    for (int l = 0; l < kLanes; ++l) unloaded_ += active_[l] && !loaded_[l];
+    for (int l = 0; l < W; ++l) unloaded_ += active_[l] && !loaded_[l];
     // Lanes that landed again or took a new job have a new state (and maybe coefficients).
     if (changed) {
       k1_ = stance_rhs(coeffs_, state_);
@@ -332,15 +380,20 @@ class Batch {
       return true;
     }
     if (was_active) --active_count_;
-    // An idle lane rests on a unit spring compressed to half its length, whose force
-    // balances a unit gravity: its state stays finite and constant (in exact arithmetic)
-    // with a ground reaction of +1, so it never raises an event or a timeout.
+    if constexpr (!Jobs::kRepoll) exhausted_ = true;
+    set_idle(l);
+    return false;
+  }
+
+  /// An idle lane rests on a unit spring compressed to half its length, whose force balances
+  /// a unit gravity: its state stays finite and constant (in exact arithmetic) with a ground
+  /// reaction of +1, so it never raises an event or a timeout.
+  void set_idle(int l) {
     set_lane(coeffs_, l, idle_coeffs());
     set_general(l, false);
     set_lane(state_, l, {0.0, 1.0, 0.0, 0.0, 1.0});
     timeout_steps_[l] = std::numeric_limits<double>::infinity();
     loaded_[l] = true;
-    return false;
   }
 
   void set_general(int l, bool general) {
@@ -350,26 +403,27 @@ class Batch {
 
   const RunOptions& options_;
   Jobs& jobs_;
-  StanceState<Lanes> state_{};
-  StanceState<Lanes> k1_{};     // stance_rhs at state_
-  StanceState<Lanes> start_{};  // the state at the start of the current step
-  StanceCoeffs<Lanes> coeffs_{};
-  std::array<RunTracker, kLanes> runs_{};
-  std::array<std::size_t, kLanes> job_{};
+  StanceState<L> state_{};
+  StanceState<L> k1_{};     // stance_rhs at state_
+  StanceState<L> start_{};  // the state at the start of the current step
+  StanceCoeffs<L> coeffs_{};
+  std::array<RunTracker, W> runs_{};
+  std::array<std::size_t, W> job_{};
   // Per-lane counters and flags as doubles (exact integers), so the common step updates
   // them with vector operations.
-  Lanes steps_ = Lanes::Zero();          // RK4 steps of the current stance, bisection included
-  Lanes stance_steps_ = Lanes::Zero();   // full steps of the current stance
-  Lanes timeout_steps_ = Lanes::Zero();  // stance_timeout in steps
-  Lanes min_leg_sq_ = Lanes::Zero();     // StanceSummary::min_leg_sq of the current stance
-  Lanes max_grf_sq_ = Lanes::Zero();     // StanceSummary::max_grf_sq (damped or torqued lanes)
-  Lanes grf_sq_ = Lanes::Zero();         // |GRF|^2 at state_ (the next step's start sample)
-  std::array<bool, kLanes> loaded_{};   // the leg has loaded in this stance (GRF_y > 0 seen)
+  L steps_ = L::Zero();          // RK4 steps of the current stance, bisection included
+  L stance_steps_ = L::Zero();   // full steps of the current stance
+  L timeout_steps_ = L::Zero();  // stance_timeout in steps
+  L min_leg_sq_ = L::Zero();     // StanceSummary::min_leg_sq of the current stance
+  L max_grf_sq_ = L::Zero();     // StanceSummary::max_grf_sq (damped or torqued lanes)
+  L grf_sq_ = L::Zero();         // |GRF|^2 at state_ (the next step's start sample)
+  std::array<bool, W> loaded_{};   // the leg has loaded in this stance (GRF_y > 0 seen)
   int unloaded_ = 0;                     // active lanes not loaded yet: they need attention
-  std::array<bool, kLanes> active_{};
+  std::array<bool, W> active_{};
   int active_count_ = 0;
-  std::array<bool, kLanes> general_{};  // the lane's job has c != 0 or tau != 0
+  std::array<bool, W> general_{};  // the lane's job has c != 0 or tau != 0
   int general_count_ = 0;
+  bool exhausted_ = false;  // the queue is empty for good (Jobs::kRepoll false)
 };
 
 /// Runs 0..count-1 with parameters params(i) into out[i].

@@ -9,6 +9,7 @@
 #include <functional>
 #include <mutex>
 #include <thread>
+#include <tuple>
 
 #include "boundaries_row.hpp"
 #include "slipsweep/boundaries.hpp"
@@ -130,7 +131,7 @@ BoundaryResult empty_result(const BoundarySetup& s) {
   const Axis& last = s.grid.axes.back();
   BoundaryResult r;
   r.param = last.name, r.units = last.units;
-  r.lo = std::min(last.values.front(), last.values.back()), r.hi = std::max(last.values.front(), last.values.back());
+  std::tie(r.lo, r.hi) = continuation_range(s.grid);
   for (const Axis& a : s.rows.axes) r.row_params.push_back(a.name);
   return r;
 }

@@ -143,7 +143,6 @@ void require_threads(int n) {
   started.store(n);
 }
 
-
 /// A sink that does all of its work under the writer lock.
 template <class Result>
 StagedSink<Result> locked_only(const std::function<void(std::size_t, std::span<const Result>)>& sink) {
@@ -355,22 +354,23 @@ SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions
   if (!file.schema().kind().empty()) throw std::logic_error("run_sweep: basin results for a file of another schema");
   std::array<std::uint64_t, kOutcomeCount> outcome_counts{};
   std::uint64_t rk4_steps = 0;
-  SweepSummary summary = stream_units(
-      file, options, sweep.cell_count(), [&](const auto& todo, const auto& stop, const auto& written) {
-        // A unit's records are packed and compressed on the thread that finished it, outside
-        // the writer lock; only the HDF5 writes of its bytes are one thread at a time.
-        const StagedSink<RunResult> stage = [&](std::size_t unit, std::span<const RunResult> results) {
-          auto encoded = std::make_shared<EncodedUnit>(file.encode_unit(unit, basin_columns(results)));
-          return std::function<void()>([&, encoded, results] {
-            const auto t_write = std::chrono::steady_clock::now();
-            file.write_encoded(std::move(*encoded));
-            for (const RunResult& r : results) {
-              ++outcome_counts[static_cast<std::size_t>(r.outcome)];
-              rk4_steps += r.steps;
-            }
-            written(results.size(), t_write);
-          });
-        };
+  SweepSummary summary =
+      stream_units(file, options, sweep.cell_count(), [&](const auto& todo, const auto& stop, const auto& written) {
+        // A unit's records are packed, counted and compressed on the thread that finished it,
+        // outside the writer lock; only the HDF5 writes of its bytes and the totals' sums are
+        // one thread at a time.
+        const auto stage = encode_then_write<RunResult>(file, written, [&](std::span<const RunResult> results) {
+          std::array<std::uint64_t, kOutcomeCount> counts{};
+          std::uint64_t steps = 0;
+          for (const RunResult& r : results) {
+            ++counts[static_cast<std::size_t>(r.outcome)];
+            steps += r.steps;
+          }
+          return std::pair(basin_columns(results), std::function<void()>([&, counts, steps] {
+                             for (std::size_t i = 0; i < kOutcomeCount; ++i) outcome_counts[i] += counts[i];
+                             rk4_steps += steps;
+                           }));
+        });
         run_units_with<RunQueue, RunResult>(sweep, options.threads, file.layout(), todo, stop, stage,
                                             [&](RunQueue& queue) { run_engine(options.engine, sweep.options, queue); });
       });

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <string>
+#include <vector>
 
 #include "../src/bench.hpp"
 #include "slipsweep/atlas.hpp"
@@ -71,8 +72,14 @@ TEST_CASE("boundaries estimate: within 2x of the rows' CPU time, from a sample o
   const BoundaryResult r = find_boundaries(s, BoundaryOptions{1, true});
   const double measured = thread_cpu(CLOCK_PROCESS_CPUTIME_ID) - c0;
   REQUIRE(r.rows.size() == 9);
-  const ProductTimeEstimate est = estimate_boundaries_time(s, 1, 0.5);
-  INFO("estimated " << est.idle_seconds << " s from " << est.sampled << " rows, measured " << measured << " s");
+  // Both sides are CPU times, but a test process on the other core (ctest -j2) can slow one
+  // sample's share of the caches: the median of three estimates.
+  std::vector<ProductTimeEstimate> tries;
+  for (int i = 0; i < 3; ++i) tries.push_back(estimate_boundaries_time(s, 1, 0.5));
+  std::sort(tries.begin(), tries.end(), [](const auto& a, const auto& b) { return a.idle_seconds < b.idle_seconds; });
+  const ProductTimeEstimate est = tries[1];
+  INFO("estimated " << est.idle_seconds << " s from " << est.sampled << " rows (of " << tries.front().idle_seconds
+                    << "-" << tries.back().idle_seconds << " s), measured " << measured << " s");
   CHECK(est.sampled < 9);
   CHECK(est.idle_seconds < 2 * measured);
   CHECK(est.idle_seconds > measured / 2);

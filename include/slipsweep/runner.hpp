@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -54,12 +55,15 @@ struct SweepSummary {
   std::string report() const;
 };
 
+/// Told by the writing thread that a unit of `cells` cells, whose write began at
+/// `write_start`, is written.
+using UnitWritten = std::function<void(std::size_t cells, std::chrono::steady_clock::time_point write_start)>;
+
 /// Computes the units `todo` of a result file for stream_units: polls `stop` before each unit
-/// opens (as run_units does) and, once it wrote a unit of `cells` cells (begun at
-/// `write_start`), calls `written` from the writing thread.
-using UnitStreamCompute = std::function<void(
-    const std::vector<std::size_t>& todo, const std::function<bool()>& stop,
-    const std::function<void(std::size_t cells, std::chrono::steady_clock::time_point write_start)>& written)>;
+/// opens (as run_units does) and, once it wrote a unit, calls `written` from the writing thread.
+using UnitStreamCompute =
+    std::function<void(const std::vector<std::size_t>& todo, const std::function<bool()>& stop,
+                       const UnitWritten& written)>;
 
 /// The streaming driver of any result file (basin runs: run_sweep; the atlas: its command):
 /// the units of the file (of its shard) not done yet go to `compute`, with a progress line
@@ -106,6 +110,25 @@ void run_atlas_units(const Sweep& grid, int threads, const ChunkLayout& layout, 
 /// function writes nothing.
 template <class Result>
 using StagedSink = std::function<std::function<void()>(std::size_t unit, std::span<const Result> results)>;
+
+/// The two-stage sink of a streamed file: on the thread that finished the unit,
+/// prepare(results) gives the unit's columns and the bookkeeping of its totals, and the
+/// columns are encoded into `file`'s chunk; under the writer lock the encoded bytes are written,
+/// then the bookkeeping runs and `written` is told.
+template <class Result, class Prepare>
+StagedSink<Result> encode_then_write(ResultFile& file, const UnitWritten& written, const Prepare& prepare) {
+  return [&file, &written, prepare](std::size_t unit, std::span<const Result> results) {
+    auto [columns, bookkeeping] = prepare(results);
+    auto encoded = std::make_shared<EncodedUnit>(file.encode_unit(unit, std::move(columns)));
+    return std::function<void()>(
+        [&file, &written, encoded, bookkeeping = std::move(bookkeeping), cells = results.size()] {
+          const auto write_start = std::chrono::steady_clock::now();
+          file.write_encoded(std::move(*encoded));
+          bookkeeping();
+          written(cells, write_start);
+        });
+  };
+}
 
 /// run_atlas_units with a two-stage sink: only the second stage of each unit is serialized.
 void run_atlas_units_staged(const Sweep& grid, int threads, const ChunkLayout& layout,
