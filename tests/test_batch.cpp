@@ -209,3 +209,35 @@ TEST_CASE("every work unit reaches the sink once, complete, whatever the threads
     for (std::size_t u = 0; u < sunk.size(); ++u) CHECK(sunk[u] == (u % 2 == 0 ? 1 : 0));
   }
 }
+
+TEST_CASE("the drain: long runs in the last lanes move mid-stance into the half-width batch", "[batch]") {
+  // Short runs in the first lanes, long ones (passive, damped and torqued) in the last: once the
+  // queue is empty and half the lanes are idle, the long runs move to a batch of half the
+  // width in the middle of a stance, and must end with the scalar engine's bits.
+  const RunOptions o;
+  namespace cases = test::cases;
+  std::vector<ModelParams> params = {cases::no_forward_speed(), cases::energy_below_start(),
+                                     cases::apex_below_touchdown(), cases::steep_leg(), cases::soft_vertical_leg()};
+  while (params.size() + 3 < static_cast<std::size_t>(kLanes)) params.push_back(cases::steep_leg());
+  const std::size_t short_runs = params.size();
+  // A stance that runs into its timeout (moved in the middle of its only stance), a periodic
+  // run and a torqued one.
+  for (const ModelParams& p : {cases::overdamped_vertical_leg(), cases::band_edge(), cases::torque_drift()})
+    params.push_back(p);
+  std::vector<RunResult> batch(params.size());
+  run_batch(
+      o, params.size(), [&](std::size_t i) { return params[i]; }, batch.data());
+  std::uint64_t longest_short = 0, shortest_long = ~std::uint64_t{0};
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    const RunResult scalar = simulate(params[i], o);
+    INFO("run " << i << ", reason " << static_cast<int>(scalar.reason));
+    REQUIRE(identical(batch[i], scalar));
+    if (i < short_runs)
+      longest_short = std::max(longest_short, scalar.steps);
+    else
+      shortest_long = std::min(shortest_long, scalar.steps);
+  }
+  // The long runs outlive the short ones by many stances: they were moved mid-run.
+  INFO("longest short run " << longest_short << " steps, shortest long run " << shortest_long);
+  CHECK(shortest_long > 4 * longest_short);
+}
