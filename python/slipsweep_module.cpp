@@ -78,7 +78,7 @@ bool compute(Records& rec, bool atlas, int threads, bool progress, const std::st
   const Sweep& grid = *rec.grid;
   const std::size_t kept = grid.fixed_points.max_fixed_points;
   Interrupt interrupt;
-  // One unit's results as columns (the file's codec), into the buffers and the file.
+  // In memory: one unit's results as columns (the file's codec), into the buffers.
   auto run_todo = [&](const ChunkLayout& layout, const std::vector<std::size_t>& todo,
                       const std::function<bool()>& file_stop,
                       const std::function<void(std::size_t, const Columns&)>& sink) {
@@ -96,13 +96,27 @@ bool compute(Records& rec, bool atlas, int threads, bool progress, const std::st
     RunnerOptions options;
     options.threads = threads;
     options.quiet = !progress;
-    stream_units(file, options, grid.cell_count(), [&](const auto& todo, const auto& stop, const auto& written) {
-      run_todo(file.layout(), todo, stop, [&](std::size_t unit, const Columns& c) {
-        const auto t_write = std::chrono::steady_clock::now();
-        file.write_columns(unit, c);
-        rec.put(file.layout().units[unit].begin, c);
-        written(c.cells, t_write);
-      });
+    stream_units(file, options, grid.cell_count(), [&](const auto& todo, const auto& file_stop, const auto& written) {
+      const std::function<bool()> stop = [&] { return interrupt() || file_stop(); };
+      // As the CLI's run and fixedpoints: each unit encoded on the thread that finished it; under
+      // the writer lock its write, then its copy into the buffers.
+      const auto keep = [&](std::size_t unit, Columns columns) {
+        auto copy = std::make_shared<const Columns>(columns);
+        const std::size_t begin = file.layout().units[unit].begin;
+        return std::pair(std::move(columns), std::function<void()>([&rec, begin, copy] { rec.put(begin, *copy); }));
+      };
+      if (atlas)
+        run_atlas_units_staged(grid, threads, file.layout(), todo, stop,
+                               encode_then_write<FixedPointResult>(
+                                   file, written, [&](std::size_t unit, std::span<const FixedPointResult> r) {
+                                     return keep(unit, atlas_columns(r, kept));
+                                   }));
+      else
+        run_units_staged(
+            grid, EngineKind::batch, threads, file.layout(), todo, stop,
+            encode_then_write<RunResult>(file, written, [&](std::size_t unit, std::span<const RunResult> r) {
+              return keep(unit, basin_columns(r));
+            }));
     });
     if (interrupt.raised) return false;
     file.finish_records();

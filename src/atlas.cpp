@@ -85,7 +85,7 @@ SweepSummary run_atlas(const Sweep& grid, ResultFile& file, const RunnerOptions&
     // A unit's columns are made, counted and compressed on the thread that finished it; only
     // the HDF5 writes of its bytes and the session's totals are one thread at a time.
     const auto stage =
-        encode_then_write<FixedPointResult>(file, written, [&](std::span<const FixedPointResult> results) {
+        encode_then_write<FixedPointResult>(file, written, [&](std::size_t, std::span<const FixedPointResult> results) {
           Columns columns = atlas_columns(results, kept);
           auto totals = std::make_shared<AtlasTotals>(kept);
           totals->add(columns);

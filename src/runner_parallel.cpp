@@ -219,6 +219,13 @@ void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLa
                                       [&](RunQueue& queue) { run_engine(engine, sweep.options, queue); });
 }
 
+void run_units_staged(const Sweep& sweep, EngineKind engine, int threads, const ChunkLayout& layout,
+                      const std::vector<std::size_t>& todo, const std::function<bool()>& stop,
+                      const StagedSink<RunResult>& stage) {
+  run_units_with<RunQueue, RunResult>(sweep, threads, layout, todo, stop, stage,
+                                      [&](RunQueue& queue) { run_engine(engine, sweep.options, queue); });
+}
+
 void run_atlas_units_staged(const Sweep& grid, int threads, const ChunkLayout& layout,
                             const std::vector<std::size_t>& todo, const std::function<bool()>& stop,
                             const StagedSink<FixedPointResult>& stage, EngineKind engine) {
@@ -359,20 +366,20 @@ SweepSummary run_sweep(const Sweep& sweep, ResultFile& file, const RunnerOptions
         // A unit's records are packed, counted and compressed on the thread that finished it,
         // outside the writer lock; only the HDF5 writes of its bytes and the totals' sums are
         // one thread at a time.
-        const auto stage = encode_then_write<RunResult>(file, written, [&](std::span<const RunResult> results) {
-          std::array<std::uint64_t, kOutcomeCount> counts{};
-          std::uint64_t steps = 0;
-          for (const RunResult& r : results) {
-            ++counts[static_cast<std::size_t>(r.outcome)];
-            steps += r.steps;
-          }
-          return std::pair(basin_columns(results), std::function<void()>([&, counts, steps] {
-                             for (std::size_t i = 0; i < kOutcomeCount; ++i) outcome_counts[i] += counts[i];
-                             rk4_steps += steps;
-                           }));
-        });
-        run_units_with<RunQueue, RunResult>(sweep, options.threads, file.layout(), todo, stop, stage,
-                                            [&](RunQueue& queue) { run_engine(options.engine, sweep.options, queue); });
+        const auto stage =
+            encode_then_write<RunResult>(file, written, [&](std::size_t, std::span<const RunResult> results) {
+              std::array<std::uint64_t, kOutcomeCount> counts{};
+              std::uint64_t steps = 0;
+              for (const RunResult& r : results) {
+                ++counts[static_cast<std::size_t>(r.outcome)];
+                steps += r.steps;
+              }
+              return std::pair(basin_columns(results), std::function<void()>([&, counts, steps] {
+                                 for (std::size_t i = 0; i < kOutcomeCount; ++i) outcome_counts[i] += counts[i];
+                                 rk4_steps += steps;
+                               }));
+            });
+        run_units_staged(sweep, options.engine, options.threads, file.layout(), todo, stop, stage);
       });
   summary.outcome_counts = outcome_counts;
   summary.rk4_steps = rk4_steps;

@@ -112,13 +112,13 @@ template <class Result>
 using StagedSink = std::function<std::function<void()>(std::size_t unit, std::span<const Result> results)>;
 
 /// The two-stage sink of a streamed file: on the thread that finished the unit,
-/// prepare(results) gives the unit's columns and the bookkeeping of its totals, and the
+/// prepare(unit, results) gives the unit's columns and its bookkeeping (its totals), and the
 /// columns are encoded into `file`'s chunk; under the writer lock the encoded bytes are written,
 /// then the bookkeeping runs and `written` is told.
 template <class Result, class Prepare>
 StagedSink<Result> encode_then_write(ResultFile& file, const UnitWritten& written, const Prepare& prepare) {
   return [&file, &written, prepare](std::size_t unit, std::span<const Result> results) {
-    auto [columns, bookkeeping] = prepare(results);
+    auto [columns, bookkeeping] = prepare(unit, results);
     auto encoded = std::make_shared<EncodedUnit>(file.encode_unit(unit, std::move(columns)));
     return std::function<void()>(
         [&file, &written, encoded, bookkeeping = std::move(bookkeeping), cells = results.size()] {
@@ -129,6 +129,11 @@ StagedSink<Result> encode_then_write(ResultFile& file, const UnitWritten& writte
         });
   };
 }
+
+/// run_units with a two-stage sink: only the second stage of each unit is serialized.
+void run_units_staged(const Sweep& sweep, EngineKind engine, int threads, const ChunkLayout& layout,
+                      const std::vector<std::size_t>& todo, const std::function<bool()>& stop,
+                      const StagedSink<RunResult>& stage);
 
 /// run_atlas_units with a two-stage sink: only the second stage of each unit is serialized.
 void run_atlas_units_staged(const Sweep& grid, int threads, const ChunkLayout& layout,
