@@ -215,6 +215,10 @@ def test_fixed_points_is_the_cli_atlas(tmp_path):
     cli("fixedpoints", path, "-o", tmp_path / "atlas.h5", "--quiet")
     ds = slipsweep.fixed_points(ATLAS, threads=2)
     assert_dataset_is_file(ds, tmp_path / "atlas.h5")
+    # with output=, the CLI's file byte for byte (the units encoded on the workers)
+    written = slipsweep.fixed_points(ATLAS, threads=2, output=tmp_path / "py_atlas.h5")
+    assert (tmp_path / "py_atlas.h5").read_bytes() == (tmp_path / "atlas.h5").read_bytes()
+    assert_dataset_is_file(written, tmp_path / "atlas.h5")
     with h5py.File(tmp_path / "atlas.h5", "r") as f:
         stable = (f["fixed_point_stable"][()] == 1).any(axis=-1)
     assert stable.any() and not stable.all()
