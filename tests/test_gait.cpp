@@ -294,3 +294,35 @@ TEST_CASE("gait: the atlas's gait of each fixed point against the reference stri
     check_atlas_gait(p);
   }
 }
+
+TEST_CASE("gait: damped, torqued runs moved into the drain's half-width batch in their last stance", "[gait][batch]") {
+  // Four copies of a damped, torqued run at its fixed point (periodic after 2 strides, 3,616
+  // RK4 steps with its events) behind four soft vertical legs that collapse in their first
+  // stance (after 2,984-3,201 steps for k = 100-685 N/m): when the legs are down, the four
+  // runs move to the half-width batch in the middle of their last stance. The scan moves that
+  // moment through the stance; where it falls after the stance's largest |GRF|, the peak force
+  // is right only if the move carried the stance's samples along.
+  ModelParams gait;
+  gait.gamma_td = 22 * kDeg;
+  gait.c = 5.0;
+  gait.tau = 5.0;
+  gait = at_fixed_point(gait);
+  std::size_t periodic = 0;
+  constexpr int kScan = 40;
+  for (int scan = 0; scan < kScan; ++scan) {
+    ModelParams leg = test::cases::soft_vertical_leg();
+    leg.k = 100.0 + 15.0 * scan;
+    std::vector<ModelParams> cells(kLanes / 2, leg);
+    cells.resize(kLanes, gait);
+    std::vector<RunResult> batch(cells.size());
+    run_batch(
+        RunOptions{}, cells.size(), [&](std::size_t i) { return cells[i]; }, batch.data());
+    for (std::size_t i = 0; i < cells.size(); ++i) {
+      INFO("scan " << scan << ", cell " << i);
+      const RunResult scalar = simulate(cells[i], RunOptions{});
+      REQUIRE(identical(batch[i], scalar));
+      periodic += i >= cells.size() / 2 && scalar.outcome == Outcome::periodic && std::isfinite(scalar.peak_grf);
+    }
+  }
+  CHECK(periodic == std::size_t(kScan) * kLanes / 2);
+}
