@@ -86,6 +86,16 @@ ModelParams at_fixed_point(ModelParams p) {
   return p;
 }
 
+/// A damped (c = 5 N s/m) and torqued (tau = 5 N m) Seyfarth cell at gamma_td = 22 deg, started at
+/// its first fixed point: a general right-hand side gait, periodic after 2 strides.
+ModelParams damped_torqued_gait() {
+  ModelParams p;
+  p.gamma_td = 22 * kDeg;
+  p.c = 5.0;
+  p.tau = 5.0;
+  return at_fixed_point(p);
+}
+
 /// Every gait field against the reference stride from the reported apex (a periodic run's
 /// last stride starts at an apex within periodic_tol of it).
 void check_against_reference(const ModelParams& p, const RunResult& r) {
@@ -160,11 +170,7 @@ TEST_CASE("gait: a passive running gait against the reference stance and its sym
 }
 
 TEST_CASE("gait: a damped and torqued gait: the largest |GRF|, against the reference stance", "[gait]") {
-  ModelParams p;
-  p.gamma_td = 22 * kDeg;
-  p.c = 5.0;
-  p.tau = 5.0;
-  p = at_fixed_point(p);
+  const ModelParams p = damped_torqued_gait();
   const RunResult r = simulate(p, RunOptions{});
   check_against_reference(p, r);
   // At l_min (ldot = 0) |GRF| = sqrt((k d)^2 + (tau / l)^2) > k d: the peak is above the spring's.
@@ -213,11 +219,7 @@ TEST_CASE("gait: only periodic runs have gait quantities", "[gait]") {
 TEST_CASE("gait: both engines give the same gait bits on damped and torqued gaits", "[gait][batch]") {
   // Cells around a damped, torqued fixed point: periodic general lanes, so the batch's |GRF|
   // tracking (the general right-hand side only) meets the scalar engine's.
-  ModelParams base;
-  base.gamma_td = 22 * kDeg;
-  base.c = 5.0;
-  base.tau = 5.0;
-  base = at_fixed_point(base);
+  const ModelParams base = damped_torqued_gait();
   std::vector<ModelParams> cells;
   for (int i = 0; i < 3 * kLanes; ++i) {
     ModelParams p = base;
@@ -302,11 +304,7 @@ TEST_CASE("gait: damped, torqued runs moved into the drain's half-width batch in
   // runs move to the half-width batch in the middle of their last stance. The scan moves that
   // moment through the stance; where it falls after the stance's largest |GRF|, the peak force
   // is right only if the move carried the stance's samples along.
-  ModelParams gait;
-  gait.gamma_td = 22 * kDeg;
-  gait.c = 5.0;
-  gait.tau = 5.0;
-  gait = at_fixed_point(gait);
+  const ModelParams gait = damped_torqued_gait();
   std::size_t periodic = 0;
   constexpr int kScan = 40;
   for (int scan = 0; scan < kScan; ++scan) {
