@@ -80,9 +80,8 @@ bool compute(Records& rec, bool atlas, int threads, bool progress, const std::st
   Interrupt interrupt;
   // In memory: one unit's results as columns (the file's codec), into the buffers.
   auto run_todo = [&](const ChunkLayout& layout, const std::vector<std::size_t>& todo,
-                      const std::function<bool()>& file_stop,
                       const std::function<void(std::size_t, const Columns&)>& sink) {
-    const std::function<bool()> stop = [&] { return interrupt() || file_stop(); };
+    const std::function<bool()> stop = [&] { return interrupt(); };
     if (atlas)
       run_atlas_units(grid, threads, layout, todo, stop, [&](std::size_t unit, std::span<const FixedPointResult> r) {
         sink(unit, atlas_columns(r, kept));
@@ -126,7 +125,7 @@ bool compute(Records& rec, bool atlas, int threads, bool progress, const std::st
   std::vector<std::size_t> todo(layout.units.size());
   for (std::size_t u = 0; u < todo.size(); ++u) todo[u] = u;
   Progress bar(grid.cell_count(), 0, !progress);
-  run_todo(layout, todo, [] { return false; }, [&](std::size_t unit, const Columns& c) {
+  run_todo(layout, todo, [&](std::size_t unit, const Columns& c) {
     rec.put(layout.units[unit].begin, c);
     bar.advance(c.cells);
   });

@@ -215,8 +215,7 @@ void run_engine(EngineKind engine, const RunOptions& options, RunQueue& queue) {
 
 void run_units(const Sweep& sweep, EngineKind engine, int threads, const ChunkLayout& layout,
                const std::vector<std::size_t>& todo, const std::function<bool()>& stop, const UnitSink& sink) {
-  run_units_with<RunQueue, RunResult>(sweep, threads, layout, todo, stop, locked_only(sink),
-                                      [&](RunQueue& queue) { run_engine(engine, sweep.options, queue); });
+  run_units_staged(sweep, engine, threads, layout, todo, stop, locked_only(sink));
 }
 
 void run_units_staged(const Sweep& sweep, EngineKind engine, int threads, const ChunkLayout& layout,
